@@ -1,0 +1,157 @@
+"""Checks at the public boundary.
+
+Every public function turns its array arguments into float64 arrays through
+these helpers, so that a wrong shape or a non-finite value is reported with the
+argument's name, what was expected and what came, never as a traceback from
+deep inside NumPy or Pinocchio.
+"""
+
+from __future__ import annotations
+
+import functools
+import inspect
+from collections.abc import Callable, Iterable
+from typing import Any, TypeVar
+
+import numpy as np
+
+F = TypeVar("F", bound=Callable[..., Any])
+
+__all__ = [
+    "UnknownArgumentError",
+    "strict_kwargs",
+    "check_vector",
+    "check_matrix",
+    "check_positive",
+    "check_gain",
+    "check_finite_scalar",
+    "check_kwargs",
+]
+
+
+def _describe(value: Any) -> str:
+    if isinstance(value, np.ndarray):
+        return f"an array of shape {value.shape}"
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
+def check_vector(value: Any, name: str, n: int | None = None, *, finite: bool = True) -> np.ndarray:
+    """Return ``value`` as a float64 vector of length ``n``.
+
+    A scalar is accepted only when ``n`` is 1. Raises ``ValueError`` naming
+    ``name`` when the shape is wrong or an entry is not finite.
+    """
+    try:
+        arr = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ValueError(
+            f"{name}: expected a vector of {n if n is not None else 'any number of'} real numbers, "
+            f"got {_describe(value)}"
+        ) from None
+    if arr.ndim == 0 and n == 1:
+        arr = arr.reshape(1)
+    if arr.ndim != 1 or (n is not None and arr.shape[0] != n):
+        expected = f"({n},)" if n is not None else "(k,)"
+        raise ValueError(f"{name}: expected shape {expected}, got shape {arr.shape}")
+    if finite and not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name}: expected finite values, got {arr.tolist()}")
+    return arr
+
+
+def check_matrix(value: Any, name: str, shape: tuple[int, int], *, finite: bool = True) -> np.ndarray:
+    """Return ``value`` as a float64 matrix of the given shape."""
+    try:
+        arr = np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name}: expected a {shape} matrix of real numbers, got {_describe(value)}") from None
+    if arr.shape != shape:
+        raise ValueError(f"{name}: expected shape {shape}, got shape {arr.shape}")
+    if finite and not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name}: expected finite values, got {arr.tolist()}")
+    return arr
+
+
+def check_finite_scalar(value: Any, name: str, *, positive: bool = False, nonnegative: bool = False) -> float:
+    """Return ``value`` as a finite float, optionally required > 0 or >= 0."""
+    if isinstance(value, bool) or not np.isscalar(value) and np.ndim(value) != 0:
+        raise ValueError(f"{name}: expected a real number, got {_describe(value)}")
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name}: expected a real number, got {_describe(value)}") from None
+    if not np.isfinite(x):
+        raise ValueError(f"{name}: expected a finite number, got {x}")
+    if positive and x <= 0:
+        raise ValueError(f"{name}: expected a number > 0, got {x}")
+    if nonnegative and x < 0:
+        raise ValueError(f"{name}: expected a number >= 0, got {x}")
+    return x
+
+
+def check_positive(value: Any, name: str, n: int | None = None, *, allow_zero: bool = False) -> np.ndarray:
+    """Return a float64 vector whose entries are all > 0 (or >= 0)."""
+    arr = check_vector(value, name, n)
+    bad = arr < 0 if allow_zero else arr <= 0
+    if np.any(bad):
+        rel = ">= 0" if allow_zero else "> 0"
+        raise ValueError(f"{name}: expected every entry {rel}, got {arr.tolist()}")
+    return arr
+
+
+def check_gain(value: Any, name: str, n: int | None = None, *, allow_zero: bool = False) -> np.ndarray:
+    """Return a diagonal gain as a float64 vector.
+
+    A scalar is broadcast to every joint (to length ``n``, or length 1 when
+    ``n`` is not known yet); a vector must have length ``n``.
+    """
+    arr = np.asarray(value, dtype=np.float64) if _is_real_array(value) else None
+    if arr is None:
+        raise ValueError(f"{name}: expected a positive scalar or a vector of gains, got {_describe(value)}")
+    if arr.ndim == 0:
+        arr = np.full(n if n is not None else 1, float(arr))
+    return check_positive(arr, name, n, allow_zero=allow_zero)
+
+
+def _is_real_array(value: Any) -> bool:
+    try:
+        np.asarray(value, dtype=np.float64)
+    except (TypeError, ValueError):
+        return False
+    return True
+
+
+class UnknownArgumentError(ValueError, TypeError):
+    """An unknown keyword argument (a ``ValueError``, and a ``TypeError`` as Python raises)."""
+
+
+def check_kwargs(kwargs: dict[str, Any], allowed: Iterable[str], where: str) -> None:
+    """Raise ``UnknownArgumentError`` for keyword arguments that ``where`` does not take."""
+    allowed = set(allowed)
+    unknown = sorted(set(kwargs) - allowed)
+    if unknown:
+        raise UnknownArgumentError(
+            f"{where}: unknown keyword argument(s) {unknown}; expected some of {sorted(allowed)}"
+        )
+
+
+def strict_kwargs(func: F) -> F:
+    """Make an unknown keyword argument raise ``UnknownArgumentError`` naming it.
+
+    Python itself raises a bare ``TypeError``; torquelab promises a
+    ``ValueError`` that lists what the function accepts.
+    """
+    sig = inspect.signature(func)
+    names = frozenset(
+        p.name for p in sig.parameters.values()
+        if p.kind in (p.POSITIONAL_OR_KEYWORD, p.KEYWORD_ONLY)
+    )
+    where = func.__qualname__
+
+    @functools.wraps(func)
+    def wrapper(*args: Any, **kwargs: Any) -> Any:
+        if kwargs and not names.issuperset(kwargs):
+            check_kwargs(kwargs, names - {"self", "cls"}, where)
+        return func(*args, **kwargs)
+
+    return wrapper  # type: ignore[return-value]

@@ -1,0 +1,29 @@
+"""Control laws, one module per family, and the Controller protocol.
+
+A new law is a :class:`Controller` subclass in a module of this package; it is
+listed by :func:`available` (and so by ``torquelab controllers`` and the docs)
+without any other registration.
+"""
+
+import importlib
+import pkgutil
+
+from ._base import Controller, ControllerCheckError, check_controller
+from .pd import PD, PDGravity
+
+__all__ = ["Controller", "ControllerCheckError", "PD", "PDGravity", "available", "check_controller"]
+
+
+def available() -> dict[str, type[Controller]]:
+    """Every public control law in ``torquelab.control``, by class name."""
+    for info in pkgutil.iter_modules(__path__):
+        if not info.name.startswith("_"):
+            importlib.import_module(f"{__name__}.{info.name}")
+    found: dict[str, type[Controller]] = {}
+    stack = list(Controller.__subclasses__())
+    while stack:
+        cls = stack.pop()
+        stack.extend(cls.__subclasses__())
+        if cls.__module__.startswith(__name__ + ".") and not cls.__name__.startswith("_"):
+            found[cls.__name__] = cls
+    return dict(sorted(found.items()))

@@ -1,0 +1,272 @@
+"""Closed-loop simulation of z = [q; qd]: sampled-data (default) or continuous-time.
+
+Sampled-data: at t_k = k T the law is evaluated once, its torque is held
+(zero-order hold) over [t_k, t_k+1) while the plant is integrated with
+``substeps`` fixed RK4 steps, and the controller state moves by
+``z_k+1 = z_k + T z_dot_k`` (its derivative is held too, so this is the exact
+integral of what the digital controller computed). The logged samples are the
+control instants.
+
+Continuous-time (``control_period=None``): the law sits inside the derivative
+and ``scipy.integrate.solve_ivp`` integrates [q; qd; z] to ``rtol``/``atol``.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+from scipy.integrate import solve_ivp
+
+from .._validation import check_finite_scalar, check_vector, strict_kwargs
+from ..robot import Robot
+from ._result import Result
+
+__all__ = ["simulate"]
+
+
+def _describe(obj: Any) -> str:
+    text = repr(obj)
+    return text if len(text) <= 200 else text[:197] + "..."
+
+
+def _check_setup(plant: Any, controller: Any, reference: Any) -> None:
+    if not isinstance(plant, Robot):
+        raise ValueError(f"plant: expected a torquelab Robot, got {type(plant).__name__}")
+    for attr in ("n_states", "initial_state", "controller"):
+        if not hasattr(controller, attr):
+            raise ValueError(
+                f"controller: expected an object with n_states, initial_state() and "
+                f"controller(t, q, qd, ref, z); {type(controller).__name__} has no {attr!r}"
+            )
+    n_ctrl = getattr(controller, "n", None)
+    if n_ctrl is not None and n_ctrl != plant.n:
+        raise ValueError(
+            f"controller: built for {n_ctrl} joints, but the plant {plant.name!r} has {plant.n}"
+        )
+    if not callable(reference):
+        raise ValueError(f"reference: expected a callable reference(t) -> Reference, got {type(reference).__name__}")
+    n_ref = getattr(reference, "n", None)
+    if n_ref is not None and n_ref != plant.n:
+        raise ValueError(f"reference: has {n_ref} joints, but the plant {plant.name!r} has {plant.n}")
+
+
+@strict_kwargs
+def simulate(
+    plant: Robot,
+    controller: Any,
+    reference: Any,
+    *,
+    t_final: float,
+    q0: Any,
+    qd0: Any = None,
+    control_period: float | None = 1e-3,
+    substeps: int = 1,
+    method: str = "RK45",
+    rtol: float = 1e-8,
+    atol: float = 1e-10,
+    output_period: float | None = None,
+    max_speed: float = 1e3,
+) -> Result:
+    """Simulate ``plant`` under ``controller`` tracking ``reference``.
+
+    Parameters
+    ----------
+    plant : Robot
+        The robot being controlled (the controller may hold another model).
+    controller : Controller
+        Anything with ``n_states``, ``initial_state()`` and
+        ``controller(t, q, qd, ref, z) -> (u, z_dot)``.
+    reference : callable
+        ``reference(t)`` returns an object with ``.q, .qd, .qdd`` (n,).
+    t_final : float
+        End time [s], > 0. Sampled-data runs end at the first control instant
+        at or after ``t_final``.
+    q0 : array_like, shape (n,)
+        Initial joint positions.
+    qd0 : array_like, shape (n,), optional
+        Initial joint velocities; default zero.
+    control_period : float or None
+        Sampling period T [s] of the digital controller (default 1 ms). None
+        selects the continuous-time mode.
+    substeps : int
+        RK4 steps per control period (sampled-data mode), >= 1.
+    method, rtol, atol
+        ``solve_ivp`` options (continuous-time mode).
+    output_period : float, optional
+        Spacing of logged samples in continuous-time mode [s]; default
+        ``t_final / 1000``.
+    max_speed : float
+        A joint speed above this [rad/s or m/s] counts as a blow-up.
+
+    Returns
+    -------
+    Result
+        With ``success=False`` and a message saying when and what if the run
+        blew up (non-finite state, speed past ``max_speed``) or the controller
+        returned a non-finite torque; the samples up to there are kept.
+    """
+    _check_setup(plant, controller, reference)
+    n = plant.n
+    t_final = check_finite_scalar(t_final, "t_final", positive=True)
+    q0 = check_vector(q0, "q0", n)
+    qd0 = np.zeros(n) if qd0 is None else check_vector(qd0, "qd0", n)
+    max_speed = check_finite_scalar(max_speed, "max_speed", positive=True)
+    n_z = int(controller.n_states)
+    z0 = check_vector(controller.initial_state(), "controller.initial_state()", n_z)
+    meta = {
+        "robot": plant.name,
+        "n": n,
+        "controller": _describe(controller),
+        "reference": _describe(reference),
+        "t_final": t_final,
+        "q0": q0.tolist(),
+        "qd0": qd0.tolist(),
+        "max_speed": max_speed,
+    }
+    if control_period is None:
+        rtol = check_finite_scalar(rtol, "rtol", positive=True)
+        atol = check_finite_scalar(atol, "atol", positive=True)
+        dt_out = t_final / 1000 if output_period is None else check_finite_scalar(output_period, "output_period", positive=True)
+        meta.update(mode="continuous", method=method, rtol=rtol, atol=atol, output_period=dt_out)
+        return _continuous(plant, controller, reference, t_final, q0, qd0, z0, method, rtol, atol, dt_out, max_speed, meta)
+    T = check_finite_scalar(control_period, "control_period", positive=True)
+    if isinstance(substeps, bool) or not isinstance(substeps, (int, np.integer)) or substeps < 1:
+        raise ValueError(f"substeps: expected an int >= 1, got {substeps!r}")
+    if output_period is not None:
+        raise ValueError("output_period: only for the continuous-time mode (control_period=None); "
+                         "sampled-data runs log every control instant")
+    meta.update(mode="sampled", control_period=T, substeps=int(substeps))
+    return _sampled(plant, controller, reference, t_final, q0, qd0, z0, T, int(substeps), max_speed, meta)
+
+
+def _first_call(controller: Any, reference: Any, t: float, q: np.ndarray, qd: np.ndarray, z: np.ndarray, n: int, n_z: int):
+    """Evaluate reference and law once, checking what they return."""
+    ref = reference(t)
+    for name in ("q", "qd", "qdd"):
+        value = np.asarray(getattr(ref, name, None), dtype=float) if hasattr(ref, name) else None
+        if value is None or value.shape != (n,):
+            raise ValueError(f"reference: reference({t}) must return an object with .{name} of shape ({n},)")
+    out = controller.controller(t, q.copy(), qd.copy(), ref, z.copy())
+    if not (isinstance(out, tuple) and len(out) == 2):
+        raise ValueError(f"controller: controller(...) must return a tuple (u, z_dot), got {type(out).__name__}")
+    u, z_dot = np.asarray(out[0], dtype=float), np.asarray(out[1], dtype=float)
+    if u.shape != (n,):
+        raise ValueError(f"controller: u must have shape ({n},), got {u.shape}")
+    if z_dot.shape != (n_z,):
+        raise ValueError(f"controller: z_dot must have shape ({n_z},), got {z_dot.shape}")
+    return ref, u, z_dot
+
+
+def _sampled(plant, controller, reference, t_final, q0, qd0, z0, T, substeps, max_speed, meta) -> Result:
+    n, n_z = plant.n, z0.shape[0]
+    N = max(1, math.ceil(t_final / T - 1e-9))
+    K = N + 1
+    t_log = np.arange(K) * T
+    q_log, qd_log, u_log, uc_log = (np.empty((K, n)) for _ in range(4))
+    qdes_log, qddes_log, qdddes_log = (np.empty((K, n)) for _ in range(3))
+    z_log = np.empty((K, n_z))
+    fd = plant._forward
+    u_lim = plant._u_limit
+    limited = bool(np.any(np.isfinite(u_lim)))
+    law = controller.controller
+    h = T / substeps
+    h2, h6 = 0.5 * h, h / 6.0
+    q, v, z = q0.copy(), qd0.copy(), z0.copy()
+    ref, u_cmd, z_dot = _first_call(controller, reference, 0.0, q, v, z, n, n_z)
+    success, message, last = True, f"reached t = {t_log[-1]:g} s", K - 1
+    for k in range(K):
+        t = t_log[k]
+        if k:
+            ref = reference(t)
+            u_cmd, z_dot = law(t, q, v, ref, z)
+        u = np.clip(u_cmd, -u_lim, u_lim) if limited else u_cmd
+        q_log[k], qd_log[k], uc_log[k], u_log[k], z_log[k] = q, v, u_cmd, u, z
+        qdes_log[k], qddes_log[k], qdddes_log[k] = ref.q, ref.qd, ref.qdd
+        if not np.isfinite(u_cmd).all() or not np.isfinite(z_dot).all():
+            success, message, last = False, f"controller returned a non-finite u or z_dot at t = {t:g} s", k
+            u_log[k] = uc_log[k] = np.nan
+            break
+        if k == K - 1:
+            break
+        for _ in range(substeps):
+            a1 = fd(q, v, u)
+            q2, v2 = q + h2 * v, v + h2 * a1
+            a2 = fd(q2, v2, u)
+            q3, v3 = q + h2 * v2, v + h2 * a2
+            a3 = fd(q3, v3, u)
+            q4, v4 = q + h * v3, v + h * a3
+            a4 = fd(q4, v4, u)
+            q = q + h6 * (v + 2.0 * (v2 + v3) + v4)
+            v = v + h6 * (a1 + 2.0 * (a2 + a3) + a4)
+        if n_z:
+            z = z + T * z_dot
+        speed = np.abs(v).max()
+        if not (speed <= max_speed) or not np.isfinite(q).all() or not np.isfinite(z).all():
+            t_next = t_log[k + 1]
+            if np.isfinite(speed) and np.isfinite(q).all():
+                what = f"joint speed {speed:.3g} exceeded max_speed = {max_speed:g}"
+            else:
+                what = "the state became non-finite"
+            success, message, last = False, f"blow-up between t = {t:g} s and t = {t_next:g} s: {what}", k
+            break
+    s = slice(0, last + 1)
+    return Result(
+        t=t_log[s].copy(), q=q_log[s].copy(), qd=qd_log[s].copy(), u=u_log[s].copy(), u_commanded=uc_log[s].copy(),
+        z=z_log[s].copy(), q_des=qdes_log[s].copy(), qd_des=qddes_log[s].copy(), qdd_des=qdddes_log[s].copy(),
+        success=success, message=message, metadata=meta,
+    )
+
+
+def _continuous(plant, controller, reference, t_final, q0, qd0, z0, method, rtol, atol, dt_out, max_speed, meta) -> Result:
+    n, n_z = plant.n, z0.shape[0]
+    fd = plant._forward
+    u_lim = plant._u_limit
+    law = controller.controller
+    _first_call(controller, reference, 0.0, q0, qd0, z0, n, n_z)
+
+    def rhs(t, y):
+        q, v, z = y[:n], y[n : 2 * n], y[2 * n :]
+        u_cmd, z_dot = law(t, q, v, reference(t), z)
+        u = np.clip(u_cmd, -u_lim, u_lim)
+        return np.concatenate([v, fd(q, v, u), np.asarray(z_dot, dtype=float)])
+
+    def too_fast(t, y):
+        return max_speed - np.abs(y[n : 2 * n]).max()
+
+    too_fast.terminal = True
+    too_fast.direction = -1
+
+    t_eval = np.arange(0.0, t_final + 0.5 * dt_out, dt_out)
+    t_eval[-1] = min(t_eval[-1], t_final)
+    y0 = np.concatenate([q0, qd0, z0])
+    with np.errstate(all="ignore"):
+        sol = solve_ivp(rhs, (0.0, t_final), y0, method=method, t_eval=t_eval, rtol=rtol, atol=atol, events=too_fast)
+    Y = sol.y.T
+    finite = np.all(np.isfinite(Y), axis=1)
+    keep = int(np.argmin(finite)) if not finite.all() else len(finite)
+    t_log, Y = sol.t[:keep], Y[:keep]
+    if sol.status == 1:
+        success, message = False, f"blow-up at t = {sol.t_events[0][0]:g} s: joint speed exceeded max_speed = {max_speed:g}"
+    elif sol.status < 0 or keep < len(finite):
+        reached = t_log[-1] if len(t_log) else 0.0
+        success, message = False, f"integration failed after t = {reached:g} s: {sol.message}"
+    else:
+        success, message = True, f"reached t = {t_final:g} s ({sol.nfev} derivative evaluations)"
+    if len(t_log) == 0:  # keep at least the initial state
+        t_log, Y = np.array([0.0]), y0[None, :]
+    K = len(t_log)
+    u_log, uc_log = np.empty((K, n)), np.empty((K, n))
+    qdes, qddes, qdddes = (np.empty((K, n)) for _ in range(3))
+    for k, t in enumerate(t_log):
+        q, v, z = Y[k, :n], Y[k, n : 2 * n], Y[k, 2 * n :]
+        ref = reference(t)
+        u_cmd, _ = law(t, q, v, ref, z)
+        uc_log[k], u_log[k] = u_cmd, np.clip(u_cmd, -u_lim, u_lim)
+        qdes[k], qddes[k], qdddes[k] = ref.q, ref.qd, ref.qdd
+    return Result(
+        t=np.asarray(t_log, dtype=float), q=Y[:, :n].copy(), qd=Y[:, n : 2 * n].copy(), u=u_log, u_commanded=uc_log,
+        z=Y[:, 2 * n :].copy(), q_des=qdes, qd_des=qddes, qdd_des=qdddes,
+        success=success, message=message, metadata=meta,
+    )

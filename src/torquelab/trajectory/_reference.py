@@ -1,0 +1,100 @@
+"""The reference a controller tracks: desired q, qd, qdd at a time t."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .._validation import check_finite_scalar, check_vector
+
+__all__ = ["Reference", "Trajectory", "Setpoint"]
+
+
+@dataclass(frozen=True, eq=False)
+class Reference:
+    """Desired joint motion at one instant.
+
+    Attributes
+    ----------
+    q : ndarray, shape (n,)
+        Desired joint positions [rad or m].
+    qd : ndarray, shape (n,)
+        Desired joint velocities [rad/s or m/s].
+    qdd : ndarray, shape (n,)
+        Desired joint accelerations [rad/s^2 or m/s^2].
+    """
+
+    q: np.ndarray
+    qd: np.ndarray
+    qdd: np.ndarray
+
+
+class Trajectory:
+    """Base class of joint references: ``traj(t)`` returns a :class:`Reference`.
+
+    Subclasses set ``n`` (number of joints) and ``duration`` [s] and implement
+    :meth:`evaluate`, which returns ``(q, qd, qdd)`` as float64 arrays of shape
+    ``(n,)`` at a time that the base class has already checked. After
+    ``duration`` a trajectory holds its end point (zero velocity and
+    acceleration unless it is periodic).
+    """
+
+    n: int
+    duration: float
+
+    def __call__(self, t: float) -> Reference:
+        t = check_finite_scalar(t, "t")
+        q, qd, qdd = self.evaluate(t)
+        return Reference(q, qd, qdd)
+
+    def evaluate(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Return ``(q, qd, qdd)``, each of shape ``(n,)``, at time ``t`` [s]."""
+        raise NotImplementedError
+
+    def sample(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Evaluate at many times.
+
+        Parameters
+        ----------
+        t : array_like, shape (T,)
+            Times [s].
+
+        Returns
+        -------
+        q, qd, qdd : ndarray, shape (T, n)
+        """
+        t = check_vector(t, "t")
+        out = np.empty((3, t.shape[0], self.n))
+        for k, tk in enumerate(t):
+            out[0, k], out[1, k], out[2, k] = self.evaluate(float(tk))
+        return out[0], out[1], out[2]
+
+
+class Setpoint(Trajectory):
+    """A constant desired configuration (regulation).
+
+    Parameters
+    ----------
+    q_des : array_like, shape (n,)
+        The setpoint [rad or m].
+    """
+
+    def __init__(self, q_des) -> None:
+        q = check_vector(q_des, "q_des")
+        q.setflags(write=False)
+        zero = np.zeros_like(q)
+        zero.setflags(write=False)
+        self.n = q.shape[0]
+        self.duration = 0.0
+        self.q_des = q
+        self._ref = Reference(q, zero, zero)
+
+    def __call__(self, t: float) -> Reference:
+        return self._ref
+
+    def evaluate(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        return self._ref.q, self._ref.qd, self._ref.qdd
+
+    def __repr__(self) -> str:
+        return f"Setpoint(q_des={self.q_des.tolist()})"
