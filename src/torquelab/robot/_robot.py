@@ -200,6 +200,7 @@ class Robot:
         return self._model.getFrameId(frame)
 
     # --------------------------------------------------------------- dynamics
+    @strict_kwargs
     def mass_matrix(self, q) -> np.ndarray:
         """Inertia matrix M(q) = D(q) + diag(r^2 J_m).
 
@@ -219,6 +220,7 @@ class Robot:
         M = pin.crba(self._model, self._data, q)
         return np.triu(M) + np.triu(M, 1).T
 
+    @strict_kwargs
     def coriolis_matrix(self, q, qd) -> np.ndarray:
         """Coriolis and centrifugal matrix C(q, qd) from the Christoffel symbols.
 
@@ -240,6 +242,7 @@ class Robot:
     def _coriolis(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
         return np.array(pin.computeCoriolisMatrix(self._model, self._data, q, qd))
 
+    @strict_kwargs
     def gravity_torque(self, q) -> np.ndarray:
         """g(q), shape (n,) [N m]: the joint torque that holds the arm still at q.
 
@@ -251,6 +254,7 @@ class Robot:
     def _gravity(self, q: np.ndarray) -> np.ndarray:
         return np.array(pin.computeGeneralizedGravity(self._model, self._data, q))
 
+    @strict_kwargs
     def friction_torque(self, qd) -> np.ndarray:
         """Coulomb friction f_c(qd) = F_c sign(qd), shape (n,) [N m].
 
@@ -258,6 +262,7 @@ class Robot:
         """
         return self._fc * np.sign(self._q(qd, "qd"))
 
+    @strict_kwargs
     def inverse_dynamics(self, q, qd, qdd) -> np.ndarray:
         """u = M qdd + C qd + B qd + f_c(qd) + g, shape (n,) [N m].
 
@@ -274,6 +279,7 @@ class Robot:
             u += self._fc * np.sign(qd)
         return u
 
+    @strict_kwargs
     def forward_dynamics(self, q, qd, u) -> np.ndarray:
         """qdd = M^-1 (u - C qd - B qd - f_c(qd) - g), shape (n,) [rad/s^2].
 
@@ -292,6 +298,7 @@ class Robot:
             tau -= self._fc * np.sign(qd)
         return pin.aba(self._model, self._data, q, qd, tau)
 
+    @strict_kwargs
     def state_derivative(self, t: float, z, u) -> np.ndarray:
         """The lecture's ``stateder``: zdot = [qd; qdd] for z = [q; qd].
 
@@ -314,11 +321,13 @@ class Robot:
         return np.concatenate([qd, self._forward(q, qd, u)])
 
     # --------------------------------------------------------------- energy
+    @strict_kwargs
     def kinetic_energy(self, q, qd) -> float:
         """1/2 qd' M(q) qd [J], rotor kinetic energy included."""
         q, qd = self._q(q), self._q(qd, "qd")
         return 0.5 * float(qd @ self._mass(q) @ qd)
 
+    @strict_kwargs
     def potential_energy(self, q) -> float:
         """Gravitational potential energy P(q) [J], with dP/dq = g(q)."""
         return float(pin.computePotentialEnergy(self._model, self._data, self._q(q)))
@@ -329,17 +338,20 @@ class Robot:
             raise ValueError(f"{what}: robot {self.name!r} has no actuators (built with actuators=None)")
         return self._gain
 
+    @strict_kwargs
     def voltage_to_torque(self, V) -> np.ndarray:
         """Joint torques u = r K_m / R V, shape (n,) [N m], from motor voltages V [V]."""
         gain = self._require_actuators("voltage_to_torque")
         return gain * self._q(V, "V")
 
+    @strict_kwargs
     def torque_to_voltage(self, u) -> np.ndarray:
         """Motor voltages V = R / (r K_m) u, shape (n,) [V], for joint torques u [N m]."""
         gain = self._require_actuators("torque_to_voltage")
         return self._q(u, "u") / gain
 
     # --------------------------------------------------------------- kinematics
+    @strict_kwargs
     def frame_pose(self, q, frame: str | None = None) -> np.ndarray:
         """Homogeneous transform of ``frame`` in the world frame.
 
@@ -358,6 +370,7 @@ class Robot:
         pin.framesForwardKinematics(self._model, self._data, q)
         return np.array(self._data.oMf[fid].homogeneous)
 
+    @strict_kwargs
     def jacobian(self, q, frame: str | None = None, *, kind: str = "local_world_aligned") -> np.ndarray:
         """Geometric Jacobian of ``frame``: [v; omega] = J(q) qd.
 
@@ -383,6 +396,7 @@ class Robot:
         pin.updateFramePlacements(self._model, self._data)
         return np.array(pin.getFrameJacobian(self._model, self._data, fid, _JACOBIAN_KINDS[kind]))
 
+    @strict_kwargs
     def with_actuators(self, actuators: Sequence[Actuator] | None) -> "Robot":
         """A copy of this robot with other actuators (None to remove them)."""
         return Robot(

@@ -4,11 +4,12 @@ from __future__ import annotations
 
 import json
 import os
-import tempfile
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
+
+from .._io import atomic_write
 
 __all__ = ["Result"]
 
@@ -133,24 +134,13 @@ class Result:
         path : str or path-like
             Target file; ``.npz`` is not appended.
         """
-        path = os.fspath(path)
-        folder = os.path.dirname(os.path.abspath(path))
         header = {"format": _FORMAT, "success": self.success, "message": self.message, "metadata": self.metadata}
         try:
             header_text = json.dumps(header)
         except TypeError as exc:
             raise ValueError(f"metadata: expected JSON-serialisable values ({exc})") from None
-        fd, tmp = tempfile.mkstemp(dir=folder, prefix=".tmp-", suffix=".npz")
-        try:
-            with os.fdopen(fd, "wb") as fh:
-                np.savez(fh, header=np.array(header_text), **{k: getattr(self, k) for k in _ARRAYS})
-                fh.flush()
-                os.fsync(fh.fileno())
-            os.replace(tmp, path)
-        except BaseException:
-            if os.path.exists(tmp):
-                os.unlink(tmp)
-            raise
+        arrays = {k: getattr(self, k) for k in _ARRAYS}
+        atomic_write(path, lambda fh: np.savez(fh, header=np.array(header_text), **arrays))
 
     @classmethod
     def load(cls, path: str | os.PathLike) -> "Result":

@@ -1,0 +1,1 @@
+"""The ``torquelab`` command. Each ``cmd_<name>.py`` module here is one subcommand."""
