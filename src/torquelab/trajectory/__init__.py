@@ -1,9 +1,36 @@
-"""Joint references: setpoints and (in later modules) time-parametrised paths.
+"""Joint references: setpoints, point-to-point motions, via points, periodic references.
 
 A reference is called as ``reference(t)`` and returns a :class:`Reference`
-with ``.q, .qd, .qdd``.
+with ``.q, .qd, .qdd`` (each of shape ``(n,)``, SI units, radians). Every
+point-to-point trajectory holds its start before ``t = 0`` and its end after
+its ``duration``, at rest.
+
+- :func:`cubic`, :func:`quintic`, :func:`minimum_jerk`: one polynomial.
+- :func:`trapezoidal`: linear segments with parabolic blends (LSPB) within
+  velocity and acceleration limits, synchronised across joints.
+- :func:`via_points`: a clamped cubic spline through via points (C2).
+- :func:`sinusoid`: a periodic reference per joint.
+- :class:`PiecewisePolynomial`: what all but the sinusoid return.
 """
 
+from ._periodic import Sinusoid, sinusoid
+from ._piecewise import PiecewisePolynomial
+from ._polynomial import cubic, minimum_jerk, quintic
 from ._reference import Reference, Setpoint, Trajectory
+from ._trapezoidal import trapezoidal, trapezoidal_min_duration
+from ._via import via_points
 
-__all__ = ["Reference", "Setpoint", "Trajectory"]
+__all__ = [
+    "Reference",
+    "Setpoint",
+    "Trajectory",
+    "PiecewisePolynomial",
+    "Sinusoid",
+    "cubic",
+    "quintic",
+    "minimum_jerk",
+    "trapezoidal",
+    "trapezoidal_min_duration",
+    "via_points",
+    "sinusoid",
+]

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -44,7 +45,12 @@ class Trajectory:
     duration: float
 
     def __call__(self, t: float) -> Reference:
-        t = check_finite_scalar(t, "t")
+        """Return the :class:`Reference` at time ``t`` [s] (a finite real number)."""
+        # The simulator calls this every control period: a float (np.float64
+        # included) that is finite skips the general check, which costs more
+        # than the evaluation of a polynomial.
+        if not (isinstance(t, float) and math.isfinite(t)):
+            t = check_finite_scalar(t, "t")
         q, qd, qdd = self.evaluate(t)
         return Reference(q, qd, qdd)
 

@@ -1,0 +1,116 @@
+"""Periodic joint references, for tracking tests."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .._validation import check_finite_scalar, check_gain, check_vector, strict_kwargs
+from ._piecewise import _readonly, fmt, joint_vector
+from ._reference import Trajectory
+
+__all__ = ["Sinusoid", "sinusoid"]
+
+
+def _broadcast(value, name: str, n: int) -> np.ndarray:
+    """A scalar applies to every joint; otherwise a vector of length n."""
+    try:
+        scalar = np.ndim(value) == 0
+    except (TypeError, ValueError):
+        scalar = False
+    if scalar:
+        return np.full(n, check_finite_scalar(value, name))
+    return check_vector(value, name, n)
+
+
+class Sinusoid(Trajectory):
+    """``q_j(t) = offset_j + amplitude_j sin(2 pi frequency_j t + phase_j)``.
+
+    Defined for every ``t``, negative included (it never holds): a periodic
+    reference has no end, so ``duration`` is ``math.inf``. Build one with
+    :func:`sinusoid`.
+
+    Parameters
+    ----------
+    amplitude : ndarray, shape (n,)
+        Amplitudes [rad or m].
+    frequency : ndarray, shape (n,)
+        Frequencies [Hz], > 0.
+    offset : ndarray, shape (n,)
+        Mean positions [rad or m].
+    phase : ndarray, shape (n,)
+        Phases at ``t = 0`` [rad].
+
+    Attributes
+    ----------
+    n : int
+        Number of joints.
+    duration : float
+        ``math.inf``.
+    amplitude, frequency, offset, phase : ndarray, shape (n,)
+        Read-only copies of the parameters.
+    """
+
+    def __init__(self, amplitude: np.ndarray, frequency: np.ndarray, offset: np.ndarray, phase: np.ndarray) -> None:
+        self.n = amplitude.shape[0]
+        self.duration = math.inf
+        self.amplitude = _readonly(amplitude)
+        self.frequency = _readonly(frequency)
+        self.offset = _readonly(offset)
+        self.phase = _readonly(phase)
+        self._omega = 2.0 * math.pi * self.frequency
+        self._acc_gain = -self._omega**2
+
+    def evaluate(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Return ``(q, qd, qdd)``, each of shape ``(n,)``, at time ``t`` [s]."""
+        angle = self._omega * t + self.phase
+        s = self.amplitude * np.sin(angle)
+        return self.offset + s, self.amplitude * self._omega * np.cos(angle), self._acc_gain * s
+
+    def __repr__(self) -> str:
+        return (
+            f"sinusoid(amplitude={fmt(self.amplitude)}, frequency={fmt(self.frequency)}, "
+            f"offset={fmt(self.offset)}, phase={fmt(self.phase)})"
+        )
+
+
+@strict_kwargs
+def sinusoid(amplitude, frequency, *, offset=None, phase=0.0) -> Sinusoid:
+    """A sinusoidal reference per joint, for tracking tests.
+
+    ``q_j(t) = offset_j + amplitude_j sin(2 pi frequency_j t + phase_j)``,
+    with ``qd`` and ``qdd`` its exact derivatives; defined for all ``t``.
+
+    Parameters
+    ----------
+    amplitude : array_like, shape (n,)
+        Amplitudes [rad or m]; a scalar means one joint. Zero keeps a joint at
+        its offset.
+    frequency : float or array_like, shape (n,)
+        Frequencies [Hz] (cycles per second, not rad/s), > 0; a scalar
+        applies to every joint.
+    offset : array_like, shape (n,), optional
+        Mean positions [rad or m]; default zero.
+    phase : float or array_like, shape (n,), optional
+        Phases at ``t = 0`` [rad]; a scalar applies to every joint. Default 0,
+        so every joint starts at its offset moving with velocity
+        ``2 pi frequency amplitude``.
+
+    Returns
+    -------
+    Sinusoid
+        ``traj(t)`` gives the :class:`Reference` at ``t`` [s].
+
+    Examples
+    --------
+    >>> traj = sinusoid([0.5, 0.2], 1.0, offset=[0.0, 1.0], phase=np.pi / 2)
+    >>> np.round(traj(0.0).q, 12).tolist()
+    [0.5, 1.2]
+    """
+    a = joint_vector(amplitude, "amplitude")
+    n = a.shape[0]
+    f = check_gain(frequency, "frequency", n)
+    c = np.zeros(n) if offset is None else joint_vector(offset, "offset", n)
+    p = _broadcast(phase, "phase", n)
+    return Sinusoid(a, f, c, p)
