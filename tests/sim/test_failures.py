@@ -1,0 +1,56 @@
+"""Runs that blow up return what they computed, with success=False and a message."""
+
+import numpy as np
+import pytest
+
+import torquelab as tl
+from torquelab.control import Controller
+
+
+class NegativeDamping(Controller):
+    """u = +k qd pumps energy in: speed grows like exp(k t / I)."""
+
+    n_states = 0
+
+    def __init__(self, k):
+        self.k = k
+
+    def controller(self, t, q, qd, ref, z):
+        return self.k * qd, np.zeros(0)
+
+
+class NaNAfter(Controller):
+    n_states = 0
+
+    def controller(self, t, q, qd, ref, z):
+        return np.full(q.shape, np.nan if t >= 0.05 else 0.0), np.zeros(0)
+
+
+@pytest.mark.parametrize("period", [1e-3, None])
+def test_speed_blow_up_stops_the_run_and_keeps_the_samples(period):
+    robot = tl.robots.load("pendulum")
+    res = tl.simulate(robot, NegativeDamping(2.0), tl.trajectory.Setpoint([0.0]), t_final=10.0, q0=[-np.pi / 2], qd0=[1.0],
+                      control_period=period, max_speed=100.0)
+    assert not res.success
+    assert "blow-up" in res.message and "max_speed = 100" in res.message
+    t_blow = float(res.message.split("t = ")[1].split(" s")[0])
+    assert 0.5 < t_blow < 10.0 and res.t[-1] <= t_blow + 1e-3
+    assert len(res.t) > 10 and np.all(np.isfinite(res.q)) and np.abs(res.qd).max() <= 100.0
+    assert res.q.shape == (len(res.t), 1) and res.u.shape == (len(res.t), 1)
+
+
+def test_non_finite_torque_is_reported_with_its_time():
+    res = tl.simulate(tl.robots.load("planar2"), NaNAfter(), tl.trajectory.Setpoint([0.0, 0.0]), t_final=1.0, q0=[0.0, 0.0])
+    assert not res.success
+    assert "non-finite" in res.message and "t = 0.05 s" in res.message
+    np.testing.assert_allclose(res.t[-1], 0.05)
+    assert np.all(np.isfinite(res.q))
+
+
+def test_stiff_gains_on_a_light_wrist_blow_up_at_1khz():
+    """The sampled loop is really discrete: PD with kd / M_77 * T > 2 on the
+    panda's last joint is unstable, and the run says so instead of running on."""
+    robot = tl.robots.load("panda")
+    q = robot.poses["ready"]
+    res = tl.simulate(robot, tl.control.PD(100.0, 20.0), tl.trajectory.Setpoint(q), t_final=1.0, q0=q + 0.01)
+    assert not res.success and "blow-up" in res.message

@@ -1,0 +1,64 @@
+"""Result files: round trip, atomic writes, no code execution on load."""
+
+import os
+
+import numpy as np
+import pytest
+
+import torquelab as tl
+
+
+@pytest.fixture(scope="module")
+def result():
+    robot = tl.robots.load("planar2")
+    return tl.simulate(robot, tl.control.PDGravity(robot, 40.0, 8.0), tl.trajectory.Setpoint([0.5, -0.2]), t_final=0.3, q0=[0.0, 0.0])
+
+
+def test_round_trip_keeps_everything(result, tmp_path):
+    path = tmp_path / "run.npz"
+    result.save(path)
+    back = tl.Result.load(path)
+    for name in ("t", "q", "qd", "u", "u_commanded", "z", "q_des", "qd_des", "qdd_des"):
+        np.testing.assert_array_equal(getattr(back, name), getattr(result, name))
+    assert back.success == result.success and back.message == result.message
+    assert back.metadata == result.metadata and back.metadata["robot"] == "planar2"
+    assert sorted(os.listdir(tmp_path)) == ["run.npz"]  # no temp file left behind
+
+
+def test_failed_write_leaves_the_old_file(result, tmp_path):
+    path = tmp_path / "run.npz"
+    result.save(path)
+    before = path.read_bytes()
+    bad = tl.Result(**{**result.__dict__, "metadata": {"x": object()}})
+    with pytest.raises(ValueError, match="metadata"):
+        bad.save(path)
+    assert path.read_bytes() == before and sorted(os.listdir(tmp_path)) == ["run.npz"]
+
+
+def test_loading_never_unpickles(tmp_path):
+    """An npz holding a pickled object is refused (allow_pickle=False), so a
+    shared file cannot run code on load."""
+    path = tmp_path / "evil.npz"
+    np.savez(path, header=np.array([{"format": "torquelab.Result/1"}], dtype=object))
+    with pytest.raises(ValueError, match="not a torquelab result file"):
+        tl.Result.load(path)
+    (tmp_path / "text.npz").write_text("hello")
+    with pytest.raises(ValueError):
+        tl.Result.load(tmp_path / "text.npz")
+    with pytest.raises(FileNotFoundError):
+        tl.Result.load(tmp_path / "missing.npz")
+
+
+def test_metrics_are_the_error_statistics(result):
+    e = result.q - result.q_des
+    np.testing.assert_allclose(result.error, e)
+    np.testing.assert_allclose(result.rms_error, np.sqrt((e**2).mean(axis=0)))
+    np.testing.assert_allclose(result.max_error, np.abs(e).max(axis=0))
+    np.testing.assert_allclose(result.final_error, e[-1])
+
+
+def test_to_pandas(result):
+    df = result.to_pandas()
+    assert list(df.columns[:4]) == ["q0", "q1", "qd0", "qd1"]
+    np.testing.assert_array_equal(df.index.values, result.t)
+    np.testing.assert_array_equal(df["e1"].values, result.error[:, 1])
