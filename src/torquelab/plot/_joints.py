@@ -70,7 +70,21 @@ def joint_angles(results, *, title: str | None = None, columns: int = 2):
 
 
 def save_figure(fig, path: str | os.PathLike, *, dpi: int = 120) -> str:
-    """Save a Figure atomically; the format follows the file extension (default png)."""
+    """Save a Figure atomically.
+
+    Parameters
+    ----------
+    fig : matplotlib.figure.Figure
+    path : str or path-like
+        Target file; the format follows its extension (default png).
+    dpi : int
+        Resolution [dots per inch].
+
+    Returns
+    -------
+    str
+        The path written.
+    """
     path = os.fspath(path)
     fmt = os.path.splitext(path)[1].lstrip(".") or "png"
     buf = io.BytesIO()

@@ -248,6 +248,11 @@ class Robot:
 
         ``u = gravity_torque(q)`` keeps a robot at rest at ``q`` (with no
         Coulomb friction to help it).
+
+        Parameters
+        ----------
+        q : array_like, shape (n,)
+            Joint positions.
         """
         return self._gravity(self._q(q))
 
@@ -259,6 +264,11 @@ class Robot:
         """Coulomb friction f_c(qd) = F_c sign(qd), shape (n,) [N m].
 
         Viscous friction is not included here: it is part of B (:attr:`damping`).
+
+        Parameters
+        ----------
+        qd : array_like, shape (n,)
+            Joint velocities.
         """
         return self._fc * np.sign(self._q(qd, "qd"))
 
@@ -323,13 +333,25 @@ class Robot:
     # --------------------------------------------------------------- energy
     @strict_kwargs
     def kinetic_energy(self, q, qd) -> float:
-        """1/2 qd' M(q) qd [J], rotor kinetic energy included."""
+        """1/2 qd' M(q) qd [J], rotor kinetic energy included.
+
+        Parameters
+        ----------
+        q, qd : array_like, shape (n,)
+            Joint positions and velocities.
+        """
         q, qd = self._q(q), self._q(qd, "qd")
         return 0.5 * float(qd @ self._mass(q) @ qd)
 
     @strict_kwargs
     def potential_energy(self, q) -> float:
-        """Gravitational potential energy P(q) [J], with dP/dq = g(q)."""
+        """Gravitational potential energy P(q) [J], with dP/dq = g(q).
+
+        Parameters
+        ----------
+        q : array_like, shape (n,)
+            Joint positions.
+        """
         return float(pin.computePotentialEnergy(self._model, self._data, self._q(q)))
 
     # --------------------------------------------------------------- actuators
@@ -340,13 +362,25 @@ class Robot:
 
     @strict_kwargs
     def voltage_to_torque(self, V) -> np.ndarray:
-        """Joint torques u = r K_m / R V, shape (n,) [N m], from motor voltages V [V]."""
+        """Joint torques u = r K_m / R V, shape (n,) [N m], from motor voltages.
+
+        Parameters
+        ----------
+        V : array_like, shape (n,)
+            Motor voltages [V].
+        """
         gain = self._require_actuators("voltage_to_torque")
         return gain * self._q(V, "V")
 
     @strict_kwargs
     def torque_to_voltage(self, u) -> np.ndarray:
-        """Motor voltages V = R / (r K_m) u, shape (n,) [V], for joint torques u [N m]."""
+        """Motor voltages V = R / (r K_m) u, shape (n,) [V], that give joint torques u.
+
+        Parameters
+        ----------
+        u : array_like, shape (n,)
+            Joint torques [N m].
+        """
         gain = self._require_actuators("torque_to_voltage")
         return self._q(u, "u") / gain
 
@@ -398,7 +432,13 @@ class Robot:
 
     @strict_kwargs
     def with_actuators(self, actuators: Sequence[Actuator] | None) -> "Robot":
-        """A copy of this robot with other actuators (None to remove them)."""
+        """A copy of this robot with other actuators.
+
+        Parameters
+        ----------
+        actuators : sequence of Actuator (length n) or None
+            The new motors and gears; None removes them.
+        """
         return Robot(
             self._model,
             name=self.name,

@@ -217,7 +217,13 @@ def names() -> list[str]:
 
 
 def options(name: str) -> dict[str, object]:
-    """The keyword options of one built-in robot and their defaults."""
+    """The keyword options of one built-in robot and their defaults.
+
+    Parameters
+    ----------
+    name : str
+        One of :func:`names`.
+    """
     builder = _builder(name)
     return {p.name: p.default for p in inspect.signature(builder).parameters.values()}
 
@@ -235,8 +241,9 @@ def load(name: str, **options) -> Robot:
     ----------
     name : str
         One of :func:`names`.
-    **options
-        The robot's own options, e.g. ``load("puma560", actuators=False)``.
+    **options : keyword arguments
+        The robot's own options, e.g. ``load("puma560", actuators=False)``
+        (see :func:`options`).
 
     Returns
     -------
