@@ -19,6 +19,12 @@ def _limits(q_start, q_end, qd_max, qdd_max):
     return q0, q1, vmax, amax
 
 
+# Relative to the duration, how close two segment boundaries may be before
+# they are taken as one: well above the rounding in tb = v / a (a few ulps),
+# far below any time a controller resolves.
+_MERGE_RTOL = 1e-12
+
+
 def _min_times(distance: np.ndarray, vmax: np.ndarray, amax: np.ndarray) -> np.ndarray:
     """Per joint, the shortest time to move ``distance`` (>= 0) from rest to rest."""
     cruising = distance * amax >= vmax**2  # long enough to reach vmax
@@ -112,7 +118,8 @@ def trapezoidal(q_start, q_end, *, qd_max, qdd_max, duration=None) -> PiecewiseP
     delta = q1 - q0
     sign = np.sign(delta)
     D = np.abs(delta)
-    T_min = float(np.max(_min_times(D, vmax, amax)))
+    T_own = _min_times(D, vmax, amax)
+    T_min = float(np.max(T_own))
     if duration is None:
         T = T_min
     else:
@@ -131,14 +138,25 @@ def trapezoidal(q_start, q_end, *, qd_max, qdd_max, duration=None) -> PiecewiseP
 
     # Cruise velocity: the smaller root of v^2/a - v T + D = 0, written
     # 2 D / (T + sqrt(T^2 - 4 D / a)) to avoid cancellation for short moves.
+    # Near a double root the root is ill-conditioned (an error of one ulp in
+    # T^2 moves it by sqrt(ulp)), so a joint whose own shortest time is T
+    # moves time-optimally by construction: cruise at qd_max, or peak at
+    # sqrt(a D) on a triangle.
     disc = np.maximum(T * T - 4.0 * D / amax, 0.0)  # >= 0 up to rounding since T >= T_min
-    v = np.minimum(2.0 * D / (T + np.sqrt(disc)), vmax)
+    v = np.where(T_own >= T, np.minimum(vmax, np.sqrt(amax * D)), 2.0 * D / (T + np.sqrt(disc)))
+    v = np.minimum(v, vmax)
     a = np.where(D > 0, amax, 0.0)
     tb = np.divide(v, a, out=np.zeros(n), where=a > 0)  # blend time
     tb = np.minimum(tb, 0.5 * T)
 
     breaks = np.unique(np.concatenate([[0.0, T], tb[D > 0], T - tb[D > 0]]))
-    breaks = breaks[(breaks >= 0.0) & (breaks <= T)]
+    # Boundaries a few ulps apart (a triangle's tb and T - tb, joints with
+    # the same blend) would make segments of zero length: keep one of them.
+    keep = np.concatenate([[True], np.diff(breaks) > _MERGE_RTOL * T])
+    keep[-1] = True
+    breaks = breaks[keep]
+    if breaks.shape[0] > 2 and breaks[-1] - breaks[-2] <= _MERGE_RTOL * T:
+        breaks = np.delete(breaks, -2)
     coef = np.empty((breaks.shape[0] - 1, 3, n))
     for k in range(breaks.shape[0] - 1):
         t = breaks[k]
