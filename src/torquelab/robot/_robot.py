@@ -20,6 +20,7 @@ import numpy as np
 import pinocchio as pin
 
 from .._validation import check_positive, check_vector, strict_kwargs
+from . import _parameters as _params
 from ._actuator import Actuator
 
 __all__ = ["Robot"]
@@ -130,6 +131,25 @@ class Robot:
         self.poses: Mapping[str, np.ndarray] = MappingProxyType(checked)
         self._lower = np.array(self._model.lowerPositionLimit, dtype=float)
         self._upper = np.array(self._model.upperPositionLimit, dtype=float)
+
+    @classmethod
+    def _from_parts(cls, like: "Robot", model: pin.Model, *, armature, damping, coulomb) -> "Robot":
+        """A robot like ``like`` with another rigid-body model and explicit armature, B and F_c.
+
+        The actuators are kept for their voltage map and limits; M and B
+        come from the numbers given (they need not match r^2 J_m any more).
+        """
+        new = cls(model, name=like.name, actuators=like.actuators, tool_frame=like.tool_frame, poses=like.poses)
+        new._model.armature = np.asarray(armature, dtype=float).copy()
+        new._data = new._model.createData()
+        new._viscous = np.asarray(damping, dtype=float) - (like._b - like._viscous)
+        new._b = np.asarray(damping, dtype=float).copy()
+        new._fc = np.asarray(coulomb, dtype=float).copy()
+        new._has_coulomb = bool(np.any(new._fc > 0))
+        new._has_damping = bool(np.any(new._b != 0))
+        for arr in (new._b, new._fc, new._viscous):
+            arr.setflags(write=False)
+        return new
 
     # ------------------------------------------------------------------ builders
     @classmethod
@@ -329,6 +349,57 @@ class Robot:
         u = self._q(u, "u")
         q, qd = z[: self.n], z[self.n :]
         return np.concatenate([qd, self._forward(q, qd, u)])
+
+    # --------------------------------------------------------------- parameters
+    @property
+    def parameter_names(self) -> tuple[str, ...]:
+        """Names of the entries of :attr:`parameters`, length 13 n."""
+        return _params.parameter_names(self)
+
+    @property
+    def parameters(self) -> np.ndarray:
+        """The parameter vector theta, shape (13 n,), with ``regressor(q, qd, qdd) @ theta == inverse_dynamics``.
+
+        Per link (Pinocchio's dynamic parameters about the joint frame origin):
+        m, m c (3), I_xx, I_xy, I_yy, I_xz, I_yz, I_zz; then the rotor
+        inertias r^2 J_m (n), the viscous damping B (n) and the Coulomb
+        magnitudes F_c (n). See :attr:`parameter_names`.
+        """
+        return _params.parameters(self)
+
+    @strict_kwargs
+    def regressor(self, q, qd, qdd) -> np.ndarray:
+        """Y(q, qd, qdd), shape (n, 13 n): the dynamics are linear in the parameters.
+
+        Parameters
+        ----------
+        q, qd, qdd : array_like, shape (n,)
+            Joint positions, velocities and accelerations.
+
+        Returns
+        -------
+        ndarray, shape (n, 13 n)
+            With ``Y @ robot.parameters == robot.inverse_dynamics(q, qd, qdd)``.
+        """
+        return _params.regressor(self, self._q(q), self._q(qd, "qd"), self._q(qdd, "qdd"))
+
+    @strict_kwargs
+    def with_parameters(self, theta) -> "Robot":
+        """A copy of this robot with the parameter vector ``theta`` (model mismatch, payloads).
+
+        Parameters
+        ----------
+        theta : array_like, shape (13 n,)
+            As :attr:`parameters`. Masses, rotor inertias, damping and Coulomb
+            friction must be >= 0 and each link's inertia about its centre of
+            mass positive semi-definite.
+
+        Returns
+        -------
+        Robot
+        """
+        theta = check_vector(theta, "theta", 13 * self.n)
+        return _params.with_parameters(self, theta)
 
     # --------------------------------------------------------------- energy
     @strict_kwargs
