@@ -1,0 +1,56 @@
+"""Symbolic tools (SymPy): feedback linearization of nonlinear systems,
+Euler-Lagrange equations from DH tables, and safe expression parsing.
+
+Expressions read from files are parsed through a whitelist
+(:func:`parse_expression`), never by ``eval``.
+"""
+
+from . import examples
+from ._lagrange import LagrangeModel, lagrange
+from ._lie import (
+    InputStateLinearizability,
+    RelativeDegree,
+    SingularSet,
+    ad,
+    analyze_relative_degree,
+    input_state_linearizability,
+    lie_bracket,
+    lie_derivative,
+    relative_degree,
+    vector_relative_degree,
+)
+from ._linearize import IOLinearization, NormalForm, default_gains, gains_from_poles, io_linearize
+from ._parse import ALLOWED_FUNCTIONS, parse_expression
+from ._plot import plot_internal_dynamics
+from ._simulate import SimulationResult, simulate
+from ._system import ControlAffineSystem
+from ._zero_dynamics import Dynamics, Equilibrium
+
+__all__ = [
+    "ALLOWED_FUNCTIONS",
+    "ControlAffineSystem",
+    "Dynamics",
+    "Equilibrium",
+    "IOLinearization",
+    "InputStateLinearizability",
+    "LagrangeModel",
+    "NormalForm",
+    "RelativeDegree",
+    "SimulationResult",
+    "SingularSet",
+    "ad",
+    "analyze_relative_degree",
+    "default_gains",
+    "examples",
+    "gains_from_poles",
+    "input_state_linearizability",
+    "io_linearize",
+    "lagrange",
+    "lie_bracket",
+    "lie_derivative",
+    "parse_expression",
+    "plot_internal_dynamics",
+    "relative_degree",
+    "simulate",
+    "vector_relative_degree",
+]

@@ -1,0 +1,393 @@
+"""Input-output linearization: the law, the outer loop, the normal form,
+the internal and zero dynamics, and the minimum-phase verdict.
+
+For output ``y_i`` with relative degree ``r_i``, ``y_i^(r_i) = b_i(x) + A_i(x) u``
+with ``b_i = L_f^(r_i) h_i`` and ``A_i = L_G L_f^(r_i - 1) h_i``. Where the
+decoupling matrix ``A`` is invertible, ``u = alpha + beta v`` with
+``alpha = -A^-1 b`` and ``beta = A^-1`` gives ``y_i^(r_i) = v_i``; the outer
+loop ``v_i = -a_i0 y_i - ... - a_i(r_i-1) y_i^(r_i - 1)`` makes
+``s^r_i + a_i(r_i-1) s^(r_i-1) + ... + a_i0`` the output's characteristic
+polynomial.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from itertools import combinations
+from math import comb
+from typing import Any
+
+import numpy as np
+import sympy as sp
+
+from .._validation import strict_kwargs
+from ._lie import RelativeDegree, SingularSet, analyze_relative_degree, input_state_linearizability
+from ._simplify import is_zero, simplify
+from ._system import ControlAffineSystem
+from ._zero_dynamics import STABLE, UNSTABLE, Dynamics, analyze_dynamics
+
+__all__ = ["IOLinearization", "NormalForm", "io_linearize", "default_gains", "gains_from_poles"]
+
+_POLE_PAIR_TOL = 1e-9  # relative: how far a pole's conjugate may sit from another given pole (round-off)
+
+
+def default_gains(r: int) -> tuple:
+    """The outer-loop gains used when none are given.
+
+    ``r = 2``: the lecture's ``v = -y - y'`` (``s^2 + s + 1``). Otherwise all
+    poles at -1, ``(s + 1)^r`` (the lecture's all-ones pattern is not stable
+    for ``r >= 3``: ``s^3 + s^2 + s + 1`` has roots at ``+-i``).
+    """
+    if r == 2:
+        return (sp.Integer(1), sp.Integer(1))
+    return tuple(sp.Integer(comb(r, k)) for k in range(r))
+
+
+def gains_from_poles(poles: Sequence[complex], name: str = "poles") -> tuple:
+    """Gains ``a_0 ... a_(r-1)`` whose polynomial has the given roots (complex ones in conjugate pairs)."""
+    p = np.asarray(poles, dtype=complex).ravel()
+    if p.size == 0 or not np.all(np.isfinite(p)):
+        raise ValueError(f"{name}: expected a non-empty list of finite poles, got {poles!r}")
+    for z in p[np.abs(p.imag) > 0]:
+        if not np.any(np.abs(p - np.conj(z)) <= _POLE_PAIR_TOL * max(1.0, abs(z))):
+            raise ValueError(f"{name}: expected complex poles in conjugate pairs, got {z} without its conjugate")
+    coeffs = np.real(np.poly(p))  # [1, c_(r-1), ..., c_0]
+    return tuple(sp.nsimplify(float(c), rational=True, tolerance=1e-12) for c in coeffs[::-1][:-1])
+
+
+def _check_gains(gains: Any, r: int, name: str) -> tuple:
+    if isinstance(gains, (str, bytes)) or not isinstance(gains, Sequence) or len(gains) != r:
+        raise ValueError(f"{name}: expected {r} gains a_0 ... a_{r - 1}, got {gains!r}")
+    out = []
+    for k, a in enumerate(gains):
+        if isinstance(a, sp.Basic) and a.is_number:
+            a = float(a)
+        if isinstance(a, bool) or not isinstance(a, (int, float, np.integer, np.floating)) or not np.isfinite(a):
+            raise ValueError(f"{name}[{k}]: expected a finite real number, got {a!r}")
+        out.append(sp.Integer(int(a)) if float(a).is_integer() else sp.nsimplify(float(a), rational=True))
+    return tuple(out)
+
+
+@dataclass(frozen=True)
+class NormalForm:
+    """Coordinates ``(xi, eta)``: the output chain and internal states.
+
+    Attributes
+    ----------
+    xi : tuple of sympy.Symbol
+        Names of the output-chain coordinates kept.
+    xi_functions : tuple of sympy.Expr
+        ``xi_j`` as functions of the state (``h, L_f h, ...``).
+    eta : tuple of sympy.Symbol
+        The internal coordinates: a subset of the original states.
+    jacobian_det : sympy.Expr
+        ``det d(xi, eta)/dx``; a constant means a global change of coordinates.
+    inverse : dict or None
+        The other states as functions of ``(xi, eta)``, when solvable.
+    partial : bool
+        True when only the first ``len(xi)`` chain functions are kept because
+        the full chain is a change of coordinates only away from a singular
+        set (e.g. ``(x1, x1 x2)`` fails at ``x1 = 0``); the remaining chain
+        functions are then functions of ``(xi, eta)``.
+    """
+
+    xi: tuple
+    xi_functions: tuple
+    eta: tuple
+    jacobian_det: sp.Expr
+    inverse: dict | None
+    partial: bool
+
+    def report(self) -> str:
+        """The coordinates as text."""
+        lines = [f"  {x} = {sp.sstr(e)}" for x, e in zip(self.xi, self.xi_functions)]
+        lines += [f"  {e} (internal, an original state)" for e in self.eta]
+        lines.append(f"  det d(xi, eta)/dx = {sp.sstr(self.jacobian_det)}")
+        if self.partial:
+            lines.append("  (partial: the full output chain is a change of coordinates only where the relative "
+                         "degree is defined, so the internal states above are the ones it does not fix globally)")
+        return "\n".join(lines)
+
+
+def _choose_coordinates(chain: list, states: tuple, siso: bool) -> tuple[int, tuple, sp.Expr] | None:
+    n, rho = len(states), len(chain)
+    X = sp.Matrix(states)
+    ks = [rho] + (list(range(rho - 1, 0, -1)) if siso else [])
+    generic = None
+    for k in ks:
+        for S in combinations(range(n), n - k):
+            J = sp.Matrix([*chain[:k], *(states[j] for j in S)]).jacobian(X)
+            det = simplify(J.det())
+            if is_zero(det):
+                continue
+            if det.free_symbols.isdisjoint(states):
+                return k, S, det
+            if k == rho and generic is None:
+                generic = (k, S, det)
+    return generic
+
+
+@dataclass(frozen=True)
+class IOLinearization:
+    """Result of :func:`io_linearize`.
+
+    Attributes
+    ----------
+    system : ControlAffineSystem
+    relative_degree : int or tuple of int
+        ``r`` for one output, ``(r_1, ..., r_p)`` for several.
+    degrees : tuple of int
+        Always a tuple.
+    v : tuple of sympy.Symbol
+        The new (synthetic) inputs.
+    alpha, beta : sympy.Matrix, shapes (m, 1) and (m, m)
+        ``u = alpha(x) + beta(x) v``.
+    u : sympy.Expr or sympy.Matrix
+        The law ``alpha + beta v``: an expression for one input, an (m, 1)
+        matrix for several.
+    gains : tuple of tuple
+        Outer-loop gains ``(a_0, ..., a_(r_i - 1))`` per output.
+    outer_loop : sympy.Matrix, shape (p, 1)
+        ``v`` as functions of the state.
+    feedback : sympy.Expr or sympy.Matrix
+        The full law with its outer loop, in the states only.
+    closed_loop : sympy.Matrix, shape (n, 1)
+        ``f + G feedback``.
+    singular_set : SingularSet
+    normal_form : NormalForm or None
+    internal_dynamics, zero_dynamics : Dynamics
+    minimum_phase : bool or None
+    minimum_phase_reason : str
+    """
+
+    system: ControlAffineSystem
+    info: RelativeDegree
+    v: tuple
+    alpha: sp.Matrix
+    beta: sp.Matrix
+    gains: tuple
+    outer_loop: sp.Matrix
+    feedback_matrix: sp.Matrix
+    closed_loop: sp.Matrix
+    normal_form: NormalForm | None
+    internal_dynamics: Dynamics
+    zero_dynamics: Dynamics
+    minimum_phase: bool | None
+    minimum_phase_reason: str
+    zero_in_singular_set: bool
+
+    @property
+    def degrees(self) -> tuple:
+        return tuple(self.info.degrees)
+
+    @property
+    def relative_degree(self) -> int | tuple:
+        return self.degrees[0] if self.system.p == 1 else self.degrees
+
+    @property
+    def singular_set(self) -> SingularSet:
+        return self.info.singular_set
+
+    @property
+    def u_matrix(self) -> sp.Matrix:
+        """``alpha + beta v`` as an (m, 1) matrix."""
+        return (self.alpha + self.beta * sp.Matrix(self.v)).applyfunc(simplify)
+
+    @property
+    def u(self) -> sp.Expr | sp.Matrix:
+        um = self.u_matrix
+        return um[0] if self.system.m == 1 else um
+
+    @property
+    def feedback(self) -> sp.Expr | sp.Matrix:
+        return self.feedback_matrix[0] if self.system.m == 1 else self.feedback_matrix
+
+    def characteristic_polynomials(self) -> tuple:
+        """Per output, ``s^r + a_(r-1) s^(r-1) + ... + a_0`` (in the symbol ``s``)."""
+        s = sp.Symbol("s")
+        return tuple(s ** len(a) + sum(ak * s**k for k, ak in enumerate(a)) for a in self.gains)
+
+    def report(self) -> str:
+        """A readable account of the whole analysis."""
+        sysm = self.system
+        lines = [sysm.describe(), "", self.info.report(), ""]
+        names = ", ".join(map(str, self.v))
+        lines.append(f"input-output linearizing law (gives y^(r) = {names}):")
+        for k, uk in enumerate(self.u_matrix):
+            lines.append(f"  {sysm.inputs[k]} = {sp.sstr(uk)}")
+        lines.append("outer loop:")
+        for i, (a, poly) in enumerate(zip(self.gains, self.characteristic_polynomials())):
+            roots = [complex(z) for z in sp.Poly(poly).nroots()]
+            hurwitz = all(z.real < 0 for z in roots)
+            lines.append(f"  {self.v[i]} = {sp.sstr(self.outer_loop[i])}   (gains a = {[sp.sstr(x) for x in a]})")
+            lines.append(f"  output error dynamics {sp.sstr(poly)} = 0, poles "
+                         f"{', '.join(f'{z.real:.4g}{z.imag:+.4g}j' for z in roots)}"
+                         f"{'' if hurwitz else '  (NOT all in the left half-plane)'}")
+        lines.append("full law:")
+        for k, uk in enumerate(self.feedback_matrix):
+            lines.append(f"  {sysm.inputs[k]} = {sp.sstr(uk)}")
+        lines.append("closed loop:")
+        for x, rhs in zip(sysm.states, self.closed_loop):
+            lines.append(f"  {x}' = {sp.sstr(rhs)}")
+        if self.normal_form is not None:
+            lines += ["normal-form coordinates:", self.normal_form.report()]
+        lines += ["internal dynamics under the law (with its outer loop):", self.internal_dynamics.report()]
+        lines += ["zero dynamics (output held at 0):", self.zero_dynamics.report()]
+        if self.zero_in_singular_set:
+            lines.append("  warning: y = 0 lies in the singular set, where the law is not defined; the zero "
+                         "dynamics shown are the limit of the closed loop there")
+        verdict = {True: "minimum phase", False: "NOT minimum phase", None: "undecided"}[self.minimum_phase]
+        lines.append(f"verdict: {verdict}: {self.minimum_phase_reason}")
+        if sysm.m == 1:
+            lines += ["", input_state_linearizability(sysm).report()]
+        return "\n".join(lines)
+
+
+def _new_symbols(base: str, count: int, taken: set) -> tuple:
+    names = [base] if count == 1 else [f"{base}{i + 1}" for i in range(count)]
+    while any(n in taken for n in names):
+        base += "_"
+        names = [base] if count == 1 else [f"{base}{i + 1}" for i in range(count)]
+    return tuple(sp.Symbol(n, real=True) for n in names)
+
+
+def _verdict(zero: Dynamics, in_singular: bool) -> tuple[bool | None, str]:
+    where = "; y = 0 forces the state into the singular set" if in_singular else ""
+    if zero.dimension == 0:
+        if in_singular:
+            return None, "no internal states, but y = 0 lies in the singular set where the law is not defined"
+        return True, "there are no zero dynamics (the relative degree equals the number of states)"
+    escape = f"; finite escape: {zero.escape}" if zero.finite_escape else ""
+    if not zero.solved:
+        return None, "the equilibria of the zero dynamics were not found symbolically" + where
+    if not zero.equilibria:
+        return False, "the zero dynamics have no equilibrium" + escape + where
+    origin = [e for e in zero.equilibria if all(is_zero(v) for v in e.point.values())]
+    ref = origin or (zero.equilibria if len(zero.equilibria) == 1 else [])
+    if ref:
+        e = ref[0]
+        if e.stability == STABLE:
+            extra = f" (locally only{escape})" if zero.finite_escape else ""
+            return True, f"the zero dynamics are locally asymptotically stable at {_point(e)}{extra}" + where
+        if e.stability.startswith(UNSTABLE):
+            return False, f"the zero dynamics are unstable at {_point(e)}{escape}" + where
+        return None, f"at {_point(e)}: {e.stability}" + where
+    stable = [e for e in zero.equilibria if e.stability == STABLE]
+    if stable:
+        return True, f"locally about {_point(stable[0])}, where the zero dynamics are asymptotically stable{escape}" + where
+    if all(e.stability.startswith(UNSTABLE) for e in zero.equilibria):
+        return False, "every equilibrium of the zero dynamics is unstable" + escape + where
+    return None, "the linearisation does not decide the stability of the zero dynamics" + where
+
+
+def _point(e) -> str:
+    return ", ".join(f"{k} = {sp.sstr(v)}" for k, v in e.point.items())
+
+
+@strict_kwargs
+def io_linearize(system: ControlAffineSystem, *, gains: Any = None, poles: Any = None) -> IOLinearization:
+    """Input-output linearize ``system`` and analyse what the law leaves inside.
+
+    Parameters
+    ----------
+    system : ControlAffineSystem
+        As many outputs as inputs.
+    gains : sequence of float, length r (one output), or sequence of such per output, optional
+        Outer-loop gains ``a_0 ... a_(r-1)``: ``v = -a_0 y - ... - a_(r-1) y^(r-1)``.
+        Default: :func:`default_gains` (the lecture's ``v = -y - y'`` for r = 2).
+    poles : sequence of complex (or one per output), optional
+        Desired output poles instead of ``gains``.
+
+    Returns
+    -------
+    IOLinearization
+
+    Raises
+    ------
+    ValueError
+        When p != m, when some output's relative degree is not defined, or
+        when the decoupling matrix is singular everywhere.
+    """
+    if not isinstance(system, ControlAffineSystem):
+        raise ValueError(f"system: expected a ControlAffineSystem, got {type(system).__name__}")
+    if system.p != system.m:
+        raise ValueError(f"system: expected as many outputs as inputs, got p = {system.p}, m = {system.m}")
+    if gains is not None and poles is not None:
+        raise ValueError("gains, poles: expected one of them, got both")
+    info = analyze_relative_degree(system)
+    if any(r is None for r in info.degrees):
+        bad = [i for i, r in enumerate(info.degrees) if r is None]
+        raise ValueError(f"system: the input does not affect output(s) {bad}; no relative degree")
+    A, b = info.decoupling, info.drift
+    if system.m == 1:
+        beta = sp.Matrix([[simplify(1 / A[0, 0])]])
+    else:
+        if is_zero(A.det()):
+            raise ValueError(f"system: the decoupling matrix {A} is singular at every state")
+        beta = A.inv().applyfunc(simplify)
+    alpha = (-beta * b).applyfunc(simplify)
+    taken = {str(s) for s in (*system.states, *system.inputs, *system.params)}
+    v = _new_symbols("v", system.p, taken)
+
+    degrees = info.degrees
+    per = gains if gains is not None else poles
+    if per is not None and system.p == 1 and (len(per) == 0 or not isinstance(per[0], Sequence)):
+        per = [per]
+    if per is not None and (isinstance(per, (str, bytes)) or len(per) != system.p):
+        raise ValueError(f"{'gains' if gains is not None else 'poles'}: expected one list per output ({system.p}), got {per!r}")
+    all_gains = []
+    for i, r in enumerate(degrees):
+        label = "gains" if system.p == 1 else f"gains[{i}]"
+        if gains is not None:
+            all_gains.append(_check_gains(per[i], r, label))
+        elif poles is not None:
+            g = gains_from_poles(per[i], "poles" if system.p == 1 else f"poles[{i}]")
+            if len(g) != r:
+                raise ValueError(f"poles: expected {r} poles (the relative degree), got {len(per[i])}")
+            all_gains.append(g)
+        else:
+            all_gains.append(default_gains(r))
+    outer = sp.Matrix([-sum(a * c for a, c in zip(all_gains[i], info.chain[i])) for i in range(system.p)])
+    feedback = (alpha + beta * outer).applyfunc(simplify)
+    closed = (system.f + system.G * feedback).applyfunc(simplify)
+
+    chain = [c for ch in info.chain for c in ch]
+    chosen = _choose_coordinates(chain, system.states, system.p == 1)
+    nf, internal, zero, in_singular = None, None, None, False
+    if chosen is not None:
+        k, S, det = chosen
+        xi = _new_symbols("xi", k, taken | {str(s) for s in v}) if k > 1 else (sp.Symbol("xi1", real=True),)
+        eta = tuple(system.states[j] for j in S)
+        others = [x for x in system.states if x not in eta]
+        inverse = None
+        try:
+            sols = sp.solve([c - z for c, z in zip(chain[:k], xi)], others, dict=True)
+            if len(sols) == 1 and set(sols[0]) == set(others):
+                inverse = {x: simplify(e) for x, e in sols[0].items()}
+        except (NotImplementedError, ValueError, TypeError):
+            inverse = None
+        nf = NormalForm(xi, tuple(chain[:k]), eta, det, inverse, k < len(chain))
+        rhs = sp.Matrix([closed[system.states.index(e)] for e in eta])
+        notes: list[str] = []
+        if inverse is not None:
+            rhs_xi = rhs.subs(inverse).applyfunc(simplify)
+            constraints = tuple(simplify(c.subs(inverse)) for c in chain[k:])
+            cond = simplify(info.singular_set.condition.subs(inverse).subs(dict.fromkeys(xi, 0)))
+            in_singular = not info.singular_set.empty and is_zero(cond)
+            internal = analyze_dynamics(eta, rhs_xi, drivers=xi)
+            zero_rhs = rhs_xi.subs(dict.fromkeys(xi, 0))
+            zero_cons = tuple(c.subs(dict.fromkeys(xi, 0)) for c in constraints)
+            zero = analyze_dynamics(eta, zero_rhs, constraints=zero_cons)
+        else:
+            notes.append("the other states could not be solved for in terms of (xi, eta); shown in the original states")
+            internal = analyze_dynamics(eta, rhs, drivers=tuple(others), notes=tuple(notes))
+            zero = analyze_dynamics(eta, rhs.subs(dict.fromkeys(others, 0)), notes=("states other than eta set to 0",))
+    else:
+        internal = analyze_dynamics((), sp.zeros(0, 1))
+        zero = internal
+    mp, reason = _verdict(zero, in_singular)
+    if zero is not None and zero.constraints and mp is not None:
+        mp, reason = None, reason + "; the zero dynamics live on a constrained set, not analysed further"
+    return IOLinearization(system, info, v, alpha, beta, tuple(all_gains), outer, feedback, closed, nf,
+                           internal, zero, mp, reason, in_singular)

@@ -1,0 +1,78 @@
+"""Bounded simplification and zero tests.
+
+``sympy.simplify`` can run for minutes on a trigonometric expression. Here a
+cheap chain is tried (cancel, then trigsimp for trigonometric terms) and the
+question "is this identically zero?" is decided by evaluating at random
+points first: one clearly non-zero value proves it is not zero; when every
+sample vanishes, a symbolic simplification confirms, and failing that the
+sampled verdict stands (a non-zero analytic function vanishing at several
+random points has probability zero).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import sympy as sp
+
+__all__ = ["simplify", "is_zero"]
+
+_SAMPLES = 6
+_SAMPLE_DIGITS = 30
+_ZERO_TOL = 1e-20  # relative to the size of the terms; 30-digit arithmetic leaves ~1e-28
+_SEED = 20240613  # fixed: the verdict must not change between runs
+
+
+def simplify(expr: sp.Expr) -> sp.Expr:
+    """A bounded simplification: ``cancel`` for rational parts, ``trigsimp`` when trigonometric."""
+    expr = sp.sympify(expr)
+    if expr.is_number and not expr.free_symbols:
+        return sp.nsimplify(expr) if expr.is_Float else expr
+    out = sp.cancel(sp.together(sp.expand(expr)))
+    if out.has(sp.sin, sp.cos, sp.tan):
+        try:
+            trig = sp.trigsimp(out)
+            if sp.count_ops(trig) <= sp.count_ops(out):
+                out = trig
+        except (TypeError, ValueError, RecursionError):  # trigsimp gives up on some forms
+            pass
+    factored = sp.factor(out) if out.is_rational_function() else out
+    return factored if sp.count_ops(factored) < sp.count_ops(out) else out
+
+
+def _sample_values(expr: sp.Expr, rng: np.random.Generator) -> list[float]:
+    symbols = sorted(expr.free_symbols, key=str)
+    values = []
+    for _ in range(_SAMPLES):
+        point = {}
+        for s in symbols:
+            v = rng.uniform(0.3, 1.7)
+            if not s.is_positive and rng.random() < 0.5:
+                v = -v
+            point[s] = sp.Float(v, _SAMPLE_DIGITS)
+        value = sp.N(expr.subs(point), _SAMPLE_DIGITS)
+        scale = sp.N(sum(abs(t.subs(point)) for t in sp.Add.make_args(sp.expand(expr))), _SAMPLE_DIGITS)
+        if value.is_real is False or not value.is_number:
+            values.append(float("inf"))
+            continue
+        try:
+            values.append(abs(float(value)) / max(float(scale), 1e-300))
+        except TypeError:
+            values.append(float("inf"))
+    return values
+
+
+def is_zero(expr: sp.Expr) -> bool:
+    """Whether ``expr`` is identically zero (for all values of its symbols)."""
+    expr = sp.sympify(expr)
+    if expr == 0:
+        return True
+    if not expr.free_symbols:
+        return bool(abs(sp.N(expr, _SAMPLE_DIGITS)) < _ZERO_TOL)
+    expanded = sp.expand(expr)
+    if expanded == 0:
+        return True
+    rng = np.random.default_rng(_SEED)
+    values = _sample_values(expanded, rng)
+    if any(v > _ZERO_TOL for v in values if np.isfinite(v)):
+        return False
+    return simplify(expanded) == 0 or all(np.isfinite(v) for v in values)

@@ -1,0 +1,197 @@
+"""Closed-loop simulation of a feedback law on a nonlinear system.
+
+The plant ``xdot = f(x) + G(x) u(x)`` is integrated step by step with one of
+:func:`scipy.integrate.solve_ivp`'s solvers, so that a blow-up (a state
+beyond ``escape_bound``, a non-finite law near a singular set, or the solver
+failing as the step size collapses) ends the run with the samples up to it
+kept and a message saying when and what.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+import sympy as sp
+from scipy.integrate import DOP853, LSODA, RK45, Radau
+
+from .._validation import check_finite_scalar, check_vector, strict_kwargs
+from ._linearize import IOLinearization
+from ._parse import parse_expression
+from ._system import ControlAffineSystem
+
+__all__ = ["SimulationResult", "simulate", "law_from_strings"]
+
+_METHODS = {"RK45": RK45, "DOP853": DOP853, "Radau": Radau, "LSODA": LSODA}
+_BISECT_STEPS = 60  # halvings of a step to locate the escape time: 2^-60 of a step is round-off
+
+
+@dataclass(frozen=True)
+class SimulationResult:
+    """Samples of a closed-loop run.
+
+    Attributes
+    ----------
+    t : ndarray, shape (T,)
+        Sample times [s]; the last is the escape time when the run blew up.
+    x : ndarray, shape (T, n)
+    y : ndarray, shape (T, p)
+    u : ndarray, shape (T, m)
+    success : bool
+        False when the state escaped, the law was not finite or the solver failed.
+    message : str
+    t_escape : float or None
+        When the state left ``|x_i| <= escape_bound`` (or the law stopped being finite).
+    nfev : int
+    """
+
+    t: np.ndarray
+    x: np.ndarray
+    y: np.ndarray
+    u: np.ndarray
+    success: bool
+    message: str
+    t_escape: float | None
+    nfev: int
+
+
+def law_from_strings(system: ControlAffineSystem, law: Any) -> sp.Matrix:
+    """Parse a user's law (a string per input, in the states and parameters) safely."""
+    table = {str(s): s for s in (*system.states, *system.params)}
+    items = [law] if isinstance(law, (str, sp.Basic, int, float)) else list(law)
+    if len(items) != system.m:
+        raise ValueError(f"law: expected {system.m} expression(s) (one per input), got {len(items)}")
+    out = []
+    for k, item in enumerate(items):
+        name = "law" if system.m == 1 else f"law[{k}]"
+        if isinstance(item, sp.Basic):
+            stray = item.free_symbols - set(table.values())
+            if stray:
+                raise ValueError(f"{name}: expected an expression in the states and parameters, got symbols {sorted(map(str, stray))}")
+            out.append(item)
+        else:
+            out.append(parse_expression(item, table, name=name))
+    return sp.Matrix(out)
+
+
+@strict_kwargs
+def simulate(
+    system: ControlAffineSystem,
+    law: Any,
+    *,
+    x0: Any,
+    t_final: float,
+    n_samples: int = 501,
+    method: str = "DOP853",
+    rtol: float = 1e-9,
+    atol: float = 1e-11,
+    escape_bound: float = 1e6,
+    max_step: float = np.inf,
+) -> SimulationResult:
+    """Simulate ``xdot = f(x) + G(x) u`` under the feedback ``u = law(x)``.
+
+    Parameters
+    ----------
+    system : ControlAffineSystem
+        Every parameter must have a numeric value.
+    law : IOLinearization, or str / sympy expression (one per input)
+        An :func:`io_linearize` result (its full law, outer loop included),
+        or a user's law in the states and parameters (strings are parsed
+        safely, never evaluated).
+    x0 : array_like, shape (n,)
+    t_final : float
+        [s], > 0.
+    n_samples : int
+        Samples on a uniform grid over ``[0, t_final]`` (cut at a blow-up).
+    method : {"DOP853", "RK45", "Radau", "LSODA"}
+    rtol, atol : float
+    escape_bound : float
+        A state component beyond this magnitude counts as escaped to infinity.
+    max_step : float
+
+    Returns
+    -------
+    SimulationResult
+    """
+    if not isinstance(system, ControlAffineSystem):
+        raise ValueError(f"system: expected a ControlAffineSystem, got {type(system).__name__}")
+    if isinstance(law, IOLinearization):
+        if law.system is not system:
+            raise ValueError("law: expected a linearization of this system, got one of another system")
+        expr = law.feedback_matrix
+    else:
+        expr = law_from_strings(system, law)
+    x0 = check_vector(x0, "x0", system.n)
+    t_final = check_finite_scalar(t_final, "t_final", positive=True)
+    escape_bound = check_finite_scalar(escape_bound, "escape_bound", positive=True)
+    if isinstance(n_samples, bool) or not isinstance(n_samples, (int, np.integer)) or n_samples < 2:
+        raise ValueError(f"n_samples: expected an integer >= 2, got {n_samples!r}")
+    if method not in _METHODS:
+        raise ValueError(f"method: expected one of {sorted(_METHODS)}, got {method!r}")
+    values = system.param_values(require=True)
+    xs = list(system.states)
+    u_fun = sp.lambdify([xs], list(expr.subs(values)), modules="numpy")
+    f_fun = sp.lambdify([xs], list(system.f.subs(values)), modules="numpy")
+    G_fun = sp.lambdify([xs], system.G.subs(values).tolist(), modules="numpy")
+    h_fun = sp.lambdify([xs], list(system.h.subs(values)), modules="numpy")
+
+    def law_at(x: np.ndarray) -> np.ndarray:
+        with np.errstate(all="ignore"):
+            return np.asarray(u_fun(x), dtype=float).reshape(system.m)
+
+    def rhs(t: float, x: np.ndarray) -> np.ndarray:
+        with np.errstate(all="ignore"):
+            u = law_at(x)
+            out = np.asarray(f_fun(x), dtype=float).reshape(system.n) + np.asarray(G_fun(x), dtype=float).reshape(system.n, system.m) @ u
+        return out
+
+    solver = _METHODS[method](rhs, 0.0, x0, t_final, rtol=rtol, atol=atol, max_step=max_step)
+    grid = np.linspace(0.0, t_final, int(n_samples))
+    ts, xs_out = [0.0], [x0.copy()]
+    k = 1
+    message, success, t_escape = "reached t_final", True, None
+
+    def bad(x: np.ndarray) -> bool:
+        return not np.all(np.isfinite(x)) or np.max(np.abs(x)) > escape_bound or not np.all(np.isfinite(law_at(x)))
+
+    while solver.status == "running":
+        t_prev = solver.t
+        status = solver.step()
+        if solver.status == "failed" or status is not None:
+            success = False
+            t_escape = float(solver.t)
+            message = f"solver failed at t = {solver.t:.6g} s ({status}); state {np.array2string(solver.y, precision=4)}"
+            break
+        dense = solver.dense_output()
+        if bad(solver.y):
+            lo, hi = t_prev, solver.t
+            for _ in range(_BISECT_STEPS):
+                mid = 0.5 * (lo + hi)
+                lo, hi = (lo, mid) if bad(dense(mid)) else (mid, hi)
+            while k < grid.size and grid[k] < lo:
+                ts.append(grid[k])
+                xs_out.append(dense(grid[k]))
+                k += 1
+            x_last = dense(lo)
+            ts.append(lo)
+            xs_out.append(x_last)
+            success, t_escape = False, float(hi)
+            worst = int(np.argmax(np.abs(np.nan_to_num(x_last, nan=np.inf))))
+            if np.all(np.isfinite(x_last)) and np.max(np.abs(x_last)) <= escape_bound and not np.all(np.isfinite(law_at(dense(hi)))):
+                message = f"the law is not finite at t = {hi:.6g} s (a singular set); state {np.array2string(x_last, precision=4)}"
+            else:
+                message = (f"finite escape: {system.states[worst]} left |{system.states[worst]}| <= {escape_bound:g} "
+                           f"at t = {hi:.6g} s ({system.states[worst]} = {x_last[worst]:.4g})")
+            break
+        while k < grid.size and grid[k] <= solver.t:
+            ts.append(grid[k])
+            xs_out.append(dense(grid[k]))
+            k += 1
+    t = np.asarray(ts)
+    x = np.asarray(xs_out).reshape(len(ts), system.n)
+    with np.errstate(all="ignore"):
+        y = np.array([np.asarray(h_fun(xi), dtype=float).reshape(system.p) for xi in x]).reshape(len(ts), system.p)
+        u = np.array([law_at(xi) for xi in x]).reshape(len(ts), system.m)
+    return SimulationResult(t, x, y, u, success, message, t_escape, int(solver.nfev))
