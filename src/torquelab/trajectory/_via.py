@@ -66,13 +66,13 @@ def via_points(points, times, *, qd_start=None, qd_end=None) -> PiecewisePolynom
     m, n = y.shape
     t = check_vector(times, "times", m)
     if t[0] < 0:
-        raise ValueError(f"times: expected times[0] >= 0 (time starts at 0), got {t[0]!r}")
+        raise ValueError(f"times: expected times[0] >= 0 (time starts at 0), got {float(t[0])!r}")
     steps = np.diff(t)
     if np.any(steps <= 0):
         i = int(np.argmax(steps <= 0))
         raise ValueError(
-            f"times: expected strictly increasing times, got times[{i}] = {t[i]!r} "
-            f"and times[{i + 1}] = {t[i + 1]!r}"
+            f"times: expected strictly increasing times, got times[{i}] = {float(t[i])!r} "
+            f"and times[{i + 1}] = {float(t[i + 1])!r}"
         )
     v0 = np.zeros(n) if qd_start is None else joint_vector(qd_start, "qd_start", n)
     v1 = np.zeros(n) if qd_end is None else joint_vector(qd_end, "qd_end", n)
