@@ -1,5 +1,6 @@
 """Every script in examples/ runs, as a newcomer would run it, and writes its plot."""
 
+import os
 import pathlib
 import subprocess
 import sys
@@ -12,7 +13,7 @@ EXAMPLES = sorted((pathlib.Path(__file__).resolve().parent.parent / "examples").
 @pytest.mark.parametrize("script", EXAMPLES, ids=[p.name for p in EXAMPLES])
 def test_example_runs(script, tmp_path):
     out = subprocess.run([sys.executable, str(script), str(tmp_path)], cwd=tmp_path, capture_output=True, text=True,
-                         timeout=300, env={"MPLBACKEND": "Agg", "PATH": "/usr/bin:/bin"})
+                         timeout=300, env={**os.environ, "MPLBACKEND": "Agg"})
     assert out.returncode == 0, out.stdout + out.stderr
     assert out.stdout.strip(), "an example should say what it found"
 
