@@ -9,9 +9,22 @@ import importlib
 import pkgutil
 
 from ._base import Controller, ControllerCheckError, check_controller
+from .computed_torque import ComputedTorque
 from .pd import PD, PDGravity
+from .pid import PID
+from .voltage import VoltageDrive
 
-__all__ = ["Controller", "ControllerCheckError", "PD", "PDGravity", "available", "check_controller"]
+__all__ = [
+    "ComputedTorque",
+    "Controller",
+    "ControllerCheckError",
+    "PD",
+    "PDGravity",
+    "PID",
+    "VoltageDrive",
+    "available",
+    "check_controller",
+]
 
 
 def available() -> dict[str, type[Controller]]:

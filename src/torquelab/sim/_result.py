@@ -32,7 +32,8 @@ class Result:
         Torque applied to the plant from ``t[k]`` (held until ``t[k+1]`` in
         sampled-data mode), after the plant's actuator limits.
     u_commanded : ndarray, shape (T, n)
-        What the controller asked for, before the limits.
+        What the controller asked for, before the limits (for a law that
+        commands voltages: the torque its voltages would give unclipped).
     z : ndarray, shape (T, n_z)
         Controller state.
     q_des, qd_des, qdd_des : ndarray, shape (T, n)
@@ -124,6 +125,31 @@ class Result:
             else:
                 out[i] = self.t[outside[-1] + 1]
         return out
+
+    # ----------------------------------------------------------- voltages
+    def _voltage_gain(self, what: str) -> np.ndarray:
+        gain = self.metadata.get("voltage_gain")
+        if gain is None:
+            raise ValueError(f"{what}: the plant of this run has no actuators, so there are no motor voltages")
+        return np.asarray(gain, dtype=float)
+
+    @property
+    def V(self) -> np.ndarray:
+        """Motor voltages applied, shape (T, n) [V]: ``u / (r K_m / R)`` with the plant's actuators.
+
+        After the plant's limits, so ``|V| <= V_max`` (to round-off). Raises
+        ``ValueError`` when the plant has no actuators.
+        """
+        return self.u / self._voltage_gain("V")
+
+    @property
+    def V_commanded(self) -> np.ndarray:
+        """Motor voltages commanded, shape (T, n) [V]: ``u_commanded / (r K_m / R)``.
+
+        For a law that commands voltages (``VoltageDrive``) these are its
+        voltages; for a torque law, the voltages its torques would need.
+        """
+        return self.u_commanded / self._voltage_gain("V_commanded")
 
     # ----------------------------------------------------------- I/O
     def save(self, path: str | os.PathLike) -> None:

@@ -9,6 +9,12 @@ control instants.
 
 Continuous-time (``control_period=None``): the law sits inside the derivative
 and ``scipy.integrate.solve_ivp`` integrates [q; qd; z] to ``rtol``/``atol``.
+
+A controller whose ``output`` attribute is ``"voltage"`` (e.g.
+:class:`torquelab.control.VoltageDrive`) commands motor voltages: the plant's
+own actuators turn them into torque, ``u = r K_m / R V``, and the plant's
+limits (``plant.torque_limits``, which include the voltage limit) clip it, so
+the applied voltage never exceeds ``V_max`` whatever the law asked for.
 """
 
 from __future__ import annotations
@@ -31,6 +37,20 @@ def _describe(obj: Any) -> str:
     return text if len(text) <= 200 else text[:197] + "..."
 
 
+class _VoltageInput:
+    """A voltage-commanding law seen as a torque law through the plant's own actuators."""
+
+    def __init__(self, controller: Any, gain: np.ndarray) -> None:
+        self.n_states = controller.n_states
+        self.initial_state = controller.initial_state
+        self._law = controller.controller
+        self._gain = gain
+
+    def controller(self, t, q, qd, ref, z):
+        V, z_dot = self._law(t, q, qd, ref, z)
+        return self._gain * np.asarray(V, dtype=float), z_dot
+
+
 def _check_setup(plant: Any, controller: Any, reference: Any) -> None:
     if not isinstance(plant, Robot):
         raise ValueError(f"plant: expected a torquelab Robot, got {type(plant).__name__}")
@@ -45,6 +65,11 @@ def _check_setup(plant: Any, controller: Any, reference: Any) -> None:
         raise ValueError(
             f"controller: built for {n_ctrl} joints, but the plant {plant.name!r} has {plant.n}"
         )
+    output = getattr(controller, "output", "torque")
+    if output not in ("torque", "voltage"):
+        raise ValueError(f"controller: expected output 'torque' or 'voltage', got {output!r}")
+    if output == "voltage" and plant.actuators is None:
+        raise ValueError(f"controller: it commands motor voltages, but the plant {plant.name!r} has no actuators")
     if not callable(reference):
         raise ValueError(f"reference: expected a callable reference(t) -> Reference, got {type(reference).__name__}")
     n_ref = getattr(reference, "n", None)
@@ -77,7 +102,9 @@ def simulate(
         The robot being controlled (the controller may hold another model).
     controller : Controller
         Anything with ``n_states``, ``initial_state()`` and
-        ``controller(t, q, qd, ref, z) -> (u, z_dot)``.
+        ``controller(t, q, qd, ref, z) -> (u, z_dot)``. If it has
+        ``output = "voltage"``, u is the motor voltages [V] and the plant's
+        actuators turn them into torque (the plant must have actuators).
     reference : callable
         ``reference(t)`` returns an object with ``.q, .qd, .qdd`` (n,).
     t_final : float
@@ -92,8 +119,10 @@ def simulate(
         selects the continuous-time mode.
     substeps : int
         RK4 steps per control period (sampled-data mode), >= 1.
-    method, rtol, atol
-        ``solve_ivp`` options (continuous-time mode).
+    method : str
+        ``solve_ivp`` method (continuous-time mode).
+    rtol, atol : float
+        ``solve_ivp`` tolerances (continuous-time mode).
     output_period : float, optional
         Spacing of logged samples in continuous-time mode [s]; default
         ``t_final / 1000``.
@@ -124,7 +153,12 @@ def simulate(
         "q0": q0.tolist(),
         "qd0": qd0.tolist(),
         "max_speed": max_speed,
+        "input": getattr(controller, "output", "torque"),
+        # what Result.V and Result.V_commanded need: u = r K_m / R V on the plant
+        "voltage_gain": None if plant._gain is None else plant._gain.tolist(),
     }
+    if meta["input"] == "voltage":
+        controller = _VoltageInput(controller, plant._gain)
     if control_period is None:
         rtol = check_finite_scalar(rtol, "rtol", positive=True)
         atol = check_finite_scalar(atol, "atol", positive=True)

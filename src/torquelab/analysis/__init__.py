@@ -1,0 +1,29 @@
+"""Analysis of models and runs: the lecture's properties, Lyapunov functions,
+steady-state offsets and tracking metrics. Computing only; plotting lives in
+``torquelab.plot``.
+
+- :func:`check_properties`: skew symmetry of Mdot - 2C, passivity (energy
+  balance), linearity in the parameters, inertia bounds, over random states.
+- :func:`pd_equilibrium`: where PD settles under gravity, ``Kp e = -g(q)``.
+- :func:`pd_lyapunov`, :func:`computed_torque_lyapunov`: V(t) along a Result.
+- :func:`tracking_metrics`: RMS / max error, settling, overshoot, effort.
+"""
+
+from ._equilibrium import PDEquilibrium, pd_equilibrium
+from ._lyapunov import LyapunovTrace, computed_torque_lyapunov, error_system_matrix, pd_lyapunov
+from ._metrics import TrackingMetrics, tracking_metrics
+from ._properties import PropertiesReport, PropertyCheck, check_properties
+
+__all__ = [
+    "LyapunovTrace",
+    "PDEquilibrium",
+    "PropertiesReport",
+    "PropertyCheck",
+    "TrackingMetrics",
+    "check_properties",
+    "computed_torque_lyapunov",
+    "error_system_matrix",
+    "pd_equilibrium",
+    "pd_lyapunov",
+    "tracking_metrics",
+]

@@ -1,0 +1,115 @@
+"""Joint-space inverse dynamics (computed torque), SHV section 8.3.
+
+Inner loop: with the controller's own model,
+
+    u = M(q) a_q + C(q, qd) qd + B qd + f_c(qd) + g(q) = model.inverse_dynamics(q, qd, a_q)
+
+cancels everything the model has (friction included; the lecture's version
+drops B because it starts from the undamped arm). If the model is exact the
+closed loop is ``qdd = a_q``. Outer loop, with ``e = q - q_des``:
+
+    a_q = qdd_des - K0 e - K1 edot
+
+so that ``e'' + K1 e' + K0 e = 0``: n decoupled second-order systems, stable
+for any diagonal K0, K1 > 0.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .._validation import check_gain, strict_kwargs
+from ..trajectory import Reference
+from ._base import Controller
+
+__all__ = ["ComputedTorque"]
+
+_EMPTY = np.zeros(0)
+
+
+def _check_model(model) -> int:
+    n = getattr(model, "n", None)
+    if not hasattr(model, "_inverse") or not isinstance(n, int):
+        raise ValueError(f"model: expected a torquelab Robot, got {type(model).__name__}")
+    return n
+
+
+class ComputedTorque(Controller):
+    """Joint-space inverse dynamics: ``u = model.inverse_dynamics(q, qd, qdd_des - K0 e - K1 edot)``.
+
+    Parameters
+    ----------
+    model : Robot
+        The controller's model of the robot (may differ from the plant: model
+        mismatch). Its number of joints fixes ``n``; the simulator refuses a
+        plant with another number of joints before the run starts.
+    kp : float or array_like, shape (n,)
+        K0, diagonal position gain [1/s^2], > 0.
+    kd : float or array_like, shape (n,)
+        K1, diagonal velocity gain [1/s], > 0.
+
+    Notes
+    -----
+    The gains multiply accelerations, not torques: they are the same numbers
+    for any robot. With an exact model the error of each joint obeys
+    ``e'' + K1 e' + K0 e = 0`` (natural frequency ``sqrt(K0)``, damping ratio
+    ``K1 / (2 sqrt(K0))``); see :meth:`from_bandwidth`.
+    """
+
+    @strict_kwargs
+    def __init__(self, model, kp, kd) -> None:
+        n = _check_model(model)
+        self.model = model
+        self.n = n
+        self.n_states = 0
+        self.kp = check_gain(kp, "kp", n)
+        self.kd = check_gain(kd, "kd", n)
+        self.kp.setflags(write=False)
+        self.kd.setflags(write=False)
+
+    @classmethod
+    @strict_kwargs
+    def from_bandwidth(cls, model, omega, zeta=1.0) -> "ComputedTorque":
+        """Computed torque tuned by natural frequency and damping ratio.
+
+        ``K0 = omega^2`` and ``K1 = 2 zeta omega`` per joint, so the error
+        obeys ``e'' + 2 zeta omega e' + omega^2 e = 0``. ``zeta = 1`` (the
+        default) is the book's choice, critical damping: the fastest response
+        without overshoot (SHV section 8.3, the tuning rule around eq. (8.28)-(8.29);
+        the lecture points to eq. (8.28)). From a setpoint error ``e0`` at
+        rest it gives ``e(t) = e0 (1 + omega t) exp(-omega t)``.
+
+        Parameters
+        ----------
+        model : Robot
+            The controller's model.
+        omega : float or array_like, shape (n,)
+            Natural frequency per joint [rad/s], > 0.
+        zeta : float or array_like, shape (n,)
+            Damping ratio per joint, > 0. Default 1.
+
+        Returns
+        -------
+        ComputedTorque
+        """
+        n = _check_model(model)
+        omega = check_gain(omega, "omega", n)
+        zeta = check_gain(zeta, "zeta", n)
+        return cls(model, omega**2, 2.0 * zeta * omega)
+
+    @property
+    def omega(self) -> np.ndarray:
+        """Natural frequency sqrt(K0) of each joint's error [rad/s], shape (n,)."""
+        return np.sqrt(self.kp)
+
+    @property
+    def zeta(self) -> np.ndarray:
+        """Damping ratio K1 / (2 sqrt(K0)) of each joint's error, shape (n,)."""
+        return self.kd / (2.0 * np.sqrt(self.kp))
+
+    def controller(self, t, q, qd, ref: Reference, z):
+        a_q = ref.qdd - self.kp * (q - ref.q) - self.kd * (qd - ref.qd)
+        return self.model._inverse(q, qd, a_q), _EMPTY
+
+    def __repr__(self) -> str:
+        return f"ComputedTorque(model={self.model.name!r}, kp={self.kp.tolist()}, kd={self.kd.tolist()})"

@@ -1,0 +1,143 @@
+"""Independent-joint PID with an output limit and anti-windup (SHV ch. 8).
+
+The lecture's cure for the PD offset under gravity is to "introduce integration
+in each loop". With ``e = q - q_des`` and ``s = integral of e dt`` (the
+controller state, integrated by the simulator)::
+
+    u_raw = -Kp e - Ki s - Kd edot,        u = sat(u_raw) = clip(u_raw, -u_max, u_max)
+
+At a constant setpoint the only equilibrium with a bounded integral has
+``e = 0``: ``s`` settles where ``-Ki s = g(q_des)``, so the integral supplies
+the gravity torque that PD alone could only get from an offset.
+
+Anti-windup (used only when ``u_max`` is finite), for ``s_dot``:
+
+``"back_calculation"`` (default; Astrom & Hagglund)
+    ``s_dot = e + (u_raw - u) / (Ki T_t)``. While saturated the integral is
+    pulled back so that ``u_raw`` tracks the limit with time constant ``T_t``
+    (derivation: ``d u_raw / d s = -Ki``, so this term drives ``u_raw - u``
+    to 0 at rate ``1 / T_t``). Continuous in the state, so adaptive
+    integrators handle it. Default ``T_t = sqrt(T_i T_d)`` with
+    ``T_i = Kp / Ki`` and ``T_d = Kd / Kp``.
+``"clamping"`` (conditional integration)
+    ``s_dot = 0`` while the output is saturated and integrating ``e`` would
+    push ``u_raw`` further into saturation (``u_raw e < 0``, since
+    ``d u_raw / dt = -Ki e`` from the integral); otherwise ``s_dot = e``.
+``"none"``
+    ``s_dot = e`` always: the integral winds up.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .._validation import check_gain, strict_kwargs
+from ..trajectory import Reference
+from ._base import Controller
+
+__all__ = ["PID"]
+
+_ANTI_WINDUP = ("back_calculation", "clamping", "none")
+
+
+def _common_length(arrays: dict[str, np.ndarray]) -> int | None:
+    """The one length > 1 among the gain vectors, or None when all are scalars."""
+    n = None
+    first = None
+    for name, arr in arrays.items():
+        if arr.shape[0] == 1:
+            continue
+        if n is None:
+            n, first = arr.shape[0], name
+        elif arr.shape[0] != n:
+            raise ValueError(f"{name}: expected the same length as {first} ({n}), got {arr.shape[0]}")
+    return n
+
+
+class PID(Controller):
+    """Independent-joint PID on ``e = q - q_des``, with output limit and anti-windup.
+
+    ``u = sat(-Kp e - Ki s - Kd edot)``, ``s = integral of e dt`` is the
+    controller state (``n_states = n``). With a trajectory, edot = qd - qd_des
+    feeds the reference velocity forward.
+
+    Parameters
+    ----------
+    kp, ki, kd : float or array_like, shape (n,)
+        Diagonal gains [N m/rad], [N m/(rad s)], [N m s/rad], all > 0. A
+        scalar applies to every joint.
+    u_max : float or array_like, shape (n,), optional
+        Output limit [N m], > 0: the law outputs ``clip(u_raw, -u_max, u_max)``.
+        Set it to the actuators' limit (e.g. ``plant.torque_limits``, or
+        ``VoltageDrive.torque_limits``) so the law knows where its output
+        saturates; the simulator still applies the plant's own limits.
+        Default None: no limit, and no anti-windup needed.
+    anti_windup : {"back_calculation", "clamping", "none"}
+        What the integral does while the output is saturated (see the module
+        docstring). Default ``"back_calculation"``.
+    tracking_time : float or array_like, shape (n,), optional
+        T_t [s] of back-calculation, > 0. Default ``sqrt((Kp/Ki) (Kd/Kp))``.
+        In sampled-data runs keep it above the control period (the integral
+        is advanced by forward Euler).
+    n : int, optional
+        Number of joints, when every gain is a scalar and the law should be
+        tied to one robot size. Otherwise taken from the gain vectors.
+
+    Attributes
+    ----------
+    n_states : int
+        ``n``: the integral of e per joint.
+    """
+
+    @strict_kwargs
+    def __init__(self, kp, ki, kd, *, u_max=None, anti_windup: str = "back_calculation",
+                 tracking_time=None, n: int | None = None) -> None:
+        if n is not None and (isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1):
+            raise ValueError(f"n: expected a positive int or None, got {n!r}")
+        given = {"kp": check_gain(kp, "kp"), "ki": check_gain(ki, "ki"), "kd": check_gain(kd, "kd")}
+        if u_max is not None:
+            given["u_max"] = check_gain(u_max, "u_max")
+        if tracking_time is not None:
+            given["tracking_time"] = check_gain(tracking_time, "tracking_time")
+        size = _common_length(given)
+        if n is not None and size is not None and size != n:
+            raise ValueError(f"n: the gains have length {size}, got n={n}")
+        size = size if size is not None else n
+        if size is None:
+            raise ValueError("n: PID keeps one integral per joint; give vector gains or n=")
+        if anti_windup not in _ANTI_WINDUP:
+            raise ValueError(f"anti_windup: expected one of {list(_ANTI_WINDUP)}, got {anti_windup!r}")
+        self.n = int(size)
+        self.n_states = self.n
+        full = {k: np.broadcast_to(v, (self.n,)).copy() for k, v in given.items()}
+        self.kp, self.ki, self.kd = full["kp"], full["ki"], full["kd"]
+        self.u_max = full.get("u_max")
+        self.anti_windup = anti_windup
+        if "tracking_time" in full:
+            self.tracking_time = full["tracking_time"]
+        else:
+            self.tracking_time = np.sqrt((self.kp / self.ki) * (self.kd / self.kp))
+        self._limited = self.u_max is not None
+        self._back_gain = 1.0 / (self.ki * self.tracking_time)
+        for arr in (self.kp, self.ki, self.kd, self.tracking_time, self._back_gain):
+            arr.setflags(write=False)
+        if self.u_max is not None:
+            self.u_max.setflags(write=False)
+
+    def controller(self, t, q, qd, ref: Reference, z):
+        e = q - ref.q
+        u_raw = -self.kp * e - self.ki * z - self.kd * (qd - ref.qd)
+        if not self._limited:
+            return u_raw, e
+        u = np.clip(u_raw, -self.u_max, self.u_max)
+        if self.anti_windup == "back_calculation":
+            return u, e + self._back_gain * (u_raw - u)
+        if self.anti_windup == "clamping":
+            freeze = (u != u_raw) & (u_raw * e < 0.0)
+            return u, np.where(freeze, 0.0, e)
+        return u, e
+
+    def __repr__(self) -> str:
+        limit = None if self.u_max is None else self.u_max.tolist()
+        return (f"PID(kp={self.kp.tolist()}, ki={self.ki.tolist()}, kd={self.kd.tolist()}, "
+                f"u_max={limit}, anti_windup={self.anti_windup!r})")
