@@ -63,3 +63,19 @@ def test_ur5_tool_frame_and_jacobian_agree_with_finite_differences():
         dq[i] = h
         dp = (robot.frame_pose(q + dq)[:3, 3] - robot.frame_pose(q - dq)[:3, 3]) / (2 * h)
         np.testing.assert_allclose(J[:3, i], dp, atol=1e-8)
+
+
+@pytest.mark.parametrize("name", ["ur5", "puma560", "panda"])
+def test_jdot_qd_is_the_time_derivative_of_the_tool_velocity(name):
+    """Along q(t) = q + t qd (so qdd = 0): d/dt (J(q(t)) qd) = Jdot qd, by central differences."""
+    robot = tl.robots.load(name)
+    rng = np.random.default_rng(7)
+    q, qd = rng.uniform(-1, 1, robot.n), rng.uniform(-1, 1, robot.n)
+    h = 1e-6
+    for kind in ("local_world_aligned", "local"):
+        fd = (robot.jacobian(q + h * qd, kind=kind) @ qd - robot.jacobian(q - h * qd, kind=kind) @ qd) / (2 * h)
+        acc = robot.jacobian_dot_qd(q, qd, kind=kind)
+        # LOCAL_WORLD_ALIGNED linear part: classical acceleration of the origin = d/dt of its velocity
+        np.testing.assert_allclose(acc[3:], fd[3:], atol=1e-7)
+        if kind == "local_world_aligned":
+            np.testing.assert_allclose(acc[:3], fd[:3], atol=1e-7)

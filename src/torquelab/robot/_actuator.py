@@ -51,7 +51,9 @@ class Actuator:
     V_max : float or None
         Voltage limit [V]: the amplifier saturates at +-V_max. None for none.
     i_max : float or None
-        Current limit [A], or None.
+        Current limit [A], or None. Enforced as the stall-torque bound
+        |u| <= |r| K_m i_max (exact at rest; in motion the back-emf term sits
+        in B, so this is an approximation of a current-limited amplifier).
     tau_max : float or None
         Joint torque limit [N m], or None.
     """

@@ -502,6 +502,36 @@ class Robot:
         return np.array(pin.getFrameJacobian(self._model, self._data, fid, _JACOBIAN_KINDS[kind]))
 
     @strict_kwargs
+    def jacobian_dot_qd(self, q, qd, frame: str | None = None, *, kind: str = "local_world_aligned") -> np.ndarray:
+        """Jdot(q, qd) qd of ``frame``: the frame's acceleration when qdd = 0.
+
+        The linear part is the classical acceleration of the frame origin
+        (centripetal terms included), so ``xdd = J qdd + Jdot qd`` holds for
+        the origin's position.
+
+        Parameters
+        ----------
+        q, qd : array_like, shape (n,)
+        frame : str, optional
+            Default the tool frame.
+        kind : {"local_world_aligned", "world", "local"}
+            As in :meth:`jacobian`.
+
+        Returns
+        -------
+        ndarray, shape (6,)
+            Linear [m/s^2] then angular [rad/s^2].
+        """
+        fid = self._frame_id(frame)
+        if kind not in _JACOBIAN_KINDS:
+            raise ValueError(f"kind: expected one of {sorted(_JACOBIAN_KINDS)}, got {kind!r}")
+        q, qd = self._q(q), self._q(qd, "qd")
+        pin.forwardKinematics(self._model, self._data, q, qd, np.zeros(self.n))
+        pin.updateFramePlacements(self._model, self._data)
+        acc = pin.getFrameClassicalAcceleration(self._model, self._data, fid, _JACOBIAN_KINDS[kind])
+        return np.array(acc.vector)
+
+    @strict_kwargs
     def with_actuators(self, actuators: Sequence[Actuator] | None) -> "Robot":
         """A copy of this robot with other actuators.
 
