@@ -49,7 +49,8 @@ def run(args) -> int:
     out = args.output or f"torquelab-demo-{_dt.datetime.now():%Y%m%d-%H%M%S}"
     os.makedirs(out, exist_ok=True)
     lines = []
-    header = f"{'robot':8s} {'law':10s} {'max|e(T)| rad':>13s} {'settle s':>8s}  final error e = q - q_des per joint [rad]"
+    header = (f"{'robot':8s} {'law':10s} {'max|e(T)| rad':>13s} {'settle s':>8s} {'saturated':>9s}  "
+              "final error e = q - q_des per joint [rad]")
     lines += [header, "-" * len(header)]
     notes = []
     for name, (q0, q_des, kp, kd, t_final) in CASES.items():
@@ -63,11 +64,15 @@ def run(args) -> int:
             results[label] = res
             res.save(os.path.join(out, f"{name}_{label.replace('+', '_')}.npz"))
             settle = np.nanmax(res.settling_time(0.02))
-            lines.append(f"{name:8s} {label:10s} {np.abs(res.final_error).max():13.2e} {settle:8.3f}  {_fmt(res.final_error)}")
+            sat = "yes" if res.saturated else "no"
+            lines.append(f"{name:8s} {label:10s} {np.abs(res.final_error).max():13.2e} {settle:8.3f} {sat:>9s}  "
+                         f"{_fmt(res.final_error)}")
         eq = pd_equilibrium(robot, kp, q_des)
         notes.append(f"{name}: PD offset predicted by Kp e = -g(q_des + e): {_fmt(eq.offset)}")
         fig = joint_angles(results, title=f"{name}: PD vs PD + gravity compensation")
         save_figure(fig, os.path.join(out, f"{name}_joint_angles.png"))
+    notes.append("saturated = the plant's voltage limits clipped the commanded torque (puma560: |V| <= 40 V);")
+    notes.append("settle = time after which every joint stays within 2 % of its move around its final value.")
     lines += [""] + notes
     text = "\n".join(lines)
     print(text)
