@@ -207,6 +207,7 @@ def _sampled(plant, controller, reference, t_final, q0, qd0, z0, T, substeps, ma
     law = controller.controller
     h = T / substeps
     h2, h6 = 0.5 * h, h / 6.0
+    speed2 = max_speed * max_speed
     q, v, z = q0.copy(), qd0.copy(), z0.copy()
     ref, u_cmd, z_dot = _first_call(controller, reference, 0.0, q, v, z, n, n_z)
     success, message, last = True, f"reached t = {t_log[-1]:g} s", K - 1
@@ -218,7 +219,8 @@ def _sampled(plant, controller, reference, t_final, q0, qd0, z0, T, substeps, ma
         u = np.clip(u_cmd, -u_lim, u_lim) if limited else u_cmd
         q_log[k], qd_log[k], uc_log[k], u_log[k], z_log[k] = q, v, u_cmd, u, z
         qdes_log[k], qddes_log[k], qdddes_log[k] = ref.q, ref.qd, ref.qdd
-        if not np.isfinite(u_cmd).all() or not np.isfinite(z_dot).all():
+        # one dot product per array: NaN or inf anywhere makes it non-finite
+        if not math.isfinite(u_cmd @ u_cmd) or (n_z and not math.isfinite(z_dot @ z_dot)):
             success, message, last = False, f"controller returned a non-finite u or z_dot at t = {t:g} s", k
             u_log[k] = uc_log[k] = np.nan
             break
@@ -236,6 +238,10 @@ def _sampled(plant, controller, reference, t_final, q0, qd0, z0, T, substeps, ma
             v = v + h6 * (a1 + 2.0 * (a2 + a3) + a4)
         if n_z:
             z = z + T * z_dot
+        # fast path: |v|_2 <= max_speed implies every |v_i| <= max_speed (and v finite,
+        # hence q finite, since RK4 only adds finite multiples of v to q)
+        if v @ v <= speed2 and (not n_z or math.isfinite(z @ z)):
+            continue
         speed = np.abs(v).max()
         if not (speed <= max_speed) or not np.isfinite(q).all() or not np.isfinite(z).all():
             t_next = t_log[k + 1]
