@@ -59,14 +59,19 @@ class Sinusoid(Trajectory):
         self.frequency = _readonly(frequency)
         self.offset = _readonly(offset)
         self.phase = _readonly(phase)
-        self._omega = 2.0 * math.pi * self.frequency
-        self._acc_gain = -self._omega**2
+        # q, qd and qdd are one sinusoid each, shifted by a quarter and a half
+        # period: rows of gain * sin(omega t + phase) + bias, five NumPy
+        # operations per call.
+        omega = 2.0 * math.pi * self.frequency
+        self._omega = np.stack([omega, omega, omega])
+        self._phase = np.stack([self.phase, self.phase + 0.5 * math.pi, self.phase + math.pi])
+        self._gain = np.stack([self.amplitude, self.amplitude * omega, self.amplitude * omega**2])
+        self._bias = np.stack([self.offset, np.zeros(self.n), np.zeros(self.n)])
 
     def evaluate(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Return ``(q, qd, qdd)``, each of shape ``(n,)``, at time ``t`` [s]."""
-        angle = self._omega * t + self.phase
-        s = self.amplitude * np.sin(angle)
-        return self.offset + s, self.amplitude * self._omega * np.cos(angle), self._acc_gain * s
+        out = self._gain * np.sin(self._omega * t + self._phase) + self._bias
+        return out[0], out[1], out[2]
 
     def __repr__(self) -> str:
         return (

@@ -85,12 +85,18 @@ class PiecewisePolynomial(Trajectory):
         self._breaks = breaks.tolist()
         self._t0 = self._breaks[0]
         self._K = K
-        # Rows r = 0, 1, 2 of the basis are the r-th derivatives of
-        # [1, tau, tau^2, ...]: mult[r, i] * tau**exps[r, i].
+        # Per segment, one (3 n, d + 1) matrix whose row r n + j holds the
+        # coefficients of the r-th derivative of joint j (ascending powers,
+        # zero-padded): one matrix-vector product with [1, tau, tau^2, ...]
+        # gives q, qd and qdd together, the cheapest evaluation in NumPy.
         d = self.degree
-        self._exps = np.array([[max(i - r, 0) for i in range(d + 1)] for r in range(3)], dtype=np.float64)
-        self._mult = np.array([[math.perm(i, r) for i in range(d + 1)] for r in range(3)], dtype=np.float64)
-        self._coef = c.copy()
+        deriv = np.zeros((3, K, d + 1, self.n))
+        deriv[0] = c
+        for r in (1, 2):
+            for i in range(r, d + 1):
+                deriv[r, :, i - r] = math.perm(i, r) * c[:, i]
+        self._stacked = np.ascontiguousarray(deriv.transpose(1, 0, 3, 2).reshape(K, 3 * self.n, d + 1))
+        self._powers = np.arange(d + 1, dtype=np.float64)
         q_start = c[0, 0]
         q_end = self._segment(K - 1, self._breaks[-1] - self._breaks[-2])[0]
         zero = _readonly(np.zeros(self.n))
@@ -100,7 +106,7 @@ class PiecewisePolynomial(Trajectory):
         self._hold_end = (self.q_end, zero, zero)
 
     def _segment(self, k: int, tau: float) -> np.ndarray:
-        return (self._mult * tau ** self._exps) @ self._coef[k]
+        return self._stacked[k].dot(tau ** self._powers).reshape(3, self.n)
 
     def evaluate(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Return ``(q, qd, qdd)``, each of shape ``(n,)``, at time ``t`` [s].
