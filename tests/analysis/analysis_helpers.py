@@ -1,0 +1,27 @@
+"""Small references and robots for the analysis tests (independent of torquelab.trajectory)."""
+
+import numpy as np
+import pinocchio as pin
+
+import torquelab as tl
+from torquelab.trajectory import Reference
+
+
+class Wave:
+    """q_des = offset + a sin(w t), with its exact derivatives."""
+
+    def __init__(self, amplitude, frequency, offset):
+        self.a, self.w, self.off = (np.asarray(x, dtype=float) for x in (amplitude, frequency, offset))
+        self.n = self.a.shape[0]
+        self.duration = 0.0
+
+    def __call__(self, t):
+        s, c = np.sin(self.w * t), np.cos(self.w * t)
+        return Reference(self.off + self.a * s, self.a * self.w * c, -self.a * self.w**2 * s)
+
+
+def without_gravity(robot):
+    """The same robot (bodies and actuators) with gravity switched off."""
+    model = robot.pinocchio_model()
+    model.gravity = pin.Motion.Zero()
+    return tl.Robot(model, name=f"{robot.name}-no-gravity", actuators=robot.actuators)
