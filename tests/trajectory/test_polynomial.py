@@ -17,8 +17,8 @@ from traj_checks import (
 # Hypothesis examples are bounded so that the whole suite stays fast.
 FAST = settings(max_examples=40, deadline=None)
 
-finite = st.floats(-5.0, 5.0, allow_nan=False)
-durations = st.floats(0.05, 20.0)
+finite = st.floats(-5.0, 5.0, allow_nan=False, allow_subnormal=False)
+durations = st.floats(0.05, 20.0, allow_subnormal=False)
 
 
 @st.composite

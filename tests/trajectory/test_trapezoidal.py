@@ -2,7 +2,7 @@
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from torquelab.trajectory import trapezoidal, trapezoidal_min_duration
@@ -13,6 +13,8 @@ from traj_checks import (
     grid_with_breaks,
 )
 
+# Displacements are drawn without subnormal floats: a move of 1e-313 rad has
+# no physical meaning and its durations (~1e-156 s) underflow when squared.
 FAST = settings(max_examples=60, deadline=None)
 
 # Limits are met up to rounding of the blend-time arithmetic (a few ulps).
@@ -22,13 +24,16 @@ LIMIT_RTOL = 1e-12
 @st.composite
 def move(draw):
     n = draw(st.integers(1, 4))
-    pos = st.lists(st.floats(-3.0, 3.0), min_size=n, max_size=n).map(np.array)
+    pos = st.lists(st.floats(-3.0, 3.0, allow_subnormal=False), min_size=n, max_size=n).map(np.array)
     q0, q1 = draw(pos), draw(pos)
     if draw(st.booleans()):  # some joints do not move
         q1 = np.where(draw(st.lists(st.booleans(), min_size=n, max_size=n)), q0, q1)
-    vmax = np.array(draw(st.lists(st.floats(0.1, 5.0), min_size=n, max_size=n)))
-    amax = np.array(draw(st.lists(st.floats(0.1, 10.0), min_size=n, max_size=n)))
-    stretch = draw(st.one_of(st.none(), st.floats(1.0, 3.0)))
+    if draw(st.booleans()):  # some joints barely move
+        tiny = np.array(draw(st.lists(st.floats(-1e-9, 1e-9, allow_subnormal=False), min_size=n, max_size=n)))
+        q1 = np.where(draw(st.lists(st.booleans(), min_size=n, max_size=n)), q0 + tiny, q1)
+    vmax = np.array(draw(st.lists(st.floats(0.1, 5.0, allow_subnormal=False), min_size=n, max_size=n)))
+    amax = np.array(draw(st.lists(st.floats(0.1, 10.0, allow_subnormal=False), min_size=n, max_size=n)))
+    stretch = draw(st.one_of(st.none(), st.floats(1.0, 3.0, allow_subnormal=False)))
     return q0, q1, vmax, amax, stretch
 
 
@@ -36,8 +41,14 @@ def _dense(traj):
     return grid_with_breaks(traj, points_per_segment=9)
 
 
+# A move far shorter than the others: its blends last picoseconds and must
+# survive (an earlier version merged them away and started it at cruise speed).
+TINY_MOVE = (np.zeros(4), np.array([0.0, 0.0, 3.0, 1e-11]), np.ones(4), np.ones(4), None)
+
+
 @FAST
 @given(move())
+@example(TINY_MOVE)
 def test_limits_boundaries_and_identities(problem):
     q0, q1, vmax, amax, stretch = problem
     T_min = trapezoidal_min_duration(q0, q1, qd_max=vmax, qdd_max=amax)

@@ -22,11 +22,11 @@ FAST = settings(max_examples=40, deadline=None)
 def spline_problem(draw):
     m = draw(st.integers(2, 6))
     n = draw(st.integers(1, 3))
-    points = np.array(draw(st.lists(st.lists(st.floats(-3.0, 3.0), min_size=n, max_size=n), min_size=m, max_size=m)))
-    start = draw(st.floats(0.0, 2.0))
-    steps = draw(st.lists(st.floats(0.1, 3.0), min_size=m - 1, max_size=m - 1))
+    points = np.array(draw(st.lists(st.lists(st.floats(-3.0, 3.0, allow_subnormal=False), min_size=n, max_size=n), min_size=m, max_size=m)))
+    start = draw(st.floats(0.0, 2.0, allow_subnormal=False))
+    steps = draw(st.lists(st.floats(0.1, 3.0, allow_subnormal=False), min_size=m - 1, max_size=m - 1))
     times = start + np.concatenate([[0.0], np.cumsum(steps)])
-    vel = st.lists(st.floats(-2.0, 2.0), min_size=n, max_size=n).map(np.array)
+    vel = st.lists(st.floats(-2.0, 2.0, allow_subnormal=False), min_size=n, max_size=n).map(np.array)
     return points, times, draw(vel), draw(vel)
 
 

@@ -19,10 +19,10 @@ def _limits(q_start, q_end, qd_max, qdd_max):
     return q0, q1, vmax, amax
 
 
-# Relative to the duration, how close two segment boundaries may be before
-# they are taken as one: well above the rounding in tb = v / a (a few ulps),
-# far below any time a controller resolves.
-_MERGE_RTOL = 1e-12
+# Relative to the duration, how short a cruise between two blends may be
+# before it is taken as none (a triangle): well above the rounding in
+# tb = v / a (a few ulps), far below any time a controller resolves.
+_SNAP_RTOL = 1e-12
 
 
 def _min_times(distance: np.ndarray, vmax: np.ndarray, amax: np.ndarray) -> np.ndarray:
@@ -147,16 +147,11 @@ def trapezoidal(q_start, q_end, *, qd_max, qdd_max, duration=None) -> PiecewiseP
     v = np.minimum(v, vmax)
     a = np.where(D > 0, amax, 0.0)
     tb = np.divide(v, a, out=np.zeros(n), where=a > 0)  # blend time
-    tb = np.minimum(tb, 0.5 * T)
+    # A triangle's two blends meet at T / 2; rounding in v / a would leave a
+    # cruise of a few ulps between them (a spurious qdd = 0 there).
+    tb = np.where(T - 2.0 * tb <= _SNAP_RTOL * T, 0.5 * T, tb)
 
     breaks = np.unique(np.concatenate([[0.0, T], tb[D > 0], T - tb[D > 0]]))
-    # Boundaries a few ulps apart (a triangle's tb and T - tb, joints with
-    # the same blend) would make segments of zero length: keep one of them.
-    keep = np.concatenate([[True], np.diff(breaks) > _MERGE_RTOL * T])
-    keep[-1] = True
-    breaks = breaks[keep]
-    if breaks.shape[0] > 2 and breaks[-1] - breaks[-2] <= _MERGE_RTOL * T:
-        breaks = np.delete(breaks, -2)
     coef = np.empty((breaks.shape[0] - 1, 3, n))
     for k in range(breaks.shape[0] - 1):
         t = breaks[k]
