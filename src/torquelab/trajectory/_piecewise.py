@@ -49,6 +49,8 @@ class PiecewisePolynomial(Trajectory):
     ----------
     n : int
         Number of joints.
+    degree : int
+        Polynomial degree ``d``.
     duration : float
         ``breaks[-1]`` [s]: the end point is held from then on.
     breaks : ndarray, shape (K + 1,)
