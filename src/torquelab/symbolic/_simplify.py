@@ -22,19 +22,54 @@ _ZERO_TOL = 1e-20  # relative to the size of the terms; 30-digit arithmetic leav
 _SEED = 20240613  # fixed: the verdict must not change between runs
 
 
+def _reduce_pairs(expr: sp.Expr, pairs: list) -> sp.Expr:
+    expr = sp.expand(expr)
+    for s, c in pairs:
+        if expr.has(s):
+            terms = sp.Poly(expr, s).terms()
+            expr = sp.expand(sum(k * s ** (e % 2) * (1 - c**2) ** (e // 2) for (e,), k in terms))
+    return expr
+
+
+def _trig_canonical(expr: sp.Expr) -> sp.Expr | None:
+    """Sines and cosines of plain symbols as polynomial variables, reduced by ``s^2 + c^2 = 1``.
+
+    Multiple angles are expanded first (``cos(q1 + q2)``, ``sin(2 q)``), the
+    expression is put over one denominator, numerator and denominator are
+    reduced to degree <= 1 in each sine, and common factors are cancelled.
+    Returns None when some trigonometric argument is not a symbol.
+    """
+    expanded = sp.expand_trig(expr.rewrite(sp.cos, sp.sin) if expr.has(sp.tan) else expr)
+    trig = expanded.atoms(sp.sin, sp.cos)
+    if not all(t.args[0].is_Symbol for t in trig):
+        return None
+    angles = sorted({t.args[0] for t in trig}, key=str)
+    pairs = [(sp.Dummy(f"s_{a}"), sp.Dummy(f"c_{a}")) for a in angles]
+    forward = {}
+    for a, (s_, c_) in zip(angles, pairs):
+        forward[sp.sin(a)], forward[sp.cos(a)] = s_, c_
+    rational = sp.cancel(sp.together(expanded.subs(forward)))
+    num, den = sp.fraction(rational)
+    num, den = _reduce_pairs(num, pairs), _reduce_pairs(den, pairs)
+    out = sp.cancel(num / den)
+    back = {v: k for k, v in forward.items()}
+    return sp.factor_terms(out.subs(back))
+
+
 def simplify(expr: sp.Expr) -> sp.Expr:
-    """A bounded simplification: ``cancel`` for rational parts, ``trigsimp`` when trigonometric."""
+    """A bounded simplification: ``cancel`` for rational parts, a canonical sin/cos reduction when trigonometric."""
     expr = sp.sympify(expr)
     if expr.is_number and not expr.free_symbols:
         return sp.nsimplify(expr) if expr.is_Float else expr
     out = sp.cancel(sp.together(sp.expand(expr)))
     if out.has(sp.sin, sp.cos, sp.tan):
         try:
-            trig = sp.trigsimp(out)
-            if sp.count_ops(trig) <= sp.count_ops(out):
-                out = trig
-        except (TypeError, ValueError, RecursionError):  # trigsimp gives up on some forms
-            pass
+            trig = _trig_canonical(out)
+        except (TypeError, ValueError, sp.PolynomialError, RecursionError):
+            trig = None
+        if trig is not None and sp.count_ops(trig) <= sp.count_ops(out):
+            out = trig
+        return out
     factored = sp.factor(out) if out.is_rational_function() else out
     return factored if sp.count_ops(factored) < sp.count_ops(out) else out
 
