@@ -74,7 +74,7 @@ def check_matrix(value: Any, name: str, shape: tuple[int, int], *, finite: bool 
 
 def check_finite_scalar(value: Any, name: str, *, positive: bool = False, nonnegative: bool = False) -> float:
     """Return ``value`` as a finite float, optionally required > 0 or >= 0."""
-    if isinstance(value, bool) or not np.isscalar(value) and np.ndim(value) != 0:
+    if isinstance(value, (bool, str, bytes)) or not np.isscalar(value) and np.ndim(value) != 0:
         raise ValueError(f"{name}: expected a real number, got {_describe(value)}")
     try:
         x = float(value)
