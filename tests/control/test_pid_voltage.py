@@ -143,3 +143,13 @@ def test_pid_in_continuous_mode_matches_sampled(weak_pendulum):
     t = np.linspace(0.0, 6.0, 61)
     qa, qb = np.interp(t, a.t, a.q[:, 0]), np.interp(t, b.t, b.q[:, 0])
     assert np.abs(qa - qb).max() < 1e-2
+
+
+def test_voltages_survive_save_and_load(weak_pendulum, tmp_path):
+    drive = tl.control.VoltageDrive(tl.control.PD(40.0, 5.0), weak_pendulum.actuators)
+    res = tl.simulate(weak_pendulum, drive, Setpoint([0.3]), t_final=0.05, q0=[-np.pi / 2])
+    res.save(tmp_path / "run.npz")
+    back = tl.Result.load(tmp_path / "run.npz")
+    np.testing.assert_array_equal(back.V, res.V)
+    np.testing.assert_array_equal(back.V_commanded, res.V_commanded)
+    assert back.saturated
