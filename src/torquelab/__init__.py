@@ -11,10 +11,10 @@ it a reference, simulate the closed loop and see how well it tracks.
 True
 """
 
-from . import control, plot, robots, trajectory
+from . import analysis, control, plot, robots, trajectory
 from .robot import Actuator, DHLink, Robot
 from .sim import Result, simulate
 
 __version__ = "0.1.0"
 
-__all__ = ["Actuator", "DHLink", "Result", "Robot", "control", "plot", "robots", "simulate", "trajectory", "__version__"]
+__all__ = ["Actuator", "DHLink", "Result", "Robot", "analysis", "control", "plot", "robots", "simulate", "trajectory", "__version__"]

@@ -10,12 +10,14 @@ import pkgutil
 
 from ._base import Controller, ControllerCheckError, check_controller
 from .computed_torque import ComputedTorque
+from .open_loop import ConstantTorque
 from .pd import PD, PDGravity
 from .pid import PID
 from .voltage import VoltageDrive
 
 __all__ = [
     "ComputedTorque",
+    "ConstantTorque",
     "Controller",
     "ControllerCheckError",
     "PD",
