@@ -126,8 +126,10 @@ def _singular_set(condition: sp.Expr, states: tuple) -> SingularSet:
         if nonzero:
             return SingularSet(condition, True, (), states)
     pieces: tuple = ()
+    numerator = sp.numer(sp.together(condition))
+    if numerator.free_symbols.isdisjoint(states) and not is_zero(numerator):
+        return SingularSet(condition, True, (), states)  # e.g. det D^-1 = 1/det D: never zero
     try:
-        numerator = sp.numer(sp.together(condition))
         solved = sp.solve(numerator, [s for s in states if numerator.has(s)], dict=True)
         pieces = tuple(solved)
     except (NotImplementedError, ValueError, TypeError):
