@@ -65,3 +65,11 @@ def test_unknown_command_exits_with_usage():
     with pytest.raises(SystemExit) as exc:
         main(["fly"])
     assert exc.value.code == 2
+
+
+def test_docs_controller_page_is_generated_from_the_code(capsys):
+    """docs/controllers.md lists exactly the laws torquelab.control has (regenerate with
+    ``torquelab controllers --markdown > docs/controllers.md``)."""
+    assert main(["controllers", "--markdown"]) == 0
+    page = pathlib.Path(__file__).resolve().parents[2] / "docs" / "controllers.md"
+    assert page.read_text() == capsys.readouterr().out
