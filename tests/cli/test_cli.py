@@ -73,3 +73,11 @@ def test_docs_controller_page_is_generated_from_the_code(capsys):
     assert main(["controllers", "--markdown"]) == 0
     page = pathlib.Path(__file__).resolve().parents[2] / "docs" / "controllers.md"
     assert page.read_text() == capsys.readouterr().out
+
+
+def test_properties_command_reports_the_four_properties(capsys):
+    assert main(["properties", "puma560", "--samples", "3"]) == 0
+    text = capsys.readouterr().out
+    for prop in ("skew symmetry", "passivity", "linearity in the parameters", "inertia bounds"):
+        assert prop in text
+    assert text.count(": holds") == 4
