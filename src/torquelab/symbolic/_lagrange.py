@@ -160,46 +160,64 @@ def _as_link(row: Any, k: int) -> DHLink:
 
 
 class _TrigAlgebra:
-    """Polynomials in ``(sin, cos)`` pairs reduced modulo ``s^2 + c^2 - 1``.
+    """Polynomials in ``(sin, cos)`` pairs, reduced modulo ``s^2 + c^2 - 1``.
 
-    Every angle (joint angle or constant twist) gets a pair of symbols; a
-    polynomial is kept with each ``s`` to degree <= 1, which is a canonical
-    form (the relations are a Groebner basis: their leading terms ``s_i^2``
-    are coprime), so cancellation is exact and fast where ``trigsimp`` on
-    the same entries takes minutes for three joints.
+    Every non-trivial angle (joint angle or constant twist) gets a pair of
+    generators of a polynomial ring over the rationals (prismatic joint
+    variables are generators too). Each polynomial is kept as its remainder
+    modulo the relations ``s_i^2 + c_i^2 - 1`` (a Groebner basis in lex order
+    with the sines first: the leading terms ``s_i^2`` are coprime), which is a
+    canonical form: cancellation is exact, and ring arithmetic is fast where
+    ``trigsimp`` on the same entries takes minutes for three joints.
     """
 
-    def __init__(self) -> None:
-        self.pairs: list[tuple[sp.Symbol, sp.Symbol]] = []
-        self.values: dict[sp.Symbol, sp.Expr] = {}
-        self.derivative: dict[sp.Symbol, tuple[sp.Symbol, sp.Symbol]] = {}  # q_i -> (s_i, c_i)
+    def __init__(self, angles: list[tuple[str, sp.Expr]], prismatic: list[sp.Symbol]) -> None:
+        self.trivial = {label: v for label, v in angles if v.is_number and (2 * v / sp.pi).is_integer}
+        labels = [label for label, _ in angles if label not in self.trivial]
+        names = [f"_s{lb}" for lb in labels] + [f"_c{lb}" for lb in labels] + [str(q) for q in prismatic]
+        self.ring, *gens = sp.xring(names, sp.QQ, order=sp.lex) if names else (sp.xring(["_unused"], sp.QQ)[0], None)
+        gens = gens[0] if gens and isinstance(gens[0], tuple) else gens
+        k = len(labels)
+        self.pairs = {lb: (gens[i], gens[k + i]) for i, lb in enumerate(labels)}
+        self.prismatic = {q: gens[2 * k + i] for i, q in enumerate(prismatic)}
+        self.relations = [s * s + c * c - 1 for s, c in self.pairs.values()]
+        self.values = dict(angles)
+        self.joint_pair: dict[sp.Symbol, str] = {}
 
-    def angle(self, value: sp.Expr, label: str) -> tuple[sp.Expr, sp.Expr]:
-        if value.is_number and (2 * value / sp.pi).is_integer:
-            return sp.sin(value), sp.cos(value)  # exactly 0 or +-1
-        s, c = sp.Symbol(f"_s{label}", real=True), sp.Symbol(f"_c{label}", real=True)
-        self.pairs.append((s, c))
-        self.values[s], self.values[c] = sp.sin(value), sp.cos(value)
-        return s, c
+    def const(self, x: sp.Expr):
+        return self.ring(sp.Rational(x)) if not isinstance(x, sp.Basic) or x.is_Rational else self.ring(x)
 
-    def reduce(self, expr: sp.Expr) -> sp.Expr:
-        expr = sp.expand(expr)
-        for s, c in self.pairs:
-            if not expr.has(s):
-                continue
-            terms = sp.Poly(expr, s).terms()
-            expr = sp.expand(sum(coeff * s ** (k % 2) * (1 - c**2) ** (k // 2) for (k,), coeff in terms))
-        return expr
+    def sin_cos(self, label: str):
+        if label in self.trivial:
+            v = self.trivial[label]
+            return self.ring(sp.sin(v)), self.ring(sp.cos(v))
+        return self.pairs[label]
 
-    def diff(self, expr: sp.Expr, q: sp.Symbol) -> sp.Expr:
-        out = sp.diff(expr, q)
-        if q in self.derivative:
-            s, c = self.derivative[q]
-            out += sp.diff(expr, s) * c - sp.diff(expr, c) * s
-        return self.reduce(out)
+    def reduce(self, p):
+        return p.rem(self.relations) if self.relations else p
 
-    def finish(self, expr: sp.Expr) -> sp.Expr:
-        return sp.collect(sp.expand(expr.subs(self.values)), list(self.values.values()))
+    def diff(self, p, q: sp.Symbol):
+        if q in self.prismatic:
+            return p.diff(self.prismatic[q])
+        label = self.joint_pair.get(q)
+        if label is None or label in self.trivial:
+            return self.ring(0)
+        s, c = self.pairs[label]
+        return self.reduce(p.diff(s) * c - p.diff(c) * s)
+
+    def finish(self, p) -> sp.Expr:
+        back = {}
+        for label, (s, c) in self.pairs.items():
+            back[sp.Symbol(f"_s{label}")] = sp.sin(self.values[label])
+            back[sp.Symbol(f"_c{label}")] = sp.cos(self.values[label])
+        for q in self.prismatic:
+            back[sp.Symbol(str(q))] = q
+        return sp.expand(p.as_expr().xreplace(back))
+
+
+def _matmul(A: list, B: list) -> list:
+    return [[sum((A[i][k] * B[k][j] for k in range(len(B))), A[0][0].ring(0)) for j in range(len(B[0]))]
+            for i in range(len(A))]
 
 
 @strict_kwargs
@@ -231,61 +249,84 @@ def lagrange(
     if isinstance(dh_table, (str, bytes)) or not isinstance(dh_table, Sequence) or not 1 <= len(dh_table) <= _MAX_JOINTS:
         raise ValueError(f"dh_table: expected 1 to {_MAX_JOINTS} DH rows, got {dh_table!r}")
     rows = [_as_link(r, k) for k, r in enumerate(dh_table)]
-    g0 = sp.Matrix([_exact(v) for v in check_vector(gravity, "gravity", 3)])
+    g0 = [_exact(v) for v in check_vector(gravity, "gravity", 3)]
     n = len(rows)
     q = sp.symbols(f"q1:{n + 1}", real=True)
     qd = sp.symbols(f"qd1:{n + 1}", real=True)
-    alg = _TrigAlgebra()
-
-    def rot_z(s: sp.Expr, c: sp.Expr) -> sp.Matrix:
-        return sp.Matrix([[c, -s, 0, 0], [s, c, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]])
-
-    def rot_x(s: sp.Expr, c: sp.Expr) -> sp.Matrix:
-        return sp.Matrix([[1, 0, 0, 0], [0, c, -s, 0], [0, s, c, 0], [0, 0, 0, 1]])
-
-    T = sp.eye(4)
-    D = sp.zeros(n, n)
-    P = sp.Integer(0)
-    axes: list[sp.Matrix | None] = []
+    angles, prismatic = [], []
     for i, row in enumerate(rows):
         revolute = row.joint == "revolute"
+        angles.append((f"t{i + 1}", q[i] + _exact(row.offset, True) if revolute else _exact(row.offset, True)))
+        angles.append((f"a{i + 1}", _exact(row.alpha, True)))
+        if not revolute:
+            prismatic.append(q[i])
+    alg = _TrigAlgebra(angles, prismatic)
+    R0, R1 = alg.ring(0), alg.ring(1)
+
+    def rot_z(s, c):
+        return [[c, -s, R0, R0], [s, c, R0, R0], [R0, R0, R1, R0], [R0, R0, R0, R1]]
+
+    def rot_x(s, c):
+        return [[R1, R0, R0, R0], [R0, c, -s, R0], [R0, s, c, R0], [R0, R0, R0, R1]]
+
+    def trans(x=None, z=None):
+        T = [[R1 if i == j else R0 for j in range(4)] for i in range(4)]
+        if x is not None:
+            T[0][3] = x
+        if z is not None:
+            T[2][3] = z
+        return T
+
+    T = trans()
+    D = [[R0] * n for _ in range(n)]
+    P = R0
+    axes: list = []
+    for i, row in enumerate(rows):
+        revolute = row.joint == "revolute"
+        st, ct = alg.sin_cos(f"t{i + 1}")
+        sa, ca = alg.sin_cos(f"a{i + 1}")
         if revolute:
-            st, ct = alg.angle(q[i] + _exact(row.offset, True), f"t{i + 1}")
-            alg.derivative[q[i]] = (st, ct)
-            d = _exact(row.d)
+            alg.joint_pair[q[i]] = f"t{i + 1}"
+            d = alg.const(_exact(row.d))
         else:
-            st, ct = alg.angle(_exact(row.offset, True), f"t{i + 1}")
-            d = _exact(row.d) + q[i]
-        sa, ca = alg.angle(_exact(row.alpha, True), f"a{i + 1}")
-        a = _exact(row.a)
+            d = alg.const(_exact(row.d)) + alg.prismatic[q[i]]
+        a = alg.const(_exact(row.a))
         if convention == "standard":
-            axis = T[:3, 2]
-            T = T * rot_z(st, ct) * _trans(z=d) * _trans(x=a) * rot_x(sa, ca)
+            axis = [T[r][2] for r in range(3)]
+            steps = (rot_z(st, ct), trans(z=d), trans(x=a), rot_x(sa, ca))
         else:
-            T = T * rot_x(sa, ca) * _trans(x=a) * rot_z(st, ct) * _trans(z=d)
-            axis = T[:3, 2]
-        T = T.applyfunc(alg.reduce)
+            steps = (rot_x(sa, ca), trans(x=a), rot_z(st, ct), trans(z=d))
+        for step in steps:
+            T = [[alg.reduce(e) for e in r] for r in _matmul(T, step)]
+        if convention == "modified":
+            axis = [T[r][2] for r in range(3)]
         axes.append(axis if revolute else None)
         if row.mass == 0 and not np.any(row.inertia):
             continue
-        com = sp.Matrix([_exact(c) for c in row.com])
-        R = T[:3, :3]
-        p = (R * com + T[:3, 3]).applyfunc(alg.reduce)
-        Jv = sp.Matrix(3, n, lambda r, j: alg.diff(p[r], q[j]))
-        Jw = sp.zeros(3, n)
-        for j in range(i + 1):
-            if axes[j] is not None:
-                Jw[:, j] = axes[j]
-        inertia = sp.Matrix(3, 3, [_exact(v) for v in np.asarray(row.inertia).ravel()])
-        m = _exact(row.mass)
-        D += m * Jv.T * Jv + Jw.T * (R * inertia * R.T) * Jw
-        P += -m * (g0.T * p)[0]
-    D = D.applyfunc(alg.reduce)
-    P = alg.reduce(P)
+        com = [alg.const(_exact(c)) for c in row.com]
+        R = [r[:3] for r in T[:3]]
+        p = [alg.reduce(sum((R[r][k] * com[k] for k in range(3)), T[r][3])) for r in range(3)]
+        Jv = [[alg.diff(p[r], q[j]) for j in range(n)] for r in range(3)]
+        Jw = [[(axes[j][r] if j <= i and axes[j] is not None else R0) for j in range(n)] for r in range(3)]
+        inertia = [[alg.const(_exact(v)) for v in line] for line in np.asarray(row.inertia)]
+        Iw = _matmul(_matmul(R, inertia), [list(col) for col in zip(*R)])
+        Iw = [[alg.reduce(e) for e in line] for line in Iw]
+        m = alg.const(_exact(row.mass))
+        JvT = [list(col) for col in zip(*Jv)]
+        JwT = [list(col) for col in zip(*Jw)]
+        lin, rot = _matmul(JvT, Jv), _matmul(_matmul(JwT, Iw), Jw)
+        for r in range(n):
+            for c in range(r, n):
+                D[r][c] = alg.reduce(D[r][c] + m * lin[r][c] + rot[r][c])
+        P = alg.reduce(P - m * sum((alg.const(g0[k]) * p[k] for k in range(3)), R0))
+    for r in range(n):
+        for c in range(r):
+            D[r][c] = D[c][r]
     gvec = [alg.diff(P, qi) for qi in q]
-    c = [[[alg.reduce((alg.diff(D[i, j], q[k]) + alg.diff(D[i, k], q[j]) - alg.diff(D[j, k], q[i])) / 2)
-           for k in range(n)] for j in range(n)] for i in range(n)]
-    cf = [[[alg.finish(c[i][j][k]) for k in range(n)] for j in range(n)] for i in range(n)]
-    Df = D.applyfunc(alg.finish)
-    C = sp.Matrix(n, n, lambda i, j: sum(cf[i][j][k] * qd[k] for k in range(n)))
-    return LagrangeModel(q, qd, Df, sp.Array(cf), C, sp.Matrix([alg.finish(e) for e in gvec]), alg.finish(P), tuple(g0))
+    dD = [[[alg.diff(D[i][j], q[k]) for k in range(n)] for j in range(n)] for i in range(n)]
+    half = sp.Rational(1, 2)
+    c = [[[alg.finish((dD[i][j][k] + dD[i][k][j] - dD[j][k][i]) * half) for k in range(n)] for j in range(n)]
+         for i in range(n)]
+    Df = sp.Matrix(n, n, lambda i, j: alg.finish(D[i][j]))
+    C = sp.Matrix(n, n, lambda i, j: sum(c[i][j][k] * qd[k] for k in range(n)))
+    return LagrangeModel(q, qd, Df, sp.Array(c), C, sp.Matrix([alg.finish(e) for e in gvec]), alg.finish(P), tuple(g0))

@@ -1,0 +1,98 @@
+"""Euler-Lagrange from DH equals the Pinocchio path on the same table; structural identities."""
+
+import numpy as np
+import sympy as sp
+import pytest
+
+from torquelab.robot import DHLink, from_dh
+from torquelab.symbolic import lagrange
+
+# Both paths are exact up to float64 round-off in sums of O(10) terms of size O(10).
+MATCH_TOL = 1e-10
+
+
+def random_link(rng, joint):
+    A = rng.normal(size=(3, 3))
+    alpha = rng.choice([0.0, np.pi / 2, -np.pi / 2, np.pi, rng.uniform(-3, 3)])
+    return DHLink(a=rng.uniform(-0.8, 0.8), alpha=alpha, d=rng.uniform(-0.5, 0.5), offset=rng.uniform(-1, 1),
+                  joint=joint, mass=rng.uniform(0.5, 3.0), com=rng.uniform(-0.4, 0.4, 3), inertia=0.1 * A @ A.T)
+
+
+ARMS = [  # (joints, convention, seed)
+    (("revolute",), "standard", 0),
+    (("prismatic",), "modified", 1),
+    (("revolute", "revolute"), "standard", 2),
+    (("revolute", "prismatic"), "modified", 3),
+    (("revolute", "revolute", "revolute"), "standard", 4),
+    (("prismatic", "revolute", "revolute"), "modified", 5),
+]
+
+
+@pytest.mark.parametrize("joints, convention, seed", ARMS)
+def test_lagrange_equals_pinocchio_on_random_arms(joints, convention, seed):
+    rng = np.random.default_rng(seed)
+    links = [random_link(rng, j) for j in joints]
+    gravity = rng.uniform(-1, 1, 3) + np.array([0, 0, -9.81])
+    model = lagrange(links, convention=convention, gravity=gravity)
+    fast = model.lambdify()
+    robot = from_dh(links, convention=convention, gravity=gravity)
+    n = len(joints)
+    for _ in range(4):
+        q, qd = rng.uniform(-2, 2, n), rng.uniform(-2, 2, n)
+        np.testing.assert_allclose(fast.mass_matrix(q), robot.mass_matrix(q), rtol=0, atol=MATCH_TOL)
+        np.testing.assert_allclose(fast.coriolis_matrix(q, qd), robot.coriolis_matrix(q, qd), rtol=0, atol=MATCH_TOL)
+        np.testing.assert_allclose(fast.gravity_torque(q), robot.gravity_torque(q), rtol=0, atol=MATCH_TOL)
+        # the potential is defined up to a constant: compare differences
+        q2 = rng.uniform(-2, 2, n)
+        assert fast.potential_energy(q) - fast.potential_energy(q2) == pytest.approx(
+            robot.potential_energy(q) - robot.potential_energy(q2), abs=MATCH_TOL)
+
+
+def test_symbolic_identities_on_a_three_link_arm():
+    rng = np.random.default_rng(11)
+    links = [random_link(rng, j) for j in ("revolute", "revolute", "prismatic")]
+    m = lagrange(links)
+    n = m.n
+    # Ddot - 2C is skew-symmetric, symbolically
+    Ddot = sp.Matrix(n, n, lambda i, j: sum(sp.diff(m.D[i, j], q) * qd for q, qd in zip(m.q, m.qd)))
+    S = Ddot - 2 * m.C
+    fast = sp.lambdify([m.q, m.qd], (S + S.T).tolist())
+    for _ in range(3):
+        assert np.abs(np.array(fast(rng.uniform(-2, 2, n), rng.uniform(-2, 2, n)))).max() < MATCH_TOL
+    # D symmetric, Christoffel symmetric in its last two indices, g = dP/dq
+    assert m.D == m.D.T
+    assert all(m.christoffel[i, j, k] == m.christoffel[i, k, j] for i in range(n) for j in range(n) for k in range(n))
+    assert all(sp.expand(m.g[i] - sp.diff(m.P, m.q[i])) == 0 for i in range(n))
+
+
+def test_two_link_planar_arm_closed_form():
+    # SHV's two-link planar arm (uniform rods, lc = l/2, I = m l^2 / 12): d11 = m1 lc1^2 + m2 (l1^2 + lc2^2
+    # + 2 l1 lc2 cos q2) + I1 + I2, d12 = m2 (lc2^2 + l1 lc2 cos q2) + I2, d22 = m2 lc2^2 + I2
+    l1, l2, m1, m2 = 1.0, 0.8, 2.0, 1.5
+    links = [DHLink(a=l, mass=mm, com=(-l / 2, 0, 0), inertia=np.diag([0, mm * l * l / 12, mm * l * l / 12]))
+             for l, mm in ((l1, m1), (l2, m2))]
+    m = lagrange(links, gravity=(0, -9.81, 0))
+    q2 = m.q[1]
+    lc1, lc2, I1, I2 = l1 / 2, l2 / 2, m1 * l1**2 / 12, m2 * l2**2 / 12
+    d11 = m1 * lc1**2 + m2 * (l1**2 + lc2**2 + 2 * l1 * lc2 * sp.cos(q2)) + I1 + I2
+    d12 = m2 * (lc2**2 + l1 * lc2 * sp.cos(q2)) + I2
+    d22 = m2 * lc2**2 + I2
+    g1 = (m1 * lc1 + m2 * l1) * 9.81 * sp.cos(m.q[0]) + m2 * lc2 * 9.81 * sp.cos(m.q[0] + q2)
+    rng = np.random.default_rng(5)
+    for _ in range(5):
+        at = dict(zip(m.q, rng.uniform(-3, 3, 2)))
+        for got, want in ((m.D[0, 0], d11), (m.D[0, 1], d12), (m.D[1, 1], d22), (m.g[0], g1)):
+            assert float(got.subs(at)) == pytest.approx(float(sp.sympify(want).subs(at)), abs=MATCH_TOL)
+
+
+def test_lagrange_validation():
+    with pytest.raises(ValueError, match="dh_table"):
+        lagrange([])
+    with pytest.raises(ValueError, match="dh_table"):
+        lagrange([DHLink()] * 4)
+    with pytest.raises(ValueError, match="convention"):
+        lagrange([DHLink()], convention="craig")
+    with pytest.raises(ValueError, match="gravity"):
+        lagrange([DHLink()], gravity=(0, 0))
+    with pytest.raises(ValueError, match="colour"):
+        lagrange([DHLink()], colour=1)
