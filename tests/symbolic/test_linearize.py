@@ -223,3 +223,20 @@ def test_gain_and_pole_validation():
         io_linearize(s, colour=1)
     roots = np.roots([1, *[float(a) for a in gains_from_poles([-1 + 2j, -1 - 2j, -3])[::-1]]])
     np.testing.assert_allclose(sorted(roots, key=lambda z: (z.real, z.imag)), [-3, -1 - 2j, -1 + 2j], atol=1e-9)
+
+
+def test_simulate_validation():
+    s = examples.working_example()
+    lin = io_linearize(s)
+    with pytest.raises(ValueError, match="x0"):
+        simulate(s, lin, x0=[1.0], t_final=1.0)
+    with pytest.raises(ValueError, match="t_final"):
+        simulate(s, lin, x0=[1.0, 0.0], t_final=-1.0)
+    with pytest.raises(ValueError, match="another system"):
+        simulate(examples.nonworking_example(), lin, x0=[1.0, 0.0], t_final=1.0)
+    with pytest.raises(ValueError, match="colour"):
+        simulate(s, lin, x0=[1.0, 0.0], t_final=1.0, colour=1)
+    with pytest.raises(ValueError, match="params"):
+        fj = examples.flexible_joint()
+        symbolic_only = ControlAffineSystem(fj.states, fj.inputs, fj.f, fj.G, fj.h, params=dict.fromkeys(fj.params))
+        simulate(symbolic_only, "0", x0=[0, 0, 0, 0], t_final=1.0)

@@ -122,7 +122,13 @@ class LagrangeModel:
         return sp.expand((qd.T * self.D * qd)[0] / 2)
 
     def torque(self, qdd: Sequence[sp.Expr] | None = None) -> sp.Matrix:
-        """``D qdd + C qd + g`` (symbols ``qdd1..`` when ``qdd`` is not given)."""
+        """``D qdd + C qd + g``.
+
+        Parameters
+        ----------
+        qdd : sequence of sympy expressions, length n, optional
+            Default: symbols ``qdd1 ... qddn``.
+        """
         if qdd is None:
             qdd = sp.symbols(f"qdd1:{self.n + 1}", real=True)
         return self.D * sp.Matrix(qdd) + self.C * sp.Matrix(self.qd) + self.g
@@ -139,7 +145,12 @@ class LagrangeModel:
         )
 
     def as_system(self, *, name: str = "manipulator") -> ControlAffineSystem:
-        """The arm as ``xdot = f + G u`` with x = (q, qd), y = q (computed torque is its linearization)."""
+        """The arm as ``xdot = f + G u`` with x = (q, qd), y = q (computed torque is its linearization).
+
+        Parameters
+        ----------
+        name : str
+        """
         Dinv = self.D.inv().applyfunc(_bounded_simplify)
         qd = sp.Matrix(self.qd)
         acc = (-Dinv * (self.C * qd + self.g)).applyfunc(_bounded_simplify)

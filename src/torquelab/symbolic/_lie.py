@@ -66,14 +66,35 @@ def lie_derivative(h: Any, f: Any, states: Sequence[sp.Symbol], order: int = 1) 
 
 
 def lie_bracket(f: Any, g: Any, states: Sequence[sp.Symbol]) -> sp.Matrix:
-    """``[f, g] = dg/dx f - df/dx g``, an (n, 1) SymPy matrix."""
+    """The Lie bracket ``[f, g] = dg/dx f - df/dx g``.
+
+    Parameters
+    ----------
+    f, g : sequence or sympy Matrix, length n
+    states : sequence of sympy.Symbol, length n
+
+    Returns
+    -------
+    sympy.Matrix, shape (n, 1)
+    """
     f, g = _col(f), _col(g)
     X = sp.Matrix(states)
     return (g.jacobian(X) * f - f.jacobian(X) * g).applyfunc(simplify)
 
 
 def ad(f: Any, g: Any, states: Sequence[sp.Symbol], k: int = 1) -> sp.Matrix:
-    """``ad_f^k g``: ``k`` nested brackets ``[f, [f, ... g]]`` (``ad_f^0 g = g``)."""
+    """``ad_f^k g``: ``k`` nested brackets ``[f, [f, ... g]]`` (``ad_f^0 g = g``).
+
+    Parameters
+    ----------
+    f, g : sequence or sympy Matrix, length n
+    states : sequence of sympy.Symbol, length n
+    k : int, >= 0
+
+    Returns
+    -------
+    sympy.Matrix, shape (n, 1)
+    """
     out = _col(g)
     for _ in range(k):
         out = lie_bracket(f, out, states)
@@ -104,7 +125,16 @@ class SingularSet:
     states: tuple
 
     def contains(self, x: Any, params: Mapping[sp.Symbol, float] | None = None, *, tol: float = 1e-9) -> bool:
-        """Whether the numeric state ``x`` (n,) lies in the set (``|condition| <= tol``)."""
+        """Whether a numeric state lies in the set.
+
+        Parameters
+        ----------
+        x : array_like, shape (n,)
+        params : mapping of sympy.Symbol to float, optional
+            Values of parameters in the condition.
+        tol : float
+            ``|condition(x)| <= tol`` counts as zero.
+        """
         x = check_vector(x, "x", len(self.states))
         subs = {**dict(zip(self.states, x)), **(params or {})}
         value = complex(sp.N(self.condition.subs(subs)))

@@ -38,6 +38,16 @@ def default_gains(r: int) -> tuple:
     ``r = 2``: the lecture's ``v = -y - y'`` (``s^2 + s + 1``). Otherwise all
     poles at -1, ``(s + 1)^r`` (the lecture's all-ones pattern is not stable
     for ``r >= 3``: ``s^3 + s^2 + s + 1`` has roots at ``+-i``).
+
+    Parameters
+    ----------
+    r : int
+        Relative degree.
+
+    Returns
+    -------
+    tuple of sympy.Integer, length r
+        ``a_0 ... a_(r-1)``.
     """
     if r == 2:
         return (sp.Integer(1), sp.Integer(1))
@@ -45,7 +55,19 @@ def default_gains(r: int) -> tuple:
 
 
 def gains_from_poles(poles: Sequence[complex], name: str = "poles") -> tuple:
-    """Gains ``a_0 ... a_(r-1)`` whose polynomial has the given roots (complex ones in conjugate pairs)."""
+    """Gains ``a_0 ... a_(r-1)`` whose polynomial has the given roots.
+
+    Parameters
+    ----------
+    poles : sequence of complex
+        Complex poles in conjugate pairs.
+    name : str
+        The argument's name, for error messages.
+
+    Returns
+    -------
+    tuple of sympy.Rational
+    """
     p = np.asarray(poles, dtype=complex).ravel()
     if p.size == 0 or not np.all(np.isfinite(p)):
         raise ValueError(f"{name}: expected a non-empty list of finite poles, got {poles!r}")
@@ -135,6 +157,8 @@ class IOLinearization:
     Attributes
     ----------
     system : ControlAffineSystem
+    info : RelativeDegree
+        Relative degree, decoupling matrix, output chain, singular set.
     relative_degree : int or tuple of int
         ``r`` for one output, ``(r_1, ..., r_p)`` for several.
     degrees : tuple of int
@@ -152,6 +176,8 @@ class IOLinearization:
         ``v`` as functions of the state.
     feedback : sympy.Expr or sympy.Matrix
         The full law with its outer loop, in the states only.
+    feedback_matrix : sympy.Matrix, shape (m, 1)
+        The same, always as a matrix.
     closed_loop : sympy.Matrix, shape (n, 1)
         ``f + G feedback``.
     singular_set : SingularSet
@@ -159,6 +185,9 @@ class IOLinearization:
     internal_dynamics, zero_dynamics : Dynamics
     minimum_phase : bool or None
     minimum_phase_reason : str
+    zero_in_singular_set : bool
+        True when ``y = 0`` forces the state into the singular set (the
+        lecture's examples: ``y = x1 = 0`` is where ``L_g L_f h = x1`` vanishes).
     """
 
     system: ControlAffineSystem
@@ -179,14 +208,17 @@ class IOLinearization:
 
     @property
     def degrees(self) -> tuple:
+        """The relative degree of each output, always a tuple."""
         return tuple(self.info.degrees)
 
     @property
     def relative_degree(self) -> int | tuple:
+        """``r`` for one output, ``(r_1, ..., r_p)`` for several."""
         return self.degrees[0] if self.system.p == 1 else self.degrees
 
     @property
     def singular_set(self) -> SingularSet:
+        """Where the law is not defined (decoupling term zero, or matrix singular)."""
         return self.info.singular_set
 
     @property
@@ -196,11 +228,13 @@ class IOLinearization:
 
     @property
     def u(self) -> sp.Expr | sp.Matrix:
+        """The law ``alpha + beta v`` in the states and ``v`` (an (m, 1) matrix when m > 1)."""
         um = self.u_matrix
         return um[0] if self.system.m == 1 else um
 
     @property
     def feedback(self) -> sp.Expr | sp.Matrix:
+        """The full law, outer loop substituted (an (m, 1) matrix when m > 1)."""
         return self.feedback_matrix[0] if self.system.m == 1 else self.feedback_matrix
 
     def characteristic_polynomials(self) -> tuple:

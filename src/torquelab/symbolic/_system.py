@@ -270,7 +270,17 @@ class ControlAffineSystem:
         return sp.ImmutableMatrix(self.f + self.G * sp.Matrix(self.inputs))
 
     def param_values(self, *, require: bool = False) -> dict[sp.Symbol, float]:
-        """The parameters that have numeric values; with ``require``, all must."""
+        """The parameters that have numeric values.
+
+        Parameters
+        ----------
+        require : bool
+            Raise ``ValueError`` naming the parameters that have no value.
+
+        Returns
+        -------
+        dict of sympy.Symbol to float
+        """
         missing = [str(s) for s, v in self.params.items() if v is None]
         if require and missing:
             raise ValueError(f"params: expected numeric values for {missing} (needed to simulate), got None")

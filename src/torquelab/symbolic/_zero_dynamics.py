@@ -36,7 +36,16 @@ UNDECIDED = "not decided by the linearisation (eigenvalue on the imaginary axis)
 
 @dataclass(frozen=True)
 class Equilibrium:
-    """An equilibrium ``z*`` of ``z' = F(z)`` and its local stability."""
+    """An equilibrium ``z*`` of ``z' = F(z)`` and its local stability.
+
+    Attributes
+    ----------
+    point : dict of sympy.Symbol to sympy.Expr
+    eigenvalues : tuple of sympy.Expr
+        Of the Jacobian of ``F`` at the point.
+    stability : str
+        "locally asymptotically stable", "unstable..." or why it is not decided.
+    """
 
     point: dict
     eigenvalues: tuple
@@ -72,6 +81,10 @@ class Dynamics:
     constraints : tuple of sympy.Expr
         Extra equations the state must satisfy (``= 0``), when the dynamics
         live on a submanifold.
+    solved : bool
+        Whether the equilibria were found symbolically (all of them).
+    notes : tuple of str
+        Remarks for the report.
     """
 
     variables: tuple
