@@ -2,7 +2,7 @@
 
 import numpy as np
 import pytest
-from analysis_helpers import Wave, without_gravity
+from shared_helpers import Wave, without_gravity
 from scipy.optimize import minimize
 
 import torquelab as tl

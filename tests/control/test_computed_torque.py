@@ -6,7 +6,7 @@ x = [e, edot] (an independent path: scipy's matrix exponential, no robot model).
 
 import numpy as np
 import pytest
-from control_helpers import Wave
+from shared_helpers import Wave
 from scipy.linalg import expm
 
 import torquelab as tl

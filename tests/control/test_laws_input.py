@@ -2,7 +2,7 @@
 
 import numpy as np
 import pytest
-from control_helpers import Wave
+from shared_helpers import Wave
 
 import torquelab as tl
 from torquelab.control import PD, PID, ComputedTorque, PDGravity, VoltageDrive

@@ -1,4 +1,4 @@
-"""Small references and robots for the analysis tests (independent of torquelab.trajectory)."""
+"""Small references and robots shared by the tests (independent of torquelab.trajectory)."""
 
 import numpy as np
 import pinocchio as pin
