@@ -45,3 +45,21 @@ def test_unknown_keyword_is_a_value_error_listing_what_is_accepted():
     with pytest.raises(UnknownArgumentError, match=r"unknown keyword argument\(s\) \['c'\]; expected some of \['a', 'b'\]") as exc:
         f(1, c=2)
     assert isinstance(exc.value, ValueError) and isinstance(exc.value, TypeError)
+
+
+def test_checked_arrays_are_copies_and_refuse_booleans():
+    import torquelab as tl
+
+    kp = np.array([10.0, 10.0])
+    law = tl.control.PD(kp, kp)
+    kp[0] = 1000.0  # the caller's array stays writable and the law stays as built
+    np.testing.assert_array_equal(law.kp, [10.0, 10.0])
+    with pytest.raises(ValueError):
+        law.kp[0] = 1.0
+    ct = tl.control.ComputedTorque(tl.robots.load("planar2"), kp, kp)
+    kp[1] = 5.0
+    assert ct is not None and kp[1] == 5.0
+    with pytest.raises(ValueError, match="q: expected"):
+        check_vector([True, False], "q", 2)
+    with pytest.raises(ValueError, match="q: expected"):
+        check_vector([1j, 2.0], "q", 2)

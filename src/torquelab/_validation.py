@@ -37,13 +37,14 @@ def _describe(value: Any) -> str:
 
 
 def check_vector(value: Any, name: str, n: int | None = None, *, finite: bool = True) -> np.ndarray:
-    """Return ``value`` as a float64 vector of length ``n``.
+    """Return ``value`` as a new float64 vector of length ``n`` (always a copy).
 
     A scalar is accepted only when ``n`` is 1. Raises ``ValueError`` naming
-    ``name`` when the shape is wrong or an entry is not finite.
+    ``name`` when the shape is wrong, an entry is not a real number (booleans
+    and strings are refused) or not finite.
     """
     try:
-        arr = np.asarray(value, dtype=np.float64)
+        arr = _real_array(value)
     except (TypeError, ValueError):
         raise ValueError(
             f"{name}: expected a vector of {n if n is not None else 'any number of'} real numbers, "
@@ -60,9 +61,9 @@ def check_vector(value: Any, name: str, n: int | None = None, *, finite: bool = 
 
 
 def check_matrix(value: Any, name: str, shape: tuple[int, int], *, finite: bool = True) -> np.ndarray:
-    """Return ``value`` as a float64 matrix of the given shape."""
+    """Return ``value`` as a new float64 matrix of the given shape (always a copy)."""
     try:
-        arr = np.asarray(value, dtype=np.float64)
+        arr = _real_array(value)
     except (TypeError, ValueError):
         raise ValueError(f"{name}: expected a {shape} matrix of real numbers, got {_describe(value)}") from None
     if arr.shape != shape:
@@ -70,6 +71,14 @@ def check_matrix(value: Any, name: str, shape: tuple[int, int], *, finite: bool 
     if finite and not np.all(np.isfinite(arr)):
         raise ValueError(f"{name}: expected finite values, got {arr.tolist()}")
     return arr
+
+
+def _real_array(value: Any) -> np.ndarray:
+    """A float64 copy of ``value``; TypeError for booleans, strings and complex numbers."""
+    raw = np.asarray(value)
+    if raw.dtype.kind not in "fiuO":
+        raise TypeError(f"dtype {raw.dtype}")
+    return np.array(raw, dtype=np.float64)
 
 
 def check_finite_scalar(value: Any, name: str, *, positive: bool = False, nonnegative: bool = False) -> float:
@@ -105,7 +114,7 @@ def check_gain(value: Any, name: str, n: int | None = None, *, allow_zero: bool 
     A scalar is broadcast to every joint (to length ``n``, or length 1 when
     ``n`` is not known yet); a vector must have length ``n``.
     """
-    arr = np.asarray(value, dtype=np.float64) if _is_real_array(value) else None
+    arr = _real_array(value) if _is_real_array(value) else None
     if arr is None:
         raise ValueError(f"{name}: expected a positive scalar or a vector of gains, got {_describe(value)}")
     if arr.ndim == 0:
@@ -115,7 +124,7 @@ def check_gain(value: Any, name: str, n: int | None = None, *, allow_zero: bool 
 
 def _is_real_array(value: Any) -> bool:
     try:
-        np.asarray(value, dtype=np.float64)
+        _real_array(value)
     except (TypeError, ValueError):
         return False
     return True

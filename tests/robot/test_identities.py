@@ -83,8 +83,13 @@ def test_mass_matrix_is_symmetric_positive_definite(name, robot_cache):
         q, _, _ = random_state(robot, rng)
         M = robot.mass_matrix(q)
         assert M.shape == (robot.n, robot.n) and M.dtype == np.float64
-        np.testing.assert_array_equal(M, M.T)
         assert np.linalg.eigvalsh(M).min() > 0
+        # column i of M is the torque for a unit acceleration of joint i at rest
+        # (RNEA, a second path to CRBA's M), minus gravity; symmetry then is a real check
+        zero = np.zeros(robot.n)
+        cols = np.column_stack([robot.inverse_dynamics(q, zero, e) - robot.gravity_torque(q) for e in np.eye(robot.n)])
+        np.testing.assert_allclose(cols, M, atol=EXACT * max(1, np.abs(M).max()))
+        np.testing.assert_allclose(cols, cols.T, atol=EXACT * max(1, np.abs(M).max()))
 
 
 def test_coulomb_friction_enters_inverse_dynamics_with_the_sign_of_qd():
@@ -98,3 +103,21 @@ def test_coulomb_friction_enters_inverse_dynamics_with_the_sign_of_qd():
     np.testing.assert_allclose(robot.damping, np.diag([0.1, 0.3]))
     diff = robot.inverse_dynamics(q, qd, qdd) - base.inverse_dynamics(q, qd, qdd)
     np.testing.assert_allclose(diff, [0.1 * 1.5 + 0.7, 0.3 * -0.4 - 0.2], atol=EXACT)
+
+
+def test_coulomb_friction_without_damping_is_felt_once():
+    """Regression: with B = 0 the friction was subtracted from the caller's u in
+    place, once per RK4 stage. Sampled and continuous runs must agree, and u must not change."""
+    import torquelab as tl
+
+    robot = tl.Robot(tl.robots.load("pendulum").pinocchio_model(), joint_coulomb=[2.0])
+    u = np.array([1.0])
+    robot.forward_dynamics([0.0], [1.0], u)
+    assert u[0] == 1.0
+    ref = tl.trajectory.Setpoint([0.0])
+    sampled = tl.simulate(robot, tl.control.ConstantTorque([0.0]), ref, t_final=1.0, q0=[0.0], control_period=1e-3)
+    cont = tl.simulate(robot, tl.control.ConstantTorque([0.0]), ref, t_final=1.0, q0=[0.0], control_period=None, rtol=1e-9)
+    # sign(qd) is discontinuous, so RK4 and the adaptive solver differ at the stick instants; 1e-3 rad is far below
+    # the 2 rad the bug produced
+    np.testing.assert_allclose(sampled.q[-1], cont.q[-1], atol=1e-3)
+    assert cont.q[-1, 0] < -1.0

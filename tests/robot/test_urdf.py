@@ -72,10 +72,6 @@ def test_jdot_qd_is_the_time_derivative_of_the_tool_velocity(name):
     rng = np.random.default_rng(7)
     q, qd = rng.uniform(-1, 1, robot.n), rng.uniform(-1, 1, robot.n)
     h = 1e-6
-    for kind in ("local_world_aligned", "local"):
+    for kind in ("local_world_aligned", "local", "world"):
         fd = (robot.jacobian(q + h * qd, kind=kind) @ qd - robot.jacobian(q - h * qd, kind=kind) @ qd) / (2 * h)
-        acc = robot.jacobian_dot_qd(q, qd, kind=kind)
-        # LOCAL_WORLD_ALIGNED linear part: classical acceleration of the origin = d/dt of its velocity
-        np.testing.assert_allclose(acc[3:], fd[3:], atol=1e-7)
-        if kind == "local_world_aligned":
-            np.testing.assert_allclose(acc[:3], fd[:3], atol=1e-7)
+        np.testing.assert_allclose(robot.jacobian_dot_qd(q, qd, kind=kind), fd, atol=1e-7)

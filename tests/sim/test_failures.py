@@ -54,3 +54,55 @@ def test_stiff_gains_on_a_light_wrist_blow_up_at_1khz():
     q = robot.poses["ready"]
     res = tl.simulate(robot, tl.control.PD(100.0, 20.0), tl.trajectory.Setpoint(q), t_final=1.0, q0=q + 0.01)
     assert not res.success and "blow-up" in res.message
+
+
+class InPlace(Controller):
+    """Edits q in place (a bug in a user's law): must not corrupt the plant."""
+
+    n_states = 0
+
+    def controller(self, t, q, qd, ref, z):
+        q -= ref.q
+        return -10.0 * q - qd, np.zeros(0)
+
+
+class ListsAfterStart(Controller):
+    """Returns plain lists (fine), then the wrong length after t = 0.01 s."""
+
+    n_states = 0
+
+    def controller(self, t, q, qd, ref, z):
+        return ([0.0, 0.0] if t < 0.01 else [0.0, 0.0, 0.0]), []
+
+
+@pytest.mark.parametrize("period", [1e-3, None])
+def test_a_law_cannot_edit_the_plant_state(period):
+    robot = tl.robots.load("planar2")
+    ref = tl.trajectory.Setpoint([0.5, 0.5])
+    if period is None:
+        # continuous mode hands copies: the edit stays local to the law
+        res = tl.simulate(robot, InPlace(), ref, t_final=0.05, q0=[0.0, 0.0], control_period=None)
+        assert res.success
+    else:
+        with pytest.raises(ValueError, match="read-only"):
+            tl.simulate(robot, InPlace(), ref, t_final=0.05, q0=[0.0, 0.0], control_period=period)
+
+
+def test_law_output_is_checked_at_every_sample():
+    robot = tl.robots.load("planar2")
+    with pytest.raises(ValueError, match=r"controller: at t = 0.01 s it returned u of shape \(3,\)"):
+        tl.simulate(robot, ListsAfterStart(), tl.trajectory.Setpoint([0.0, 0.0]), t_final=0.05, q0=[0.0, 0.0])
+
+
+def test_continuous_run_always_logs_the_final_time():
+    robot = tl.robots.load("planar2")
+    res = tl.simulate(robot, tl.control.PD(50.0, 10.0), tl.trajectory.Setpoint([0.3, 0.2]), t_final=1.0, q0=[0.0, 0.0],
+                      control_period=None, output_period=0.7)
+    np.testing.assert_allclose(res.t, [0.0, 0.7, 1.0])
+
+
+def test_result_arrays_are_read_only():
+    robot = tl.robots.load("pendulum")
+    res = tl.simulate(robot, tl.control.ConstantTorque([0.0]), tl.trajectory.Setpoint([0.0]), t_final=0.01, q0=[0.0])
+    with pytest.raises(ValueError):
+        res.q[0, 0] = 1.0

@@ -38,6 +38,7 @@ class PD(Controller):
             raise ValueError(f"kd: expected the same length as kp ({self.kp.shape[0]}), got {self.kd.shape[0]}")
         self.n = sizes.pop() if sizes else None
         self.n_states = 0
+        self.kp.flags.writeable = self.kd.flags.writeable = False
 
     def controller(self, t, q, qd, ref: Reference, z):
         return -self.kp * (q - ref.q) - self.kd * (qd - ref.qd), _EMPTY
@@ -71,6 +72,7 @@ class PDGravity(Controller):
         self.kp = check_gain(kp, "kp", n)
         self.kd = check_gain(kd, "kd", n)
         self.n_states = 0
+        self.kp.flags.writeable = self.kd.flags.writeable = False
 
     def controller(self, t, q, qd, ref: Reference, z):
         u = -self.kp * (q - ref.q) - self.kd * (qd - ref.qd) + self.model._gravity(q)

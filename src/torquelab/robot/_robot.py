@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from .._validation import check_positive, check_vector, strict_kwargs
+from .._validation import check_finite_scalar, check_positive, check_vector, strict_kwargs
 from . import _parameters as _params
 from ._actuator import Actuator
 
@@ -82,10 +82,14 @@ class Robot:
             raise ValueError("model: expected at least one joint, got none")
         self._model = pin.Model(model)
         n = self._model.nv
-        self.name = str(name)
+        if not isinstance(name, str):
+            raise ValueError(f"name: expected a str, got {type(name).__name__}")
+        self.name = name
         self.n = n
 
         if actuators is not None:
+            if isinstance(actuators, Actuator) or not isinstance(actuators, Sequence):
+                raise ValueError(f"actuators: expected a sequence of {n} Actuator objects or None, got {type(actuators).__name__}")
             actuators = tuple(actuators)
             if len(actuators) != n:
                 raise ValueError(f"actuators: expected {n} Actuator objects (one per joint), got {len(actuators)}")
@@ -123,6 +127,8 @@ class Robot:
         self._tool_id = self._frame_id(tool_frame, "tool_frame")
         self.tool_frame = tool_frame
 
+        if poses is not None and not isinstance(poses, Mapping):
+            raise ValueError(f"poses: expected a mapping of pose name to configuration, got {type(poses).__name__}")
         checked = {}
         for key, value in (poses or {}).items():
             arr = check_vector(value, f"poses[{key!r}]", n)
@@ -131,6 +137,13 @@ class Robot:
         self.poses: Mapping[str, np.ndarray] = MappingProxyType(checked)
         self._lower = np.array(self._model.lowerPositionLimit, dtype=float)
         self._upper = np.array(self._model.upperPositionLimit, dtype=float)
+        self._frozen = True
+
+    def __setattr__(self, key: str, value: Any) -> None:
+        # public attributes are fixed once built (private scratch may change)
+        if not key.startswith("_") and getattr(self, "_frozen", False):
+            raise AttributeError(f"Robot is immutable: cannot set {key!r} (build a new robot instead)")
+        object.__setattr__(self, key, value)
 
     @classmethod
     def _from_parts(cls, like: "Robot", model: pin.Model, *, armature, damping, coulomb) -> "Robot":
@@ -323,9 +336,10 @@ class Robot:
         return self._forward(self._q(q), self._q(qd, "qd"), self._q(u, "u"))
 
     def _forward(self, q: np.ndarray, qd: np.ndarray, u: np.ndarray) -> np.ndarray:
+        # never in place: u may be the caller's (or the controller's) array
         tau = u - self._b * qd if self._has_damping else u
         if self._has_coulomb:
-            tau -= self._fc * np.sign(qd)
+            tau = tau - self._fc * np.sign(qd)
         return pin.aba(self._model, self._data, q, qd, tau)
 
     @strict_kwargs
@@ -345,6 +359,7 @@ class Robot:
         -------
         ndarray, shape (2n,)
         """
+        check_finite_scalar(t, "t")
         z = check_vector(z, "z", 2 * self.n)
         u = self._q(u, "u")
         q, qd = z[: self.n], z[self.n :]
@@ -494,7 +509,7 @@ class Robot:
             Linear rows first [m/s per joint rate], then angular [rad/s].
         """
         fid = self._frame_id(frame)
-        if kind not in _JACOBIAN_KINDS:
+        if not isinstance(kind, str) or kind not in _JACOBIAN_KINDS:
             raise ValueError(f"kind: expected one of {sorted(_JACOBIAN_KINDS)}, got {kind!r}")
         q = self._q(q)
         pin.computeJointJacobians(self._model, self._data, q)
@@ -503,11 +518,13 @@ class Robot:
 
     @strict_kwargs
     def jacobian_dot_qd(self, q, qd, frame: str | None = None, *, kind: str = "local_world_aligned") -> np.ndarray:
-        """Jdot(q, qd) qd of ``frame``: the frame's acceleration when qdd = 0.
+        """Jdot(q, qd) qd of ``frame``: d/dt (J(q) qd) along qd with qdd = 0.
 
-        The linear part is the classical acceleration of the frame origin
-        (centripetal terms included), so ``xdd = J qdd + Jdot qd`` holds for
-        the origin's position.
+        So ``d/dt (J qd) = J qdd + Jdot qd`` holds with the Jacobian of the same
+        ``kind``. For ``"local_world_aligned"`` the linear part is the classical
+        acceleration of the frame origin (centripetal terms included); for
+        ``"world"`` and ``"local"`` it is the spatial acceleration expressed in
+        the world or the frame's axes.
 
         Parameters
         ----------
@@ -523,12 +540,16 @@ class Robot:
             Linear [m/s^2] then angular [rad/s^2].
         """
         fid = self._frame_id(frame)
-        if kind not in _JACOBIAN_KINDS:
+        if not isinstance(kind, str) or kind not in _JACOBIAN_KINDS:
             raise ValueError(f"kind: expected one of {sorted(_JACOBIAN_KINDS)}, got {kind!r}")
         q, qd = self._q(q), self._q(qd, "qd")
         pin.forwardKinematics(self._model, self._data, q, qd, np.zeros(self.n))
         pin.updateFramePlacements(self._model, self._data)
-        acc = pin.getFrameClassicalAcceleration(self._model, self._data, fid, _JACOBIAN_KINDS[kind])
+        ref = _JACOBIAN_KINDS[kind]
+        if kind == "local_world_aligned":
+            acc = pin.getFrameClassicalAcceleration(self._model, self._data, fid, ref)
+        else:  # the twist's own coordinates: its time derivative is the spatial acceleration
+            acc = pin.getFrameAcceleration(self._model, self._data, fid, ref)
         return np.array(acc.vector)
 
     @strict_kwargs
@@ -540,6 +561,12 @@ class Robot:
         actuators : sequence of Actuator (length n) or None
             The new motors and gears; None removes them.
         """
+        if np.any(self._viscous < 0):
+            raise ValueError(
+                "actuators: this robot's damping B (set by with_parameters) is below what its own actuators "
+                "contribute, so it cannot be split into actuators plus joint friction; change B with "
+                "with_parameters after with_actuators instead"
+            )
         return Robot(
             self._model,
             name=self.name,

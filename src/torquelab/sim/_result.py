@@ -59,6 +59,13 @@ class Result:
     message: str
     metadata: dict[str, Any] = field(default_factory=dict)
 
+    def __post_init__(self) -> None:
+        # a Result is a record of what happened: its own read-only copies
+        for name in _ARRAYS:
+            arr = np.array(getattr(self, name), dtype=np.float64)
+            arr.flags.writeable = False
+            object.__setattr__(self, name, arr)
+
     # ----------------------------------------------------------- errors
     @property
     def n(self) -> int:

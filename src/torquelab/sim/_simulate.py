@@ -142,7 +142,10 @@ def simulate(
     q0 = check_vector(q0, "q0", n)
     qd0 = np.zeros(n) if qd0 is None else check_vector(qd0, "qd0", n)
     max_speed = check_finite_scalar(max_speed, "max_speed", positive=True)
-    n_z = int(controller.n_states)
+    n_z = controller.n_states
+    if isinstance(n_z, bool) or not isinstance(n_z, (int, np.integer)) or n_z < 0:
+        raise ValueError(f"controller: n_states must be an int >= 0, got {n_z!r}")
+    n_z = int(n_z)
     z0 = check_vector(controller.initial_state(), "controller.initial_state()", n_z)
     meta = {
         "robot": plant.name,
@@ -211,11 +214,20 @@ def _sampled(plant, controller, reference, t_final, q0, qd0, z0, T, substeps, ma
     q, v, z = q0.copy(), qd0.copy(), z0.copy()
     ref, u_cmd, z_dot = _first_call(controller, reference, 0.0, q, v, z, n, n_z)
     success, message, last = True, f"reached t = {t_log[-1]:g} s", K - 1
+    shape_u, shape_z = (n,), (n_z,)
     for k in range(K):
         t = t_log[k]
         if k:
+            # the law sees the state read-only: an in-place edit cannot corrupt the plant
+            q.flags.writeable = v.flags.writeable = z.flags.writeable = False
             ref = reference(t)
             u_cmd, z_dot = law(t, q, v, ref, z)
+            u_cmd, z_dot = np.asarray(u_cmd, dtype=float), np.asarray(z_dot, dtype=float)
+            if u_cmd.shape != shape_u or z_dot.shape != shape_z:
+                raise ValueError(
+                    f"controller: at t = {t:g} s it returned u of shape {u_cmd.shape} and z_dot of shape "
+                    f"{z_dot.shape}; expected {shape_u} and {shape_z}"
+                )
         u = np.clip(u_cmd, -u_lim, u_lim) if limited else u_cmd
         q_log[k], qd_log[k], uc_log[k], u_log[k], z_log[k] = q, v, u_cmd, u, z
         qdes_log[k], qddes_log[k], qdddes_log[k] = ref.q, ref.qd, ref.qdd
@@ -253,8 +265,8 @@ def _sampled(plant, controller, reference, t_final, q0, qd0, z0, T, substeps, ma
             break
     s = slice(0, last + 1)
     return Result(
-        t=t_log[s].copy(), q=q_log[s].copy(), qd=qd_log[s].copy(), u=u_log[s].copy(), u_commanded=uc_log[s].copy(),
-        z=z_log[s].copy(), q_des=qdes_log[s].copy(), qd_des=qddes_log[s].copy(), qdd_des=qdddes_log[s].copy(),
+        t=t_log[s], q=q_log[s], qd=qd_log[s], u=u_log[s], u_commanded=uc_log[s],
+        z=z_log[s], q_des=qdes_log[s], qd_des=qddes_log[s], qdd_des=qdddes_log[s],
         success=success, message=message, metadata=meta,
     )
 
@@ -267,7 +279,8 @@ def _continuous(plant, controller, reference, t_final, q0, qd0, z0, method, rtol
     _first_call(controller, reference, 0.0, q0, qd0, z0, n, n_z)
 
     def rhs(t, y):
-        q, v, z = y[:n], y[n : 2 * n], y[2 * n :]
+        # copies: the law must not be able to edit the solver's state in place
+        q, v, z = y[:n].copy(), y[n : 2 * n].copy(), y[2 * n :].copy()
         u_cmd, z_dot = law(t, q, v, reference(t), z)
         u = np.clip(u_cmd, -u_lim, u_lim)
         return np.concatenate([v, fd(q, v, u), np.asarray(z_dot, dtype=float)])
@@ -280,6 +293,8 @@ def _continuous(plant, controller, reference, t_final, q0, qd0, z0, method, rtol
 
     t_eval = np.arange(0.0, t_final + 0.5 * dt_out, dt_out)
     t_eval[-1] = min(t_eval[-1], t_final)
+    if t_eval[-1] < t_final:  # output_period need not divide t_final: always log the end
+        t_eval = np.append(t_eval, t_final)
     y0 = np.concatenate([q0, qd0, z0])
     with np.errstate(all="ignore"):
         sol = solve_ivp(rhs, (0.0, t_final), y0, method=method, t_eval=t_eval, rtol=rtol, atol=atol, events=too_fast)
@@ -300,13 +315,13 @@ def _continuous(plant, controller, reference, t_final, q0, qd0, z0, method, rtol
     u_log, uc_log = np.empty((K, n)), np.empty((K, n))
     qdes, qddes, qdddes = (np.empty((K, n)) for _ in range(3))
     for k, t in enumerate(t_log):
-        q, v, z = Y[k, :n], Y[k, n : 2 * n], Y[k, 2 * n :]
+        q, v, z = Y[k, :n].copy(), Y[k, n : 2 * n].copy(), Y[k, 2 * n :].copy()
         ref = reference(t)
         u_cmd, _ = law(t, q, v, ref, z)
         uc_log[k], u_log[k] = u_cmd, np.clip(u_cmd, -u_lim, u_lim)
         qdes[k], qddes[k], qdddes[k] = ref.q, ref.qd, ref.qdd
     return Result(
-        t=np.asarray(t_log, dtype=float), q=Y[:, :n].copy(), qd=Y[:, n : 2 * n].copy(), u=u_log, u_commanded=uc_log,
-        z=Y[:, 2 * n :].copy(), q_des=qdes, qd_des=qddes, qdd_des=qdddes,
+        t=t_log, q=Y[:, :n], qd=Y[:, n : 2 * n], u=u_log, u_commanded=uc_log,
+        z=Y[:, 2 * n :], q_des=qdes, qd_des=qddes, qdd_des=qdddes,
         success=success, message=message, metadata=meta,
     )
