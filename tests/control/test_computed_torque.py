@@ -132,3 +132,24 @@ def test_wrong_model_breaks_the_linear_error_dynamics(robot_cache):
     res = tl.simulate(robot, wrong, ref, t_final=1.0, q0=q0, qd0=qd0, control_period=None, rtol=1e-10, atol=1e-12)
     e_true, _ = _analytic(ct, res.t)
     assert np.abs(res.error - e_true).max() > 1e3 * CONTINUOUS_TOL
+
+
+def test_computed_torque_cancels_viscous_and_coulomb_friction():
+    """A plant with joint friction and an exact model: the error still obeys
+    e'' + 2 w e' + w^2 e = 0, so e(t) = e0 (1 + w t) exp(-w t) from rest."""
+    base = tl.robots.load("planar2")
+    plant = tl.Robot(base.pinocchio_model(), joint_viscous=[0.8, 0.4], joint_coulomb=[1.5, 0.7])
+    w = 6.0
+    law = tl.control.ComputedTorque.from_bandwidth(plant, w)
+    q_des = np.array([0.4, -0.3])
+    res = tl.simulate(plant, law, tl.trajectory.Setpoint(q_des), t_final=1.5, q0=[0.0, 0.0], control_period=None,
+                      rtol=1e-10, atol=1e-12)
+    e0 = -q_des
+    expected = e0[None, :] * ((1 + w * res.t) * np.exp(-w * res.t))[:, None]
+    np.testing.assert_allclose(res.error, expected, atol=1e-7)
+    # and without the friction in the model, the match is lost
+    blind = tl.control.ComputedTorque.from_bandwidth(base, w)
+    # (sampled mode: the adaptive solver grinds on the uncancelled Coulomb kink near rest)
+    off = tl.simulate(plant, blind, tl.trajectory.Setpoint(q_des), t_final=1.5, q0=[0.0, 0.0])
+    expected_off = e0[None, :] * ((1 + w * off.t) * np.exp(-w * off.t))[:, None]
+    assert np.abs(off.error - expected_off).max() > 1e-2

@@ -93,3 +93,50 @@ def test_robot_is_immutable_where_it_matters(planar2):
     B = planar2.damping
     B[0, 0] = 5.0
     assert planar2.damping[0, 0] == 0.0
+
+
+@pytest.mark.parametrize(
+    "call, match",
+    [
+        (lambda: tl.Actuator(J_m=1, B_m=1, K_m=1, K_b=1, R=1, r=1, Vmax=3), r"unknown keyword argument\(s\) \['Vmax'\]"),
+        (lambda: tl.DHLink(aa=1.0), r"unknown keyword argument\(s\) \['aa'\]"),
+        (lambda: tl.DHLink(q_limits=1.0), r"q_limits: expected \(lower, upper\)"),
+        (lambda: tl.robot.from_urdf(None), "path: expected a file path"),
+        (lambda: tl.robots.load(["planar2"]), "name: expected one of"),
+        (lambda: tl.robots.load("planar2", actuators="no"), "actuators: expected True or False"),
+        (lambda: tl.robot.from_dh([tl.DHLink()], name=3), "name: expected a str"),
+        (lambda: tl.Robot(tl.robots.load("planar2").pinocchio_model(), poses=[1, 2]), "poses: expected a mapping"),
+        (lambda: tl.Robot(tl.robots.load("planar2").pinocchio_model(), actuators=5), "actuators: expected a sequence"),
+        (lambda: tl.robots.load("planar2").jacobian([0, 0], kind=[]), "kind: expected one of"),
+        (lambda: tl.robots.load("planar2").state_derivative("abc", [0, 0, 0, 0], [0, 0]), "t: expected a real number"),
+        (lambda: tl.control.ConstantTorque([]), "u0: expected one torque per joint"),
+        (lambda: tl.control.check_controller(tl.control.PD(1.0, 1.0), None), "robot: expected a torquelab Robot"),
+        (lambda: tl.control.check_controller(tl.control.PD(1.0, 1.0), tl.robots.load("planar2"), n_trials="a"), "n_trials: expected an int"),
+    ],
+)
+def test_more_bad_input_is_named(call, match):
+    with pytest.raises(ValueError, match=match):
+        call()
+
+
+def test_robot_attributes_cannot_be_reassigned(planar2):
+    with pytest.raises(AttributeError, match="immutable"):
+        planar2.tool_frame = "link1"
+    with pytest.raises(AttributeError, match="immutable"):
+        planar2.n = 3
+
+
+def test_with_actuators_refuses_a_damping_it_cannot_split():
+    robot = tl.robots.load("planar2", actuators=True)
+    theta = robot.parameters.copy()
+    theta[22:24] *= 0.5  # B below the motors' own back-emf damping
+    with pytest.raises(ValueError, match="actuators: this robot's damping"):
+        robot.with_parameters(theta).with_actuators(robot.actuators)
+
+
+def test_locked_joints_as_a_string_is_refused():
+    import os
+
+    path = os.path.join(tl.robots.example_robot_data_dir(), "panda_description", "urdf", "panda.urdf")
+    with pytest.raises(ValueError, match="locked_joints: expected a list of joint names"):
+        tl.robot.from_urdf(path, locked_joints="panda_finger_joint1")

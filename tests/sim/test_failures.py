@@ -106,3 +106,17 @@ def test_result_arrays_are_read_only():
     res = tl.simulate(robot, tl.control.ConstantTorque([0.0]), tl.trajectory.Setpoint([0.0]), t_final=0.01, q0=[0.0])
     with pytest.raises(ValueError):
         res.q[0, 0] = 1.0
+
+
+def test_continuous_mode_gives_up_on_a_chattering_kink_and_keeps_the_samples():
+    """Uncancelled Coulomb friction near rest makes RK45 take tiny steps forever; the run stops at
+    max_evaluations with success=False and keeps what it had computed."""
+    base = tl.robots.load("planar2")
+    plant = tl.Robot(base.pinocchio_model(), joint_coulomb=[1.5, 0.7])
+    law = tl.control.PDGravity(base, 50.0, 10.0)
+    res = tl.simulate(plant, law, tl.trajectory.Setpoint([0.4, -0.3]), t_final=3.0, q0=[0.0, 0.0], control_period=None,
+                      max_evaluations=20_000)
+    assert not res.success and "max_evaluations = 20000" in res.message
+    assert len(res.t) > 1 and np.all(np.diff(res.t) > 0) and res.t[-1] < 3.0
+    with pytest.raises(ValueError, match="method: expected one of"):
+        tl.simulate(plant, law, tl.trajectory.Setpoint([0.0, 0.0]), t_final=0.1, q0=[0, 0], control_period=None, method="Euler")

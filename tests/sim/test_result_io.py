@@ -62,3 +62,18 @@ def test_to_pandas(result):
     assert list(df.columns[:4]) == ["q0", "q1", "qd0", "qd1"]
     np.testing.assert_array_equal(df.index.values, result.t)
     np.testing.assert_array_equal(df["e1"].values, result.error[:, 1])
+
+
+def test_saved_files_get_the_usual_permissions(result, tmp_path):
+    """Atomic writes go through mkstemp (0600); the final file must follow the umask like open() does."""
+    mask = os.umask(0o022)
+    try:
+        result.save(tmp_path / "run.npz")
+    finally:
+        os.umask(mask)
+    assert (tmp_path / "run.npz").stat().st_mode & 0o777 == 0o644
+
+
+def test_settling_time_validates_its_tolerance(result):
+    with pytest.raises(ValueError, match="tolerance: expected a number > 0"):
+        result.settling_time(-1.0)

@@ -63,24 +63,11 @@ def load_system_file(path: str | os.PathLike):
     return system, options
 
 
-def _save_atomic(fig, out: str) -> None:
-    target = Path(out)
-    folder = target.parent if str(target.parent) else Path(".")
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=target.suffix or ".png", dir=folder)
-    os.close(fd)
-    try:
-        fig.savefig(tmp, dpi=120)
-        os.replace(tmp, target)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.remove(tmp)
-        raise
-
-
 def run(args) -> int:
     import matplotlib
 
     matplotlib.use("Agg")
+    from ..plot import save_figure
     from ..symbolic import io_linearize, plot_internal_dynamics
 
     system, options = load_system_file(args.file)
@@ -90,6 +77,6 @@ def run(args) -> int:
     print(result.report())
     if args.plot:
         fig = plot_internal_dynamics(result)
-        _save_atomic(fig, args.plot)
+        save_figure(fig, args.plot)
         print(f"\nplot written to {args.plot}")
     return 0

@@ -97,7 +97,12 @@ def check_controller(controller: Any, robot: Any, *, n_trials: int = 5, seed: in
         Listing every problem found. Returns None when the controller conforms.
     """
     problems: list[str] = []
-    n = robot.n
+    n = getattr(robot, "n", None)
+    if not isinstance(n, int) or not hasattr(robot, "name"):
+        raise ValueError(f"robot: expected a torquelab Robot, got {type(robot).__name__}")
+    for label, value in (("n_trials", n_trials), ("seed", seed)):
+        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < (1 if label == "n_trials" else 0):
+            raise ValueError(f"{label}: expected an int >= {1 if label == 'n_trials' else 0}, got {value!r}")
     n_states = getattr(controller, "n_states", None)
     if not isinstance(n_states, (int, np.integer)) or isinstance(n_states, bool) or n_states < 0:
         raise ControllerCheckError(f"n_states: expected a non-negative int attribute, got {n_states!r}")

@@ -24,6 +24,8 @@ class ConstantTorque(Controller):
     @strict_kwargs
     def __init__(self, u0) -> None:
         u0 = check_vector(u0, "u0")
+        if u0.shape[0] == 0:
+            raise ValueError("u0: expected one torque per joint, got an empty vector")
         u0.setflags(write=False)
         self.u0 = u0
         self.n = u0.shape[0]

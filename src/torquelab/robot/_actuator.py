@@ -25,7 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._validation import check_finite_scalar
+from .._validation import check_finite_scalar, strict_kwargs
 
 __all__ = ["Actuator"]
 
@@ -112,3 +112,7 @@ class Actuator:
         if self.tau_max is not None:
             bounds.append(self.tau_max)
         return float(min(bounds))
+
+
+# an unknown field name is a ValueError naming it, as everywhere in torquelab
+Actuator.__init__ = strict_kwargs(Actuator.__init__)  # type: ignore[method-assign]

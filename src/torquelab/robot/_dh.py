@@ -91,10 +91,16 @@ class DHLink:
         inertia.setflags(write=False)
         object.__setattr__(self, "inertia", inertia)
         if self.q_limits is not None:
+            if np.shape(self.q_limits) != (2,):
+                raise ValueError(f"q_limits: expected (lower, upper), got {self.q_limits!r}")
             lo, hi = (check_finite_scalar(x, "q_limits") for x in self.q_limits)
             if not lo < hi:
                 raise ValueError(f"q_limits: expected (lower, upper) with lower < upper, got {self.q_limits}")
             object.__setattr__(self, "q_limits", (lo, hi))
+
+
+# an unknown field name is a ValueError naming it, as everywhere in torquelab
+DHLink.__init__ = strict_kwargs(DHLink.__init__)  # type: ignore[method-assign]
 
 
 def _rot_x(angle: float) -> np.ndarray:
@@ -173,6 +179,8 @@ def from_dh(
         raise ValueError(f"convention: expected 'standard' or 'modified', got {convention!r}")
     if isinstance(links, (str, bytes)) or not isinstance(links, Sequence) or len(links) == 0:
         raise ValueError(f"links: expected a non-empty sequence of DHLink rows, got {links!r}")
+    if not isinstance(name, str):
+        raise ValueError(f"name: expected a str, got {type(name).__name__}")
     rows = [_as_link(row, k) for k, row in enumerate(links)]
     g = check_vector(gravity, "gravity", 3)
     base_T = _se3() if base is None else _check_transform(base, "base")

@@ -74,6 +74,8 @@ def from_urdf(
     ValueError
         If the file does not parse, or a joint name is unknown.
     """
+    if not isinstance(path, (str, os.PathLike)):
+        raise ValueError(f"path: expected a file path, got {type(path).__name__}")
     path = os.fspath(path)
     if not os.path.isfile(path):
         raise FileNotFoundError(f"path: no URDF file at {path!r}")
@@ -84,6 +86,8 @@ def from_urdf(
     g = check_vector(gravity, "gravity", 3)
     model.gravity = pin.Motion(g, np.zeros(3))
 
+    if isinstance(locked_joints, (str, bytes)):
+        raise ValueError(f"locked_joints: expected a list of joint names or a mapping name -> position, got the string {locked_joints!r}")
     if locked_joints:
         locks = dict(locked_joints) if isinstance(locked_joints, Mapping) else {j: 0.0 for j in locked_joints}
         names = list(model.names)

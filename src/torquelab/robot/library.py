@@ -31,6 +31,12 @@ __all__ = ["names", "load", "example_robot_data_dir"]
 G = 9.81  # m/s^2, the gravity every built-in robot uses
 
 
+def _flag(value, name: str) -> bool:
+    if not isinstance(value, (bool, np.bool_)):
+        raise ValueError(f"{name}: expected True or False, got {value!r}")
+    return bool(value)
+
+
 def _rod_inertia(mass: float, length: float) -> np.ndarray:
     """Inertia about the centre of a thin rod along its frame's x axis.
 
@@ -59,7 +65,7 @@ def planar2(*, actuators: bool = False) -> Robot:
         DHLink(a=1.0, mass=1.0, com=(-0.5, 0.0, 0.0), inertia=_rod_inertia(1.0, 1.0)),
         DHLink(a=1.0, mass=1.0, com=(-0.5, 0.0, 0.0), inertia=_rod_inertia(1.0, 1.0)),
     ]
-    motors = [_small_motor(), _small_motor()] if actuators else None
+    motors = [_small_motor(), _small_motor()] if _flag(actuators, "actuators") else None
     return from_dh(
         links,
         gravity=(0.0, -G, 0.0),
@@ -89,7 +95,7 @@ def pendulum(*, actuators: bool = False) -> Robot:
     return from_dh(
         [DHLink(a=1.0, mass=1.0, com=(-0.5, 0.0, 0.0), inertia=_rod_inertia(1.0, 1.0))],
         gravity=(0.0, -G, 0.0),
-        actuators=[_small_motor()] if actuators else None,
+        actuators=[_small_motor()] if _flag(actuators, "actuators") else None,
         name="pendulum",
         poses={"down": [-pi / 2], "up": [pi / 2], "zero": [0.0]},
     )
@@ -151,7 +157,7 @@ def puma560(*, actuators: bool = True) -> Robot:
         for d, a, alpha, m, com, inertia, (lo, hi) in _PUMA_LINKS
     ]
     motors = None
-    if actuators:
+    if _flag(actuators, "actuators"):
         motors = [
             Actuator(J_m=jm, B_m=bm, K_m=km, K_b=km, R=res, r=r, V_max=_PUMA_VMAX)
             for (jm, bm, r), km, res in zip(_PUMA_MOTORS, _PUMA_KM, _PUMA_R)
@@ -229,7 +235,7 @@ def options(name: str) -> dict[str, object]:
 
 
 def _builder(name: str) -> Callable[..., Robot]:
-    if name not in _BUILDERS:
+    if not isinstance(name, str) or name not in _BUILDERS:
         raise ValueError(f"name: expected one of {names()}, got {name!r}")
     return _BUILDERS[name]
 

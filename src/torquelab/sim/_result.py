@@ -10,6 +10,7 @@ from typing import Any
 import numpy as np
 
 from .._io import atomic_write
+from .._validation import check_finite_scalar
 
 __all__ = ["Result"]
 
@@ -119,6 +120,7 @@ class Result:
         -------
         ndarray, shape (n,) [s]
         """
+        tolerance = check_finite_scalar(tolerance, "tolerance", positive=True)
         e = self.error
         final = e[-1]
         band = tolerance * np.maximum(np.abs(e[0] - final), 1e-12)

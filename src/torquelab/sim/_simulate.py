@@ -93,6 +93,7 @@ def simulate(
     atol: float = 1e-10,
     output_period: float | None = None,
     max_speed: float = 1e3,
+    max_evaluations: int = 2_000_000,
 ) -> Result:
     """Simulate ``plant`` under ``controller`` tracking ``reference``.
 
@@ -128,6 +129,10 @@ def simulate(
         ``t_final / 1000``.
     max_speed : float
         A joint speed above this [rad/s or m/s] counts as a blow-up.
+    max_evaluations : int
+        Continuous-time mode: give up (``success=False``, samples kept) after
+        this many derivative evaluations, instead of grinding on dynamics the
+        adaptive solver cannot step over (Coulomb friction near rest).
 
     Returns
     -------
@@ -166,8 +171,13 @@ def simulate(
         rtol = check_finite_scalar(rtol, "rtol", positive=True)
         atol = check_finite_scalar(atol, "atol", positive=True)
         dt_out = t_final / 1000 if output_period is None else check_finite_scalar(output_period, "output_period", positive=True)
+        if method not in _METHODS:
+            raise ValueError(f"method: expected one of {list(_METHODS)}, got {method!r}")
+        if isinstance(max_evaluations, bool) or not isinstance(max_evaluations, (int, np.integer)) or max_evaluations < 1:
+            raise ValueError(f"max_evaluations: expected an int >= 1, got {max_evaluations!r}")
         meta.update(mode="continuous", method=method, rtol=rtol, atol=atol, output_period=dt_out)
-        return _continuous(plant, controller, reference, t_final, q0, qd0, z0, method, rtol, atol, dt_out, max_speed, meta)
+        return _continuous(plant, controller, reference, t_final, q0, qd0, z0, method, rtol, atol, dt_out, max_speed,
+                           max_evaluations, meta)
     T = check_finite_scalar(control_period, "control_period", positive=True)
     if isinstance(substeps, bool) or not isinstance(substeps, (int, np.integer)) or substeps < 1:
         raise ValueError(f"substeps: expected an int >= 1, got {substeps!r}")
@@ -271,14 +281,59 @@ def _sampled(plant, controller, reference, t_final, q0, qd0, z0, T, substeps, ma
     )
 
 
-def _continuous(plant, controller, reference, t_final, q0, qd0, z0, method, rtol, atol, dt_out, max_speed, meta) -> Result:
+class _OutOfBudget(Exception):
+    def __init__(self, t: float) -> None:
+        self.t = t
+
+
+_METHODS = ("RK45", "RK23", "DOP853", "Radau", "BDF", "LSODA")
+_CHUNKS = 20  # output segments integrated one after another, so a failure keeps what came before
+
+
+def _integrate_in_chunks(rhs, event, y0, t_eval, method, rtol, atol, max_evaluations, max_speed):
+    """solve_ivp over [t_eval[0], t_eval[-1]] in pieces; returns (t, Y, success, message)."""
+    edges = np.unique(np.linspace(0, len(t_eval) - 1, _CHUNKS + 1).round().astype(int))
+    ts, ys = [t_eval[:1]], [y0[None, :]]
+    y, nfev = y0, 0
+    for a, b in zip(edges[:-1], edges[1:]):
+        try:
+            with np.errstate(all="ignore"):
+                sol = solve_ivp(rhs, (t_eval[a], t_eval[b]), y, method=method, t_eval=t_eval[a + 1 : b + 1],
+                                rtol=rtol, atol=atol, events=event)
+        except _OutOfBudget as stop:
+            return (np.concatenate(ts), np.vstack(ys), False,
+                    f"gave up at t = {stop.t:g} s after max_evaluations = {max_evaluations} derivative evaluations "
+                    "(stiff or discontinuous dynamics, e.g. Coulomb friction near rest: try the sampled-data mode)")
+        nfev += sol.nfev
+        Y = sol.y.T
+        finite = np.all(np.isfinite(Y), axis=1)
+        keep = len(finite) if finite.all() else int(np.argmin(finite))
+        ts.append(sol.t[:keep])
+        ys.append(Y[:keep])
+        if sol.status == 1:
+            return (np.concatenate(ts), np.vstack(ys), False,
+                    f"blow-up at t = {sol.t_events[0][0]:g} s: joint speed exceeded max_speed = {max_speed:g}")
+        if sol.status < 0 or keep < len(finite):
+            reached = ts[-1][-1] if keep else t_eval[a]
+            return np.concatenate(ts), np.vstack(ys), False, f"integration failed after t = {reached:g} s: {sol.message}"
+        y = Y[-1]
+    return np.concatenate(ts), np.vstack(ys), True, f"reached t = {t_eval[-1]:g} s ({nfev} derivative evaluations)"
+
+
+def _continuous(plant, controller, reference, t_final, q0, qd0, z0, method, rtol, atol, dt_out, max_speed,
+                max_evaluations, meta) -> Result:
     n, n_z = plant.n, z0.shape[0]
     fd = plant._forward
     u_lim = plant._u_limit
     law = controller.controller
     _first_call(controller, reference, 0.0, q0, qd0, z0, n, n_z)
 
+    calls = [0]
+
     def rhs(t, y):
+        calls[0] += 1
+        if calls[0] > max_evaluations:
+            raise _OutOfBudget(t)
         # copies: the law must not be able to edit the solver's state in place
         q, v, z = y[:n].copy(), y[n : 2 * n].copy(), y[2 * n :].copy()
         u_cmd, z_dot = law(t, q, v, reference(t), z)
@@ -296,21 +351,7 @@ def _continuous(plant, controller, reference, t_final, q0, qd0, z0, method, rtol
     if t_eval[-1] < t_final:  # output_period need not divide t_final: always log the end
         t_eval = np.append(t_eval, t_final)
     y0 = np.concatenate([q0, qd0, z0])
-    with np.errstate(all="ignore"):
-        sol = solve_ivp(rhs, (0.0, t_final), y0, method=method, t_eval=t_eval, rtol=rtol, atol=atol, events=too_fast)
-    Y = sol.y.T
-    finite = np.all(np.isfinite(Y), axis=1)
-    keep = int(np.argmin(finite)) if not finite.all() else len(finite)
-    t_log, Y = sol.t[:keep], Y[:keep]
-    if sol.status == 1:
-        success, message = False, f"blow-up at t = {sol.t_events[0][0]:g} s: joint speed exceeded max_speed = {max_speed:g}"
-    elif sol.status < 0 or keep < len(finite):
-        reached = t_log[-1] if len(t_log) else 0.0
-        success, message = False, f"integration failed after t = {reached:g} s: {sol.message}"
-    else:
-        success, message = True, f"reached t = {t_final:g} s ({sol.nfev} derivative evaluations)"
-    if len(t_log) == 0:  # keep at least the initial state
-        t_log, Y = np.array([0.0]), y0[None, :]
+    t_log, Y, success, message = _integrate_in_chunks(rhs, too_fast, y0, t_eval, method, rtol, atol, max_evaluations, max_speed)
     K = len(t_log)
     u_log, uc_log = np.empty((K, n)), np.empty((K, n))
     qdes, qddes, qdddes = (np.empty((K, n)) for _ in range(3))
