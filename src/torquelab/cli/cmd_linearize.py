@@ -16,7 +16,6 @@ whitelist, never evaluated)::
 from __future__ import annotations
 
 import os
-import tempfile
 from pathlib import Path
 
 HELP = "input-output linearize a nonlinear system from a YAML file and report its internal dynamics"

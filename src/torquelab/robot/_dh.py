@@ -117,17 +117,18 @@ def _se3(R: np.ndarray | None = None, p: Any = (0.0, 0.0, 0.0)) -> pin.SE3:
     return pin.SE3(np.eye(3) if R is None else R, np.asarray(p, dtype=float))
 
 
-def _as_link(row: Any, k: int) -> DHLink:
+def _as_link(row: Any, k: int, table: str = "links") -> DHLink:
+    """Row ``k`` of a DH table as a DHLink (from a DHLink or a mapping of its fields)."""
     if isinstance(row, DHLink):
         return row
     if isinstance(row, Mapping):
         try:
             return DHLink(**row)
         except TypeError as exc:
-            raise ValueError(f"links[{k}]: {exc}") from None
+            raise ValueError(f"{table}[{k}]: {exc}") from None
         except ValueError as exc:
-            raise ValueError(f"links[{k}].{exc}") from None
-    raise ValueError(f"links[{k}]: expected a DHLink or a mapping of its fields, got {type(row).__name__}")
+            raise ValueError(f"{table}[{k}].{exc}") from None
+    raise ValueError(f"{table}[{k}]: expected a DHLink or a mapping of its fields, got {type(row).__name__}")
 
 
 def _check_transform(value: Any, name: str) -> pin.SE3:

@@ -27,7 +27,7 @@ import numpy as np
 import sympy as sp
 
 from .._validation import check_vector, strict_kwargs
-from ..robot import DHLink
+from ..robot._dh import _as_link
 from ._simplify import simplify as _bounded_simplify
 from ._system import ControlAffineSystem
 
@@ -159,17 +159,6 @@ class LagrangeModel:
         return ControlAffineSystem([*self.q, *self.qd], [f"u{i + 1}" for i in range(self.n)], f, G, list(self.q), name=name)
 
 
-def _as_link(row: Any, k: int) -> DHLink:
-    if isinstance(row, DHLink):
-        return row
-    if isinstance(row, dict):
-        try:
-            return DHLink(**row)
-        except TypeError as exc:
-            raise ValueError(f"dh_table[{k}]: {exc}") from None
-    raise ValueError(f"dh_table[{k}]: expected a DHLink or a mapping of its fields, got {type(row).__name__}")
-
-
 class _TrigAlgebra:
     """Polynomials in ``(sin, cos)`` pairs, reduced modulo ``s^2 + c^2 - 1``.
 
@@ -259,7 +248,7 @@ def lagrange(
         raise ValueError(f"convention: expected 'standard' or 'modified', got {convention!r}")
     if isinstance(dh_table, (str, bytes)) or not isinstance(dh_table, Sequence) or not 1 <= len(dh_table) <= _MAX_JOINTS:
         raise ValueError(f"dh_table: expected 1 to {_MAX_JOINTS} DH rows, got {dh_table!r}")
-    rows = [_as_link(r, k) for k, r in enumerate(dh_table)]
+    rows = [_as_link(r, k, "dh_table") for k, r in enumerate(dh_table)]
     g0 = [_exact(v) for v in check_vector(gravity, "gravity", 3)]
     n = len(rows)
     q = sp.symbols(f"q1:{n + 1}", real=True)

@@ -9,7 +9,6 @@ kept and a message saying when and what.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
