@@ -2,8 +2,14 @@
 
 import numpy as np
 import pytest
+from hypothesis import settings
 
 import torquelab as tl
+
+# Property tests draw the same examples on every run (a CI failure is then
+# reproducible, not luck), with no per-example deadline on a loaded 2-core machine.
+settings.register_profile("torquelab", derandomize=True, deadline=None)
+settings.load_profile("torquelab")
 
 ROBOT_NAMES = tuple(tl.robots.names())
 
