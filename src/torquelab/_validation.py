@@ -114,20 +114,13 @@ def check_gain(value: Any, name: str, n: int | None = None, *, allow_zero: bool 
     A scalar is broadcast to every joint (to length ``n``, or length 1 when
     ``n`` is not known yet); a vector must have length ``n``.
     """
-    arr = _real_array(value) if _is_real_array(value) else None
-    if arr is None:
-        raise ValueError(f"{name}: expected a positive scalar or a vector of gains, got {_describe(value)}")
+    try:
+        arr = _real_array(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name}: expected a positive scalar or a vector of gains, got {_describe(value)}") from None
     if arr.ndim == 0:
         arr = np.full(n if n is not None else 1, float(arr))
     return check_positive(arr, name, n, allow_zero=allow_zero)
-
-
-def _is_real_array(value: Any) -> bool:
-    try:
-        _real_array(value)
-    except (TypeError, ValueError):
-        return False
-    return True
 
 
 class UnknownArgumentError(ValueError, TypeError):

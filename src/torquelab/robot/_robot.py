@@ -32,6 +32,13 @@ _JACOBIAN_KINDS = {
 }
 
 
+def _reference_frame(kind: Any) -> pin.ReferenceFrame:
+    """Pinocchio's reference frame for a Jacobian ``kind``, or a ValueError naming it."""
+    if not isinstance(kind, str) or kind not in _JACOBIAN_KINDS:
+        raise ValueError(f"kind: expected one of {sorted(_JACOBIAN_KINDS)}, got {kind!r}")
+    return _JACOBIAN_KINDS[kind]
+
+
 class Robot:
     """An immutable serial manipulator model.
 
@@ -509,12 +516,11 @@ class Robot:
             Linear rows first [m/s per joint rate], then angular [rad/s].
         """
         fid = self._frame_id(frame)
-        if not isinstance(kind, str) or kind not in _JACOBIAN_KINDS:
-            raise ValueError(f"kind: expected one of {sorted(_JACOBIAN_KINDS)}, got {kind!r}")
+        ref = _reference_frame(kind)
         q = self._q(q)
         pin.computeJointJacobians(self._model, self._data, q)
         pin.updateFramePlacements(self._model, self._data)
-        return np.array(pin.getFrameJacobian(self._model, self._data, fid, _JACOBIAN_KINDS[kind]))
+        return np.array(pin.getFrameJacobian(self._model, self._data, fid, ref))
 
     @strict_kwargs
     def jacobian_dot_qd(self, q, qd, frame: str | None = None, *, kind: str = "local_world_aligned") -> np.ndarray:
@@ -540,12 +546,10 @@ class Robot:
             Linear [m/s^2] then angular [rad/s^2].
         """
         fid = self._frame_id(frame)
-        if not isinstance(kind, str) or kind not in _JACOBIAN_KINDS:
-            raise ValueError(f"kind: expected one of {sorted(_JACOBIAN_KINDS)}, got {kind!r}")
+        ref = _reference_frame(kind)
         q, qd = self._q(q), self._q(qd, "qd")
         pin.forwardKinematics(self._model, self._data, q, qd, np.zeros(self.n))
         pin.updateFramePlacements(self._model, self._data)
-        ref = _JACOBIAN_KINDS[kind]
         if kind == "local_world_aligned":
             acc = pin.getFrameClassicalAcceleration(self._model, self._data, fid, ref)
         else:  # the twist's own coordinates: its time derivative is the spatial acceleration
