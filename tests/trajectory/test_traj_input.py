@@ -139,3 +139,8 @@ def test_piecewise_polynomial_checks_its_input():
         PiecewisePolynomial([0.0, 1.0], np.zeros((2, 2, 1)))
     with pytest.raises(ValueError, match=r"breaks: expected breaks\[0\] >= 0"):
         PiecewisePolynomial([-1.0, 1.0], np.zeros((1, 2, 1)))
+
+
+def test_setpoint_refuses_an_empty_vector():
+    with pytest.raises(ValueError, match=r"^q_des: expected at least one joint, got an empty vector"):
+        Setpoint([])

@@ -88,6 +88,8 @@ class Setpoint(Trajectory):
 
     def __init__(self, q_des) -> None:
         q = check_vector(q_des, "q_des")
+        if q.shape[0] == 0:
+            raise ValueError("q_des: expected at least one joint, got an empty vector")
         q.setflags(write=False)
         zero = np.zeros_like(q)
         zero.setflags(write=False)
