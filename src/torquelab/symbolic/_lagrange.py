@@ -27,7 +27,7 @@ import numpy as np
 import sympy as sp
 
 from .._validation import check_vector, strict_kwargs
-from ..robot._dh import _as_link
+from ..robot import as_dh_links
 from ._simplify import simplify as _bounded_simplify
 from ._system import ControlAffineSystem
 
@@ -248,7 +248,7 @@ def lagrange(
         raise ValueError(f"convention: expected 'standard' or 'modified', got {convention!r}")
     if isinstance(dh_table, (str, bytes)) or not isinstance(dh_table, Sequence) or not 1 <= len(dh_table) <= _MAX_JOINTS:
         raise ValueError(f"dh_table: expected 1 to {_MAX_JOINTS} DH rows, got {dh_table!r}")
-    rows = [_as_link(r, k, "dh_table") for k, r in enumerate(dh_table)]
+    rows = as_dh_links(dh_table, "dh_table")
     g0 = [_exact(v) for v in check_vector(gravity, "gravity", 3)]
     n = len(rows)
     q = sp.symbols(f"q1:{n + 1}", real=True)
