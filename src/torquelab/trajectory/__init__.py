@@ -16,11 +16,13 @@ its ``duration``, at rest.
 from ._periodic import Sinusoid, sinusoid
 from ._piecewise import PiecewisePolynomial
 from ._polynomial import cubic, minimum_jerk, quintic
-from ._reference import Reference, Setpoint, Trajectory
+from ._reference import REFERENCE_FIELDS, Reference, Setpoint, Trajectory, reference_fields
 from ._trapezoidal import trapezoidal, trapezoidal_min_duration
 from ._via import via_points
 
 __all__ = [
+    "REFERENCE_FIELDS",
+    "reference_fields",
     "Reference",
     "Setpoint",
     "Trajectory",

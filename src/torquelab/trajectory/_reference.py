@@ -9,7 +9,34 @@ import numpy as np
 
 from .._validation import check_finite_scalar, check_vector
 
-__all__ = ["Reference", "Trajectory", "Setpoint"]
+__all__ = ["Reference", "Trajectory", "Setpoint", "REFERENCE_FIELDS", "reference_fields"]
+
+# What a reference of each kind gives at an instant, and each value's shape
+# (n = number of joints). The simulator logs exactly these, per sample.
+REFERENCE_FIELDS = {
+    "joint": (("q", ("n",)), ("qd", ("n",)), ("qdd", ("n",))),
+    "task": (("pose", (4, 4)), ("velocity", (6,)), ("acceleration", (6,))),
+}
+
+
+def reference_fields(kind: str, n: int) -> tuple[tuple[str, tuple[int, ...]], ...]:
+    """The fields a reference of ``kind`` has, with their shapes for ``n`` joints.
+
+    Parameters
+    ----------
+    kind : {"joint", "task"}
+        A joint reference gives ``.q, .qd, .qdd``, each (n,); a task reference
+        ``.pose`` (4, 4), ``.velocity`` (6,) and ``.acceleration`` (6,).
+    n : int
+        Number of joints.
+
+    Returns
+    -------
+    tuple of (name, shape)
+    """
+    if kind not in REFERENCE_FIELDS:
+        raise ValueError(f"kind: expected one of {sorted(REFERENCE_FIELDS)}, got {kind!r}")
+    return tuple((name, tuple(n if d == "n" else d for d in shape)) for name, shape in REFERENCE_FIELDS[kind])
 
 
 @dataclass(frozen=True, eq=False)
@@ -43,6 +70,41 @@ class Trajectory:
 
     n: int
     duration: float
+    kind: str = "joint"
+
+    def spec(self) -> dict | None:
+        """A JSON description that rebuilds this reference, or None when none can.
+
+        ``{"class": name, "parameters": {...}}`` for torquelab's own
+        references (Setpoint, PiecewisePolynomial, Sinusoid); None for others.
+
+        Returns
+        -------
+        dict or None
+        """
+        from .. import _spec
+
+        try:
+            return _spec.describe(self, builtin_references())
+        except _spec.NotDescribable:
+            return None
+
+    @staticmethod
+    def from_spec(spec) -> "Trajectory":
+        """Build the reference a :meth:`spec` describes (nothing in it is executed).
+
+        Parameters
+        ----------
+        spec : mapping
+            As returned by :meth:`spec`.
+
+        Returns
+        -------
+        Trajectory
+        """
+        from .. import _spec
+
+        return _spec.build(spec, builtin_references(), "reference")
 
     def __call__(self, t: float) -> Reference:
         """Return the :class:`Reference` at time ``t`` [s] (a finite real number)."""
@@ -106,3 +168,11 @@ class Setpoint(Trajectory):
 
     def __repr__(self) -> str:
         return f"Setpoint(q_des={self.q_des.tolist()})"
+
+
+def builtin_references() -> dict[str, type]:
+    """torquelab's own reference classes, by name: the ones a spec may name."""
+    from ._periodic import Sinusoid
+    from ._piecewise import PiecewisePolynomial
+
+    return {"Setpoint": Setpoint, "PiecewisePolynomial": PiecewisePolynomial, "Sinusoid": Sinusoid}
