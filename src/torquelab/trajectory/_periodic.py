@@ -7,7 +7,7 @@ import math
 import numpy as np
 
 from .._validation import check_finite_scalar, check_gain, check_vector, strict_kwargs
-from ._piecewise import _readonly, fmt, joint_vector
+from ._piecewise import VALUE_LIMIT, _readonly, fmt, joint_vector
 from ._reference import Trajectory
 
 __all__ = ["Sinusoid", "sinusoid"]
@@ -33,14 +33,21 @@ class Sinusoid(Trajectory):
 
     Parameters
     ----------
-    amplitude : ndarray, shape (n,)
-        Amplitudes [rad or m].
-    frequency : ndarray, shape (n,)
+    amplitude : array_like, shape (n,)
+        Amplitudes [rad or m], at least one joint.
+    frequency : array_like, shape (n,)
         Frequencies [Hz], > 0.
-    offset : ndarray, shape (n,)
+    offset : array_like, shape (n,)
         Mean positions [rad or m].
-    phase : ndarray, shape (n,)
+    phase : array_like, shape (n,)
         Phases at ``t = 0`` [rad].
+
+    Raises
+    ------
+    ValueError
+        Naming the parameter, when a shape is wrong, a value is not finite,
+        a frequency is not > 0, or ``(2 pi f)^2 A`` would overflow float64
+        (the reference's values are finite at every finite ``t``).
 
     Attributes
     ----------
@@ -53,7 +60,23 @@ class Sinusoid(Trajectory):
     """
 
     def __init__(self, amplitude: np.ndarray, frequency: np.ndarray, offset: np.ndarray, phase: np.ndarray) -> None:
-        self.n = amplitude.shape[0]
+        amplitude = joint_vector(amplitude, "amplitude")
+        n = amplitude.shape[0]
+        frequency = check_gain(frequency, "frequency", n)
+        offset = joint_vector(offset, "offset", n)
+        phase = check_vector(phase, "phase", n)
+        omega = 2.0 * math.pi * frequency
+        with np.errstate(over="ignore"):
+            gain = np.stack([amplitude, amplitude * omega, amplitude * omega**2])
+        too_fast = ~np.all(np.abs(gain) <= VALUE_LIMIT, axis=0)
+        if np.any(too_fast):
+            j = int(np.argmax(too_fast))
+            raise ValueError(
+                f"frequency: expected frequencies for which qd = 2 pi f A and qdd = -(2 pi f)^2 A stay within "
+                f"+-{VALUE_LIMIT:.4g} (finite in float64), got {float(frequency[j])!r} Hz for joint {j} of "
+                f"amplitude {float(amplitude[j])!r}"
+            )
+        self.n = n
         self.duration = math.inf
         self.amplitude = _readonly(amplitude)
         self.frequency = _readonly(frequency)
@@ -61,15 +84,23 @@ class Sinusoid(Trajectory):
         self.phase = _readonly(phase)
         # q, qd and qdd are one sinusoid each, shifted by a quarter and a half
         # period: rows of gain * sin(omega t + phase) + bias, five NumPy
-        # operations per call.
-        omega = 2.0 * math.pi * self.frequency
+        # operations per call. The phase is reduced to (-2 pi, 2 pi) (exactly:
+        # fmod is exact), so that omega t + phase cannot overflow.
+        p = np.fmod(phase, 2.0 * math.pi)
         self._omega = np.stack([omega, omega, omega])
-        self._phase = np.stack([self.phase, self.phase + 0.5 * math.pi, self.phase + math.pi])
-        self._gain = np.stack([self.amplitude, self.amplitude * omega, self.amplitude * omega**2])
-        self._bias = np.stack([self.offset, np.zeros(self.n), np.zeros(self.n)])
+        self._phase = np.stack([p, p + 0.5 * math.pi, p + math.pi])
+        self._gain = gain
+        self._bias = np.stack([offset, np.zeros(n), np.zeros(n)])
+        # Beyond |t| = _t_wrap, omega t could overflow to inf (sin(inf) is
+        # NaN): there t is first reduced modulo each joint's period. Below it
+        # the formula is evaluated as written.
+        self._t_wrap = VALUE_LIMIT / float(np.max(omega))
+        self._period = np.stack([1.0 / frequency] * 3)
 
     def evaluate(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Return ``(q, qd, qdd)``, each of shape ``(n,)``, at time ``t`` [s]."""
+        if abs(t) > self._t_wrap:
+            t = np.fmod(t, self._period)
         out = self._gain * np.sin(self._omega * t + self._phase) + self._bias
         return out[0], out[1], out[2]
 
@@ -118,4 +149,4 @@ def sinusoid(amplitude, frequency, *, offset=None, phase=0.0) -> Sinusoid:
     f = check_gain(frequency, "frequency", n)
     c = np.zeros(n) if offset is None else joint_vector(offset, "offset", n)
     p = _broadcast(phase, "phase", n)
-    return Sinusoid(a, f, c, p)
+    return Sinusoid(a, f, c, p)  # checks the combination (qdd finite)

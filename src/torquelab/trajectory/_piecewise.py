@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 from bisect import bisect_right
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -12,6 +13,12 @@ from .._validation import check_vector
 from ._reference import Trajectory
 
 __all__ = ["PiecewisePolynomial"]
+
+
+def _kind(value) -> str:
+    """What a value is, briefly, for a message."""
+    dtype = getattr(value, "dtype", None)
+    return f"a {type(value).__name__}" + (f" of dtype {dtype}" if dtype is not None else f" ({value!r:.40})")
 
 
 def _readonly(a: np.ndarray) -> np.ndarray:
@@ -42,6 +49,10 @@ class PiecewisePolynomial(Trajectory):
     coefficients : array_like, shape (K, d + 1, n)
         Polynomial coefficients in ascending powers of the time since the
         start of the segment [rad / s^i or m / s^i]; ``d`` is the degree.
+        They are refused (``ValueError``) where q, qd or qdd could exceed
+        ``float64``'s largest value over 16 somewhere on a segment, or a
+        segment is so long that its ``d``-th power of time overflows: no
+        evaluation returns inf or NaN.
     label : str, optional
         What ``repr`` shows (the factories put the call that built it here).
 
@@ -64,9 +75,16 @@ class PiecewisePolynomial(Trajectory):
     def __init__(self, breaks, coefficients, *, label: str | None = None) -> None:
         breaks = check_vector(breaks, "breaks")
         try:
-            c = np.asarray(coefficients, dtype=np.float64)
+            raw = np.asarray(coefficients)
+            if raw.dtype.kind not in "fiuO":  # booleans, strings, complex numbers
+                raise TypeError(f"dtype {raw.dtype}")
+            c = np.array(raw, dtype=np.float64)
         except (TypeError, ValueError):
-            raise ValueError("coefficients: expected a (K, d + 1, n) array of real numbers") from None
+            raise ValueError(
+                f"coefficients: expected a (K, d + 1, n) array of real numbers, got {_kind(coefficients)}"
+            ) from None
+        if label is not None and not isinstance(label, str):
+            raise ValueError(f"label: expected a str or None, got {_kind(label)}")
         if breaks.shape[0] < 2:
             raise ValueError(f"breaks: expected at least 2 segment boundaries, got {breaks.shape[0]}")
         if breaks[0] < 0:
@@ -77,7 +95,11 @@ class PiecewisePolynomial(Trajectory):
         if c.ndim != 3 or c.shape[0] != K or c.shape[1] < 1 or c.shape[2] < 1:
             raise ValueError(f"coefficients: expected shape ({K}, d + 1, n), got shape {c.shape}")
         if not np.all(np.isfinite(c)):
-            raise ValueError("coefficients: expected finite values")
+            raise ValueError(f"coefficients: expected finite values, got {np.count_nonzero(~np.isfinite(c))} that are not")
+        deriv = _derivatives(c)
+        problem = _overflow(breaks, deriv)
+        if problem is not None:
+            raise ValueError(f"coefficients: expected {problem.expected('segments')}, got {problem.came}")
         self.n = c.shape[2]
         self.degree = c.shape[1] - 1
         self.breaks = _readonly(breaks)
@@ -92,11 +114,6 @@ class PiecewisePolynomial(Trajectory):
         # zero-padded): one matrix-vector product with [1, tau, tau^2, ...]
         # gives q, qd and qdd together, the cheapest evaluation in NumPy.
         d = self.degree
-        deriv = np.zeros((3, K, d + 1, self.n))
-        deriv[0] = c
-        for r in (1, 2):
-            for i in range(r, d + 1):
-                deriv[r, :, i - r] = math.perm(i, r) * c[:, i]
         self._stacked = np.ascontiguousarray(deriv.transpose(1, 0, 3, 2).reshape(K, 3 * self.n, d + 1))
         self._powers = np.arange(d + 1, dtype=np.float64)
         q_start = c[0, 0]
@@ -132,14 +149,113 @@ class PiecewisePolynomial(Trajectory):
         return f"PiecewisePolynomial(n={self.n}, degree={self.degree}, segments={self._K}, duration={self.duration:g})"
 
 
+# The largest magnitude a builder lets q, qd or qdd reach anywhere on a
+# segment, and the largest power of the time into a segment it evaluates:
+# float64's largest value over 16. A value bounded by it cannot be carried
+# past float64's range by the rounding of an evaluation (a few ulps), and the
+# difference of two such values (q_end - q_start) is still finite.
+VALUE_LIMIT = float(np.finfo(np.float64).max / 16)
+
+_ORDERS = ("q", "qd", "qdd")
+
+
+def _derivatives(c: np.ndarray) -> np.ndarray:
+    """(3, K, d + 1, n): coefficients of q, qd and qdd (ascending powers, zero-padded)."""
+    K, d1, n = c.shape
+    deriv = np.zeros((3, K, d1, n))
+    deriv[0] = c
+    with np.errstate(over="ignore", invalid="ignore"):  # what overflows, _overflow reports
+        for r in (1, 2):
+            for i in range(r, d1):
+                deriv[r, :, i - r] = math.perm(i, r) * c[:, i]
+    return deriv
+
+
+@dataclass(frozen=True)
+class Overflow:
+    """Why a piecewise polynomial cannot be evaluated in float64 without overflow."""
+
+    #: "span": a segment is so long that ``tau**degree`` overflows; "value":
+    #: q, qd or qdd can exceed :data:`VALUE_LIMIT` on a segment.
+    kind: str
+    #: the longest segment [s] the degree allows (kind "span")
+    longest: float
+    #: what happens, e.g. "qdd of joint 0 reaching 2e+307 on segment 0 (1e-150 s)"
+    came: str
+
+    def expected(self, what: str) -> str:
+        """What was expected of ``what`` (e.g. "a duration"), for a message."""
+        if self.kind == "span":
+            return f"{what} of at most {self.longest:.4g} s (longer ones overflow float64 in the powers of t)"
+        return f"{what} for which q, qd and qdd stay within +-{VALUE_LIMIT:.4g} (finite in float64)"
+
+
+def _overflow(breaks: np.ndarray, deriv: np.ndarray) -> Overflow | None:
+    """The first way evaluating ``deriv`` (from :func:`_derivatives`) over ``breaks`` overflows, or None.
+
+    On a segment of length ``L`` every term of ``sum_i c_i tau**i`` is at
+    most ``|c_i| L**i`` for ``0 <= tau <= L``, so the sum of those bounds
+    (finite, at most :data:`VALUE_LIMIT`) bounds what the evaluator returns.
+    The evaluator forms ``tau**i`` for every power, whatever the coefficient,
+    so ``L**d`` must be finite too (``0 * inf`` is NaN).
+    """
+    d = deriv.shape[2] - 1
+    lengths = np.diff(breaks)
+    with np.errstate(over="ignore", under="ignore", invalid="ignore"):
+        powers = lengths[:, None] ** np.arange(d + 1)
+        too_long = ~(powers[:, -1] <= VALUE_LIMIT)
+        if np.any(too_long):
+            k = int(np.argmax(too_long))
+            longest = VALUE_LIMIT ** (1.0 / d)
+            return Overflow("span", longest, f"segment {k} of {lengths[k]:.4g} s (degree {d})")
+        terms = np.abs(deriv) * powers[None, :, :, None]
+        terms[deriv == 0] = 0.0
+        bound = terms.sum(axis=2)  # (3, K, n)
+    bad = ~(bound <= VALUE_LIMIT)  # NaN (inf * 0 from an inf coefficient) is bad too
+    if np.any(bad):
+        r, k, j = (int(i) for i in np.argwhere(bad)[0])
+        reach = f"reaching {bound[r, k, j]:.4g}" if np.isfinite(bound[r, k, j]) else "overflowing float64"
+        return Overflow("value", math.inf, f"{_ORDERS[r]} of joint {j} {reach} on segment {k} ({lengths[k]:.4g} s)")
+    return None
+
+
+def build(breaks, coefficients: np.ndarray, *, label: str, argument: str, what: str, got: str) -> "PiecewisePolynomial":
+    """A builder's :class:`PiecewisePolynomial`; an overflow names the builder's ``argument``.
+
+    ``what`` says what the argument should be ("a duration"), ``got`` what
+    came (its value, and the inputs it was combined with). The coefficients
+    may hold inf or NaN (the builders compute them with warnings silenced):
+    they are refused here, before the constructor sees them.
+    """
+    breaks = np.asarray(breaks, dtype=np.float64)
+    c = np.asarray(coefficients, dtype=np.float64)
+    problem = _overflow(breaks, _derivatives(c))
+    if problem is not None:
+        raise ValueError(f"{argument}: expected {problem.expected(what)}, got {got}, with {problem.came}")
+    return PiecewisePolynomial(breaks, c, label=label)
+
+
 def joint_vector(value, name: str, n: int | None = None) -> np.ndarray:
-    """A float64 joint vector; a scalar means one joint when ``n`` is not yet known."""
+    """A float64 joint vector of at least one joint; a scalar means one joint when ``n`` is not yet known.
+
+    Its entries are at most :data:`VALUE_LIMIT` in magnitude, so that a
+    builder's arithmetic on them (differences, powers of a time) stays finite
+    or is refused with the argument that caused it.
+    """
     if n is None:
         try:
             n = 1 if np.ndim(value) == 0 else None
         except (TypeError, ValueError):  # a ragged list: check_vector says so
             pass
-    return check_vector(value, name, n)
+    v = check_vector(value, name, n)
+    if v.shape[0] == 0:
+        raise ValueError(f"{name}: expected at least one joint, got an empty vector")
+    if np.any(np.abs(v) > VALUE_LIMIT):
+        raise ValueError(
+            f"{name}: expected entries of magnitude at most {VALUE_LIMIT:.4g} (room for float64 "
+            f"arithmetic), got {v.tolist()}"
+        )
+    return v
 
 
 def fmt(a: np.ndarray) -> str:

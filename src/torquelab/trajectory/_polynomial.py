@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from .._validation import check_finite_scalar, strict_kwargs
-from ._piecewise import PiecewisePolynomial, fmt, joint_vector
+from ._piecewise import PiecewisePolynomial, build, fmt, joint_vector
 
 __all__ = ["cubic", "quintic", "minimum_jerk"]
 
@@ -24,6 +24,11 @@ def _endpoints(q_start, q_end, duration) -> tuple[np.ndarray, np.ndarray, float]
 def _label(name: str, q0: np.ndarray, q1: np.ndarray, T: float, **bc: np.ndarray) -> str:
     extra = "".join(f", {k}={fmt(v)}" for k, v in bc.items() if np.any(v))
     return f"{name}(q_start={fmt(q0)}, q_end={fmt(q1)}, duration={T:g}{extra})"
+
+
+def _segment(coef: np.ndarray, T: float, label: str) -> PiecewisePolynomial:
+    """One polynomial segment on [0, T]; a T too short or too long for float64 names ``duration``."""
+    return build([0.0, T], coef[None], label=label, argument="duration", what="a duration", got=f"{T!r} ({label})")
 
 
 @strict_kwargs
@@ -64,15 +69,20 @@ def cubic(q_start, q_end, duration, *, qd_start=None, qd_end=None) -> PiecewiseP
     v0 = _boundary(qd_start, "qd_start", n)
     v1 = _boundary(qd_end, "qd_end", n)
     h = q1 - q0
-    a2 = (3.0 * h - (2.0 * v0 + v1) * T) / T**2
-    a3 = (-2.0 * h + (v0 + v1) * T) / T**3
-    coef = np.stack([q0, v0, a2, a3])[None]
-    return PiecewisePolynomial([0.0, T], coef, label=_label("cubic", q0, q1, T, qd_start=v0, qd_end=v1))
+    # float64 (not Python's float, whose ** raises OverflowError), warnings
+    # off: what overflows, _segment refuses naming the duration.
+    T = np.float64(T)
+    with np.errstate(all="ignore"):
+        a2 = (3.0 * h - (2.0 * v0 + v1) * T) / T**2
+        a3 = (-2.0 * h + (v0 + v1) * T) / T**3
+    coef = np.stack([q0, v0, a2, a3])
+    return _segment(coef, float(T), _label("cubic", q0, q1, T, qd_start=v0, qd_end=v1))
 
 
 def _quintic_coefficients(q0, q1, T, v0, v1, acc0, acc1) -> np.ndarray:
     """Coefficients (6, n), ascending powers of t, of the quintic meeting the six conditions."""
     h = q1 - q0
+    T = np.float64(T)  # see cubic
     a3 = (20.0 * h - (8.0 * v1 + 12.0 * v0) * T - (3.0 * acc0 - acc1) * T**2) / (2.0 * T**3)
     a4 = (-30.0 * h + (14.0 * v1 + 16.0 * v0) * T + (3.0 * acc0 - 2.0 * acc1) * T**2) / (2.0 * T**4)
     a5 = (12.0 * h - 6.0 * (v1 + v0) * T + (acc1 - acc0) * T**2) / (2.0 * T**5)
@@ -123,8 +133,9 @@ def quintic(q_start, q_end, duration, *, qd_start=None, qd_end=None, qdd_start=N
         "qdd_start": _boundary(qdd_start, "qdd_start", n),
         "qdd_end": _boundary(qdd_end, "qdd_end", n),
     }
-    coef = _quintic_coefficients(q0, q1, T, bc["qd_start"], bc["qd_end"], bc["qdd_start"], bc["qdd_end"])
-    return PiecewisePolynomial([0.0, T], coef[None], label=_label("quintic", q0, q1, T, **bc))
+    with np.errstate(all="ignore"):  # see cubic
+        coef = _quintic_coefficients(q0, q1, T, bc["qd_start"], bc["qd_end"], bc["qdd_start"], bc["qdd_end"])
+    return _segment(coef, T, _label("quintic", q0, q1, T, **bc))
 
 
 @strict_kwargs
@@ -155,5 +166,7 @@ def minimum_jerk(q_start, q_end, duration) -> PiecewisePolynomial:
     """
     q0, q1, T = _endpoints(q_start, q_end, duration)
     h = q1 - q0
-    coef = np.stack([q0, 0 * h, 0 * h, 10.0 * h / T**3, -15.0 * h / T**4, 6.0 * h / T**5])
-    return PiecewisePolynomial([0.0, T], coef[None], label=_label("minimum_jerk", q0, q1, T))
+    Tn = np.float64(T)
+    with np.errstate(all="ignore"):  # see cubic
+        coef = np.stack([q0, 0 * h, 0 * h, 10.0 * h / Tn**3, -15.0 * h / Tn**4, 6.0 * h / Tn**5])
+    return _segment(coef, T, _label("minimum_jerk", q0, q1, T))

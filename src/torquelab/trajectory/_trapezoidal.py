@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from .._validation import check_finite_scalar, check_gain, strict_kwargs
-from ._piecewise import PiecewisePolynomial, _readonly, fmt, joint_vector
+from ._piecewise import PiecewisePolynomial, _readonly, build, fmt, joint_vector
 
 __all__ = ["trapezoidal", "trapezoidal_min_duration"]
 
@@ -26,11 +26,30 @@ _SNAP_RTOL = 1e-12
 
 
 def _min_times(distance: np.ndarray, vmax: np.ndarray, amax: np.ndarray) -> np.ndarray:
-    """Per joint, the shortest time to move ``distance`` (>= 0) from rest to rest."""
-    cruising = distance * amax >= vmax**2  # long enough to reach vmax
-    trapezoid = distance / vmax + vmax / amax
-    triangle = 2.0 * np.sqrt(distance / amax)
+    """Per joint, the shortest time to move ``distance`` (>= 0) from rest to rest.
+
+    Limits far apart in scale (``qd_max = 1e300``) overflow the branch not
+    taken; an inf time (``qd_max = 1e-300``) is refused by the callers.
+    """
+    with np.errstate(over="ignore", under="ignore"):
+        cruising = distance >= vmax * (vmax / amax)  # long enough to reach vmax
+        trapezoid = distance / vmax + vmax / amax
+        triangle = 2.0 * np.sqrt(distance / amax)
     return np.where(cruising, trapezoid, triangle)
+
+
+def _min_duration(distance: np.ndarray, vmax: np.ndarray, amax: np.ndarray) -> tuple[np.ndarray, float]:
+    """Per-joint shortest times and their maximum [s], refused when that is not finite."""
+    times = _min_times(distance, vmax, amax)
+    longest = float(np.max(times))
+    if not np.isfinite(longest):
+        j = int(np.argmax(~np.isfinite(times)))
+        raise ValueError(
+            f"qd_max, qdd_max: expected limits under which every joint arrives in a finite time, got "
+            f"qd_max={fmt(vmax)}, qdd_max={fmt(amax)}: joint {j}'s move of {distance[j]:.6g} would take "
+            f"longer than float64 can count"
+        )
+    return times, longest
 
 
 @strict_kwargs
@@ -59,7 +78,7 @@ def trapezoidal_min_duration(q_start, q_end, *, qd_max, qdd_max) -> float:
         ``D = |q_end - q_start|``.
     """
     q0, q1, vmax, amax = _limits(q_start, q_end, qd_max, qdd_max)
-    return float(np.max(_min_times(np.abs(q1 - q0), vmax, amax)))
+    return _min_duration(np.abs(q1 - q0), vmax, amax)[1]
 
 
 @strict_kwargs
@@ -118,8 +137,7 @@ def trapezoidal(q_start, q_end, *, qd_max, qdd_max, duration=None) -> PiecewiseP
     delta = q1 - q0
     sign = np.sign(delta)
     D = np.abs(delta)
-    T_own = _min_times(D, vmax, amax)
-    T_min = float(np.max(T_own))
+    T_own, T_min = _min_duration(D, vmax, amax)
     if duration is None:
         T = T_min
     else:
@@ -142,32 +160,42 @@ def trapezoidal(q_start, q_end, *, qd_max, qdd_max, duration=None) -> PiecewiseP
     # T^2 moves it by sqrt(ulp)), so a joint whose own shortest time is T
     # moves time-optimally by construction: cruise at qd_max, or peak at
     # sqrt(a D) on a triangle.
-    disc = np.maximum(T * T - 4.0 * D / amax, 0.0)  # >= 0 up to rounding since T >= T_min
-    v = np.where(T_own >= T, np.minimum(vmax, np.sqrt(amax * D)), 2.0 * D / (T + np.sqrt(disc)))
-    v = np.minimum(v, vmax)
-    a = np.where(D > 0, amax, 0.0)
-    tb = np.divide(v, a, out=np.zeros(n), where=a > 0)  # blend time
-    # A triangle's two blends meet at T / 2; rounding in v / a would leave a
-    # cruise of a few ulps between them (a spurious qdd = 0 there).
-    tb = np.where(T - 2.0 * tb <= _SNAP_RTOL * T, 0.5 * T, tb)
+    #
+    # Limits far apart in scale can overflow the branches np.where does not
+    # take, and a duration beyond ~1e153 s overflows T * T: warnings off, and
+    # build() refuses a profile that would evaluate to inf or NaN.
+    with np.errstate(all="ignore"):
+        disc = np.maximum(T * T - 4.0 * D / amax, 0.0)  # >= 0 up to rounding since T >= T_min
+        v = np.where(T_own >= T, np.minimum(vmax, np.sqrt(amax * D)), 2.0 * D / (T + np.sqrt(disc)))
+        v = np.minimum(v, vmax)
+        a = np.where(D > 0, amax, 0.0)
+        tb = np.divide(v, a, out=np.zeros(n), where=a > 0)  # blend time
+        # A triangle's two blends meet at T / 2; rounding in v / a would leave a
+        # cruise of a few ulps between them (a spurious qdd = 0 there).
+        tb = np.where(T - 2.0 * tb <= _SNAP_RTOL * T, 0.5 * T, tb)
 
-    breaks = np.unique(np.concatenate([[0.0, T], tb[D > 0], T - tb[D > 0]]))
-    coef = np.empty((breaks.shape[0] - 1, 3, n))
-    for k in range(breaks.shape[0] - 1):
-        t = breaks[k]
-        mid = 0.5 * (breaks[k] + breaks[k + 1])
-        # Taylor coefficients at the segment start, from the phase formula
-        # each joint is in at the segment's midpoint.
-        accel = mid < tb
-        decel = mid > T - tb
-        q = np.where(
-            accel, q0 + sign * 0.5 * a * t**2,
-            np.where(decel, q1 - sign * 0.5 * a * (T - t) ** 2, q0 + sign * v * (t - 0.5 * tb)),
-        )
-        qd = np.where(accel, sign * a * t, np.where(decel, sign * a * (T - t), sign * v))
-        qdd = np.where(accel, sign * a, np.where(decel, -sign * a, 0.0))
-        coef[k] = np.stack([q, qd, 0.5 * qdd])
-    return PiecewisePolynomial(breaks, coef, label=label)
+        breaks = np.unique(np.concatenate([[0.0, T], tb[D > 0], T - tb[D > 0]]))
+        coef = np.empty((breaks.shape[0] - 1, 3, n))
+        for k in range(breaks.shape[0] - 1):
+            t = breaks[k]
+            mid = 0.5 * (breaks[k] + breaks[k + 1])
+            # Taylor coefficients at the segment start, from the phase formula
+            # each joint is in at the segment's midpoint.
+            accel = mid < tb
+            decel = mid > T - tb
+            q = np.where(
+                accel, q0 + sign * 0.5 * a * t**2,
+                np.where(decel, q1 - sign * 0.5 * a * (T - t) ** 2, q0 + sign * v * (t - 0.5 * tb)),
+            )
+            qd = np.where(accel, sign * a * t, np.where(decel, sign * a * (T - t), sign * v))
+            qdd = np.where(accel, sign * a, np.where(decel, -sign * a, 0.0))
+            coef[k] = np.stack([q, qd, 0.5 * qdd])
+    if duration is None:
+        argument, got = "qd_max, qdd_max", f"qd_max={fmt(vmax)}, qdd_max={fmt(amax)} (a move of {T:.6g} s)"
+        what = "limits giving a move"
+    else:
+        argument, got, what = "duration", repr(T), "a duration"
+    return build(breaks, coef, label=label, argument=argument, what=what, got=got)
 
 
 class _Hold(PiecewisePolynomial):

@@ -6,22 +6,32 @@ import numpy as np
 from scipy.interpolate import CubicSpline
 
 from .._validation import check_vector, strict_kwargs
-from ._piecewise import PiecewisePolynomial, fmt, joint_vector
+from ._piecewise import VALUE_LIMIT, PiecewisePolynomial, build, fmt, joint_vector
 
 __all__ = ["via_points"]
 
 
 def _points(points) -> np.ndarray:
     try:
-        arr = np.asarray(points, dtype=np.float64)
+        raw = np.asarray(points)
+        if raw.dtype.kind not in "fiuO":  # booleans, strings, complex numbers
+            raise TypeError(f"dtype {raw.dtype}")
+        arr = np.array(raw, dtype=np.float64)
     except (TypeError, ValueError):
-        raise ValueError("points: expected an (m, n) array of real numbers (m via points of n joints)") from None
+        raise ValueError(
+            f"points: expected an (m, n) array of real numbers (m via points of n joints), got {points!r:.60}"
+        ) from None
     if arr.ndim == 1:  # a sequence of scalars: one joint
         arr = arr[:, None]
     if arr.ndim != 2 or arr.shape[0] < 2 or arr.shape[1] < 1:
         raise ValueError(f"points: expected shape (m, n) with m >= 2 via points, got shape {arr.shape}")
     if not np.all(np.isfinite(arr)):
         raise ValueError(f"points: expected finite values, got {arr.tolist()}")
+    if np.any(np.abs(arr) > VALUE_LIMIT):
+        raise ValueError(
+            f"points: expected entries of magnitude at most {VALUE_LIMIT:.4g} (room for float64 arithmetic), "
+            f"got {np.abs(arr).max():.4g}"
+        )
     return arr
 
 
@@ -76,9 +86,21 @@ def via_points(points, times, *, qd_start=None, qd_end=None) -> PiecewisePolynom
         )
     v0 = np.zeros(n) if qd_start is None else joint_vector(qd_start, "qd_start", n)
     v1 = np.zeros(n) if qd_end is None else joint_vector(qd_end, "qd_end", n)
-    spline = CubicSpline(t, y, axis=0, bc_type=((1, v0), (1, v1)))
+    # Intervals too short for the distances overflow in scipy's divided
+    # differences: warnings off, and build() refuses the spline naming times.
+    with np.errstate(all="ignore"):
+        slopes = np.diff(y, axis=0) / steps[:, None]
+    if not np.all(np.isfinite(slopes)):  # CubicSpline would say "`dydx` must contain only finite values"
+        i = int(np.argmax(~np.all(np.isfinite(slopes), axis=1)))
+        raise ValueError(
+            f"times: expected intervals long enough for the slopes between via points to stay finite in "
+            f"float64, got times[{i}] = {float(t[i])!r} and times[{i + 1}] = {float(t[i + 1])!r} for a step of "
+            f"{fmt(y[i + 1] - y[i])}"
+        )
+    with np.errstate(all="ignore"):
+        spline = CubicSpline(t, y, axis=0, bc_type=((1, v0), (1, v1)))
     # scipy stores descending powers, shape (4, m - 1, n).
     coef = np.transpose(spline.c[::-1], (1, 0, 2))
     coef[:, 0, :] = y[:-1]  # exactly the via points at the segment starts
     label = f"via_points(m={m}, n={n}, times=[{t[0]:g} .. {t[-1]:g}], qd_start={fmt(v0)}, qd_end={fmt(v1)})"
-    return PiecewisePolynomial(t, coef, label=label)
+    return build(t, coef, label=label, argument="times", what="intervals", got=f"{t.tolist()!r:.80}")
