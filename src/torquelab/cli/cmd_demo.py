@@ -9,6 +9,7 @@ simulated one) and writes plots and results into an output folder.
 from __future__ import annotations
 
 import datetime as _dt
+import errno
 import os
 
 import numpy as np
@@ -34,6 +35,23 @@ def add_arguments(parser) -> None:
                         help="folder for plots and results (default: ./torquelab-demo-<timestamp>)")
 
 
+def _output_folder(out: str) -> None:
+    """Create ``out`` (and its parents) and check that files can be written in it, before any run.
+
+    Raises ``ValueError`` for an existing file, ``OSError`` (naming the
+    folder) when it cannot be created or written into.
+    """
+    if os.path.exists(out) and not os.path.isdir(out):
+        raise ValueError(f"--output: expected a folder (existing or new), got {out!r}, which is a file")
+    try:
+        os.makedirs(out, exist_ok=True)
+    except OSError as exc:
+        # "Not a directory" when a parent is a file, "Permission denied"...
+        raise type(exc)(exc.errno, f"cannot create the --output folder ({exc.strerror})", out) from None
+    if not os.access(out, os.W_OK | os.X_OK):
+        raise PermissionError(errno.EACCES, "cannot write into the --output folder (Permission denied)", out)
+
+
 def _fmt(values) -> str:
     return "[" + ", ".join(f"{v: .2e}" for v in values) + "]"
 
@@ -47,7 +65,7 @@ def run(args) -> int:
     from ..trajectory import Setpoint
 
     out = args.output or f"torquelab-demo-{_dt.datetime.now():%Y%m%d-%H%M%S}"
-    os.makedirs(out, exist_ok=True)
+    _output_folder(out)
     lines = []
     header = (f"{'robot':8s} {'law':10s} {'max|e(T)| rad':>13s} {'settle s':>8s} {'saturated':>9s}  "
               "final error e = q - q_des per joint [rad]")

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import pkgutil
 import sys
 from collections.abc import Sequence
@@ -43,8 +44,40 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+# What a user's input can cause (a bad value, a file or folder that is
+# missing, unreadable or unwritable): one line on stderr and exit status 2,
+# like argparse's own usage errors. Anything else is a bug in torquelab and
+# keeps its traceback.
+USER_ERRORS = (ValueError, OSError)
+
+
+def error_message(exc: BaseException) -> str:
+    """One line saying what went wrong, for ``torquelab <cmd>: error: <message>``."""
+    if isinstance(exc, OSError) and exc.strerror and exc.filename is not None:
+        # "[Errno 2] No such file or directory: 'x.yaml'" -> "x.yaml: No such file or directory"
+        text = f"{os.fsdecode(exc.filename)}: {exc.strerror}"
+        if exc.filename2 is not None:
+            text += f" (and {os.fsdecode(exc.filename2)})"
+    else:
+        text = str(exc) or type(exc).__name__
+    return " ".join(text.split())
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run the command line; returns the exit status."""
+    """Run the command line; returns the exit status.
+
+    Parameters
+    ----------
+    argv : sequence of str, optional
+        The arguments after ``torquelab``; default ``sys.argv[1:]``.
+
+    Returns
+    -------
+    int
+        0 on success; 2 for a usage error or a user error (a bad value, a
+        missing or unwritable file), reported as one line
+        ``torquelab <command>: error: <message>`` on stderr.
+    """
     parser = build_parser()
     args = parser.parse_args(argv)
     if not getattr(args, "_run", None):
@@ -52,8 +85,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     try:
         return int(args._run(args) or 0)
-    except (ValueError, FileNotFoundError) as exc:
-        print(f"torquelab {args.command}: error: {exc}", file=sys.stderr)
+    except USER_ERRORS as exc:
+        print(f"torquelab {args.command}: error: {error_message(exc)}", file=sys.stderr)
         return 2
 
 
