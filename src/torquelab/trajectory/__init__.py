@@ -11,6 +11,11 @@ its ``duration``, at rest.
 - :func:`via_points`: a clamped cubic spline through via points (C2).
 - :func:`sinusoid`: a periodic reference per joint.
 - :class:`PiecewisePolynomial`: what all but the sinusoid return.
+
+No builder returns a reference whose values can be inf or NaN: inputs for
+which q, qd or qdd would overflow float64 (a duration of 1e-300 s or 1e300 s,
+limits 1e-300, a frequency of 1e300 Hz) are refused with a ``ValueError``
+that names the argument, what was expected and what came.
 """
 
 from ._periodic import Sinusoid, sinusoid
@@ -21,7 +26,6 @@ from ._trapezoidal import trapezoidal, trapezoidal_min_duration
 from ._via import via_points
 
 __all__ = [
-    "REFERENCE_FIELDS",
     "reference_fields",
     "Reference",
     "Setpoint",
