@@ -87,7 +87,7 @@ def main(out: Path) -> None:
         m = tracking_metrics(res)
         print(f"{label:30s} {np.degrees(m.max_error.max()):>14.4f} {np.degrees(m.rms_error.max()):>12.4f} "
               f"{np.degrees(np.abs(m.final_error).max()):>16.5f} {np.abs(res.V).max():>13.2f} "
-              f"{str(res.saturated):>10s}")
+              f"{str(bool(res.saturated.any())):>10s}")
     path = tl.plot.save_figure(error_figure(runs), out / "why_inverse_dynamics.png")
     print(f"plot: {path}")
 

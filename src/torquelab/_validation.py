@@ -25,6 +25,7 @@ __all__ = [
     "check_positive",
     "check_gain",
     "check_finite_scalar",
+    "check_int",
     "check_kwargs",
 ]
 
@@ -96,6 +97,18 @@ def check_finite_scalar(value: Any, name: str, *, positive: bool = False, nonneg
     if nonnegative and x < 0:
         raise ValueError(f"{name}: expected a number >= 0, got {x}")
     return x
+
+
+def check_int(value: Any, name: str, *, minimum: int | None = None, maximum: int | None = None) -> int:
+    """Return ``value`` as an int (booleans, floats and strings refused), within the bounds given."""
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)):
+        raise ValueError(f"{name}: expected an int, got {_describe(value)}")
+    value = int(value)
+    if minimum is not None and value < minimum:
+        raise ValueError(f"{name}: expected an int >= {minimum}, got {value}")
+    if maximum is not None and value > maximum:
+        raise ValueError(f"{name}: expected an int <= {maximum}, got {value}")
+    return value
 
 
 def check_positive(value: Any, name: str, n: int | None = None, *, allow_zero: bool = False) -> np.ndarray:

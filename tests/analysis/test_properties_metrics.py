@@ -32,37 +32,49 @@ def test_inertia_bounds_are_the_sampled_eigenvalue_extremes(robot_cache):
 class _HalfCoriolis(tl.Robot):
     """C scaled by 1/2: Mdot - 2C = Mdot - C = C', not skew."""
 
-    def _coriolis(self, q, qd):
-        return 0.5 * super()._coriolis(q, qd)
+    def kernel(self):
+        k = super().kernel()
+        full = k.coriolis
+        k.coriolis = lambda q, qd: 0.5 * full(q, qd)
+        return k
 
 
 class _WrongPotential(tl.Robot):
     """Potential energy 10 % off its gravity torque: the energy balance fails."""
 
-    def potential_energy(self, q):
-        return 1.1 * super().potential_energy(q)
+    def kernel(self):
+        k = super().kernel()
+        full = k.potential
+        k.potential = lambda q: 1.1 * full(q)
+        return k
 
 
-class _NoRegressor(tl.Robot):
-    regressor = None
+class _WrongRegressor(tl.Robot):
+    """A regressor missing the rotor-inertia columns: Y theta no longer gives u."""
+
+    def kernel(self):
+        k = super().kernel()
+        full = k.regressor
+
+        def regressor(q, qd, qdd):
+            Y = full(q, qd, qdd)
+            Y[:, 10 * self.n : 11 * self.n] = 0.0
+            return Y
+
+        k.regressor = regressor
+        return k
 
 
-@pytest.mark.parametrize("cls, broken", [(_HalfCoriolis, "skew_symmetry"), (_WrongPotential, "passivity")])
+@pytest.mark.parametrize("cls, broken", [(_HalfCoriolis, "skew_symmetry"), (_WrongPotential, "passivity"),
+                                         (_WrongRegressor, "linearity")])
 def test_a_broken_model_fails_its_property(robot_cache, cls, broken):
-    robot = cls(robot_cache("planar2").pinocchio_model(), name="broken")
+    base = robot_cache("planar2", actuators=True)
+    robot = cls(base.pinocchio_model(), name="broken", actuators=base.actuators)
     report = check_properties(robot, n_samples=5, seed=0)
     assert not getattr(report, broken).holds
     assert getattr(report, broken).residual > 1e3 * getattr(report, broken).tolerance
     assert not report.all_hold
     assert "FAILS" in report.text
-
-
-def test_linearity_is_skipped_cleanly_without_a_regressor(robot_cache):
-    robot = _NoRegressor(robot_cache("planar2").pinocchio_model(), name="bare")
-    report = check_properties(robot, n_samples=3)
-    assert not report.linearity.available and report.linearity.holds is None
-    assert "not available" in report.text
-    assert report.all_hold  # the other three still hold
 
 
 def test_check_properties_is_deterministic_and_validates(robot_cache):
@@ -80,8 +92,8 @@ def _result(t, q, q_des, u, mode):
     n = q.shape[1]
     zeros = np.zeros_like(q)
     qd = np.gradient(q, t, axis=0)
-    return Result(t=t, q=q, qd=qd, u=u, u_commanded=u, z=np.zeros((t.shape[0], 0)), q_des=q_des,
-                  qd_des=zeros, qdd_des=zeros, success=True, message="", metadata={"mode": mode, "n": n})
+    return Result(t=t, q=q, qd=qd, u=u, u_commanded=u, z=np.zeros((t.shape[0], 0)),
+                  reference={"q": q_des, "qd": zeros, "qdd": zeros}, success=True, message="", mode=mode)
 
 
 def test_metrics_on_a_known_signal():

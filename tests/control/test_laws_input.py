@@ -57,7 +57,6 @@ def test_available_lists_the_new_laws():
     (lambda r: PID(1.0, 0.0, 1.0, n=2), "ki"),
     (lambda r: PID(1.0, 1.0, [1.0, np.nan], n=2), "kd"),
     (lambda r: PID([1.0, 2.0], [1.0, 2.0, 3.0], 1.0), "ki"),
-    (lambda r: PID(1.0, 1.0, 1.0), r"^n:"),
     (lambda r: PID(1.0, 1.0, 1.0, n=2, u_max=0.0), "u_max"),
     (lambda r: PID(1.0, 1.0, 1.0, n=2, anti_windup="magic"), "anti_windup"),
     (lambda r: PID(1.0, 1.0, 1.0, n=2, tracking_time=-1.0), "tracking_time"),

@@ -60,8 +60,8 @@ def test_voltage_drive_converts_and_the_plant_saturates(weak_pendulum):
     assert np.abs(res.V_commanded).max() > 5 * V_SMALL  # asked for far more than it can get
     assert np.abs(res.V).max() <= V_SMALL * (1 + VOLTAGE_ROUNDOFF)
     np.testing.assert_allclose(res.u, gain * res.V, rtol=1e-12)
-    assert res.saturated
-    assert res.metadata["input"] == "voltage"
+    assert res.saturated.any()
+    assert res.input == "voltage"
 
 
 def test_simulator_applies_the_plants_limit_not_the_drives(weak_pendulum, robot_cache):
@@ -71,7 +71,7 @@ def test_simulator_applies_the_plants_limit_not_the_drives(weak_pendulum, robot_
     res = tl.simulate(weak_pendulum, drive, Setpoint([0.3]), t_final=0.5, q0=[-np.pi / 2])
     assert np.abs(res.V).max() <= V_SMALL * (1 + VOLTAGE_ROUNDOFF)
     assert np.abs(res.V_commanded).max() > generous[0].V_max  # more than even the drive's own limit
-    assert res.saturated
+    assert res.saturated.any()
 
 
 def test_voltage_drive_needs_a_plant_with_actuators(robot_cache):
@@ -106,7 +106,7 @@ def _windup_run(plant, anti_windup, control_period):
 def test_anti_windup_recovers_faster(weak_pendulum, anti_windup):
     wound = _windup_run(weak_pendulum, "none", 1e-3)
     cured = _windup_run(weak_pendulum, anti_windup, 1e-3)
-    assert wound.saturated
+    assert wound.saturated.any()
     for res in (wound, cured):
         assert np.abs(res.V).max() <= V_SMALL * (1 + VOLTAGE_ROUNDOFF)
     m_wound, m_cured = tracking_metrics(wound), tracking_metrics(cured)
@@ -152,4 +152,4 @@ def test_voltages_survive_save_and_load(weak_pendulum, tmp_path):
     back = tl.Result.load(tmp_path / "run.npz")
     np.testing.assert_array_equal(back.V, res.V)
     np.testing.assert_array_equal(back.V_commanded, res.V_commanded)
-    assert back.saturated
+    assert back.saturated.any()

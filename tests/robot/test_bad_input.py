@@ -126,14 +126,6 @@ def test_robot_attributes_cannot_be_reassigned(planar2):
         planar2.n = 3
 
 
-def test_with_actuators_refuses_a_damping_it_cannot_split():
-    robot = tl.robots.load("planar2", actuators=True)
-    theta = robot.parameters.copy()
-    theta[22:24] *= 0.5  # B below the motors' own back-emf damping
-    with pytest.raises(ValueError, match="actuators: this robot's damping"):
-        robot.with_parameters(theta).with_actuators(robot.actuators)
-
-
 def test_locked_joints_as_a_string_is_refused():
     import os
 

@@ -77,20 +77,17 @@ class ListsAfterStart(Controller):
 
 @pytest.mark.parametrize("period", [1e-3, None])
 def test_a_law_cannot_edit_the_plant_state(period):
+    """Both modes hand the law the state read-only (one control period serves both)."""
     robot = tl.robots.load("planar2")
     ref = tl.trajectory.Setpoint([0.5, 0.5])
-    if period is None:
-        # continuous mode hands copies: the edit stays local to the law
-        res = tl.simulate(robot, InPlace(), ref, t_final=0.05, q0=[0.0, 0.0], control_period=None)
-        assert res.success
-    else:
-        with pytest.raises(ValueError, match="read-only"):
-            tl.simulate(robot, InPlace(), ref, t_final=0.05, q0=[0.0, 0.0], control_period=period)
+    with pytest.raises(ValueError, match="read-only"):
+        tl.simulate(robot, InPlace(), ref, t_final=0.05, q0=[0.0, 0.0], control_period=period)
 
 
 def test_law_output_is_checked_at_every_sample():
     robot = tl.robots.load("planar2")
-    with pytest.raises(ValueError, match=r"controller: at t = 0.01 s it returned u of shape \(3,\)"):
+    with pytest.raises(ValueError, match=r"controller: at t = 0.01 s ListsAfterStart.controller\(...\) returned a "
+                                         r"bad output: u has shape \(3,\), expected \(2,\)"):
         tl.simulate(robot, ListsAfterStart(), tl.trajectory.Setpoint([0.0, 0.0]), t_final=0.05, q0=[0.0, 0.0])
 
 

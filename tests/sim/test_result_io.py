@@ -18,10 +18,13 @@ def test_round_trip_keeps_everything(result, tmp_path):
     path = tmp_path / "run.npz"
     result.save(path)
     back = tl.Result.load(path)
-    for name in ("t", "q", "qd", "u", "u_commanded", "z", "q_des", "qd_des", "qdd_des"):
+    for name in ("t", "q", "qd", "u", "u_commanded", "z", "q_des", "qd_des", "qdd_des", "torque_limits",
+                 "velocity_limits"):
         np.testing.assert_array_equal(getattr(back, name), getattr(result, name))
-    assert back.success == result.success and back.message == result.message
-    assert back.metadata == result.metadata and back.metadata["robot"] == "planar2"
+    for name in ("success", "message", "status", "mode", "control_period", "substeps", "nfev", "input",
+                 "reference_kind", "joint_names", "limit_kinds", "voltage_gain", "spec"):
+        assert getattr(back, name) == getattr(result, name), name
+    assert back.spec["robot"]["source"] == {"library": "planar2", "options": {}}
     assert sorted(os.listdir(tmp_path)) == ["run.npz"]  # no temp file left behind
 
 
@@ -29,8 +32,8 @@ def test_failed_write_leaves_the_old_file(result, tmp_path):
     path = tmp_path / "run.npz"
     result.save(path)
     before = path.read_bytes()
-    bad = tl.Result(**{**result.__dict__, "metadata": {"x": object()}})
-    with pytest.raises(ValueError, match="metadata"):
+    bad = tl.Result(**{**result.__dict__, "spec": {"x": object()}})
+    with pytest.raises(ValueError, match="spec"):
         bad.save(path)
     assert path.read_bytes() == before and sorted(os.listdir(tmp_path)) == ["run.npz"]
 
@@ -40,7 +43,7 @@ def test_loading_never_unpickles(tmp_path):
     shared file cannot run code on load."""
     path = tmp_path / "evil.npz"
     np.savez(path, header=np.array([{"format": "torquelab.Result/1"}], dtype=object))
-    with pytest.raises(ValueError, match="not a torquelab result file"):
+    with pytest.raises(ValueError, match="not a valid torquelab result file"):
         tl.Result.load(path)
     (tmp_path / "text.npz").write_text("hello")
     with pytest.raises(ValueError):
@@ -59,9 +62,18 @@ def test_metrics_are_the_error_statistics(result):
 
 def test_to_pandas(result):
     df = result.to_pandas()
-    assert list(df.columns[:4]) == ["q0", "q1", "qd0", "qd1"]
+    assert list(df.columns[:4]) == ["q_joint1", "q_joint2", "qd_joint1", "qd_joint2"]
     np.testing.assert_array_equal(df.index.values, result.t)
-    np.testing.assert_array_equal(df["e1"].values, result.error[:, 1])
+    np.testing.assert_array_equal(df["e_joint2"].values, result.error[:, 1])
+    np.testing.assert_array_equal(df["u_commanded_joint1"].values, result.u_commanded[:, 0])
+
+
+def test_to_pandas_has_the_voltages_of_a_motor_driven_plant():
+    robot = tl.robots.load("pendulum", actuators=True)
+    res = tl.simulate(robot, tl.control.PD(5.0, 1.0), tl.trajectory.Setpoint([0.2]), t_final=0.05, q0=[0.0])
+    df = res.to_pandas()
+    np.testing.assert_array_equal(df["V_joint1"].values, res.V[:, 0])
+    np.testing.assert_array_equal(df["V_commanded_joint1"].values, res.V_commanded[:, 0])
 
 
 def test_saved_files_get_the_usual_permissions(result, tmp_path):

@@ -46,7 +46,7 @@ def test_controller_for_another_robot_is_refused_before_the_run(planar2):
 
 
 def test_wrong_controller_output_is_named(planar2):
-    with pytest.raises(ValueError, match=r"controller: u must have shape \(2,\), got \(3,\)"):
+    with pytest.raises(ValueError, match=r"controller: at t = 0 s WrongShape.controller\(...\) returned a bad output: u has shape \(3,\), expected \(2,\)"):
         tl.simulate(planar2, WrongShape(), tl.trajectory.Setpoint([0.0, 0.0]), t_final=0.1, q0=[0, 0])
     with pytest.raises(ValueError, match="controller: expected an object with n_states"):
         tl.simulate(planar2, object(), tl.trajectory.Setpoint([0.0, 0.0]), t_final=0.1, q0=[0, 0])

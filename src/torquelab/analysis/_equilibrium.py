@@ -23,7 +23,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._validation import check_gain, check_vector, strict_kwargs
+from .._validation import check_gain, check_int, check_vector, strict_kwargs
+from ..robot import check_robot
 
 __all__ = ["PDEquilibrium", "pd_equilibrium"]
 
@@ -84,23 +85,21 @@ class PDEquilibrium:
         return self.text
 
 
-def _gravity_jacobian(robot, q: np.ndarray) -> np.ndarray:
+def _gravity_jacobian(kernel, q: np.ndarray) -> np.ndarray:
     """dg/dq by central differences, symmetrised (it is the Hessian of P)."""
     n = q.shape[0]
     J = np.empty((n, n))
     for j in range(n):
         dq = np.zeros(n)
         dq[j] = _FD_STEP
-        J[:, j] = (robot._gravity(q + dq) - robot._gravity(q - dq)) / (2 * _FD_STEP)
+        J[:, j] = (kernel.gravity(q + dq) - kernel.gravity(q - dq)) / (2 * _FD_STEP)
     return 0.5 * (J + J.T)
 
 
 def _check_robot(value, name: str, n: int | None = None):
-    rn = getattr(value, "n", None)
-    if not hasattr(value, "_gravity") or not isinstance(rn, int):
-        raise ValueError(f"{name}: expected a torquelab Robot, got {type(value).__name__}")
-    if n is not None and rn != n:
-        raise ValueError(f"{name}: expected a robot with {n} joints, got {rn}")
+    check_robot(value, name)
+    if n is not None and value.n != n:
+        raise ValueError(f"{name}: expected a robot with {n} joints, got {value.n}")
     return value
 
 
@@ -138,22 +137,23 @@ def pd_equilibrium(model, kp, q_des, *, compensation=None, q_guess=None, max_ite
     if compensation is not None:
         _check_robot(compensation, "compensation", n)
     q = q_des.copy() if q_guess is None else check_vector(q_guess, "q_guess", n)
-    if isinstance(max_iter, bool) or not isinstance(max_iter, (int, np.integer)) or max_iter < 1:
-        raise ValueError(f"max_iter: expected an int >= 1, got {max_iter!r}")
+    max_iter = check_int(max_iter, "max_iter", minimum=1)
+    kernel = model.kernel()
+    comp = None if compensation is None else compensation.kernel()
 
     def residual(x: np.ndarray) -> np.ndarray:
-        r = kp * (x - q_des) + model._gravity(x)
+        r = kp * (x - q_des) + kernel.gravity(x)
         if compensation is not None:
-            r -= compensation._gravity(x)
+            r -= comp.gravity(x)
         return r
 
     def stiffness(x: np.ndarray) -> np.ndarray:
-        K = np.diag(kp) + _gravity_jacobian(model, x)
-        if compensation is not None:
-            K -= _gravity_jacobian(compensation, x)
+        K = np.diag(kp) + _gravity_jacobian(kernel, x)
+        if comp is not None:
+            K -= _gravity_jacobian(comp, x)
         return K
 
-    scale = max(float(np.abs(model._gravity(q)).max()), float(kp.max()) * 1e-3, 1.0)
+    scale = max(float(np.abs(kernel.gravity(q)).max()), float(kp.max()) * 1e-3, 1.0)
     F = residual(q)
     iterations, converged = 0, bool(np.abs(F).max() <= _RESIDUAL_TOL * scale)
     while not converged and iterations < max_iter:
@@ -171,7 +171,7 @@ def pd_equilibrium(model, kp, q_des, *, compensation=None, q_guess=None, max_ite
         converged = bool(np.abs(F).max() <= _RESIDUAL_TOL * scale)
     eig = np.linalg.eigvalsh(stiffness(q))
     return PDEquilibrium(
-        q=q, q_des=q_des, offset=q - q_des, gravity_torque=model._gravity(q),
+        q=q, q_des=q_des, offset=q - q_des, gravity_torque=kernel.gravity(q),
         residual=float(np.abs(F).max()), iterations=iterations,
         stiffness_eigenvalues=eig, stable=bool(eig[0] > 0), converged=converged,
     )

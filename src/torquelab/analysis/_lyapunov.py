@@ -2,10 +2,16 @@
 
 PD and PD + gravity at a constant setpoint (SHV section 8.2), e = q - q_des::
 
-    V = 1/2 qd' M(q) qd + 1/2 e' Kp e + [P(q) - P(q_des)] - [P_c(q) - P_c(q_des)]
+    V = 1/2 qd' M(q) qd + U(q) - U(q*),    U(q) = 1/2 e' Kp e + P(q) - P_c(q)
 
-with P the plant's potential energy (dP/dq = g) and P_c that of the model
-whose gravity the law adds (none for plain PD). Along
+with P the plant's potential energy (dP/dq = g), P_c that of the model whose
+gravity the law adds (none for plain PD), and q* the rest point the loop
+settles to, where dU/dq = Kp e + g - g_c = 0 (``pd_equilibrium``): q* = q_des
+under exact compensation, q_des plus the gravity offset for plain PD. So V is
+zero at rest at q* and positive around it wherever q* is a strict minimum of U
+(its stiffness Kp + dg/dq - dg_c/dq is positive definite) — for plain PD under
+gravity this is LaSalle's function about the offset rest point, not the
+book's function about q_des (which would end negative). Along
 ``M qdd + C qd + B qd + f_c + g = u`` with ``u = -Kp e - Kd qd + g_c(q)``,
 using ``qd' (Mdot - 2C) qd = 0``::
 
@@ -33,7 +39,7 @@ import numpy as np
 from scipy.linalg import solve_continuous_lyapunov
 
 from .._validation import check_gain, check_matrix, strict_kwargs
-from ._equilibrium import _check_robot
+from ._equilibrium import _check_robot, pd_equilibrium
 
 __all__ = ["LyapunovTrace", "computed_torque_lyapunov", "pd_lyapunov"]
 
@@ -134,12 +140,20 @@ def pd_lyapunov(result, robot, kp, *, compensation=None) -> LyapunovTrace:
             f"result: the PD Lyapunov function needs a constant setpoint; q_des moves by {spread:.3g} rad in this run"
         )
     q_des = result.q_des[0]
-    P0 = robot.potential_energy(q_des) - (compensation.potential_energy(q_des) if compensation else 0.0)
+    plant = robot.kernel()
+    comp = compensation.kernel() if compensation is not None else None
+
+    def potential(q):  # of the closed loop: spring, gravity, less what the law compensates
+        e = q - q_des
+        return 0.5 * e @ (kp * e) + plant.potential(q) - (comp.potential(q) if comp else 0.0)
+
+    # centred at the rest point the law settles to (q_des with exact compensation,
+    # q_des plus the gravity offset for plain PD), so V >= 0 near it and V -> 0
+    rest = pd_equilibrium(robot, kp, q_des, compensation=compensation)
+    V0 = potential(rest.q)
     V = np.empty(result.t.shape[0])
     for k, (q, qd) in enumerate(zip(result.q, result.qd)):
-        e = q - q_des
-        potential = robot.potential_energy(q) - (compensation.potential_energy(q) if compensation else 0.0)
-        V[k] = 0.5 * qd @ robot._mass(q) @ qd + 0.5 * e @ (kp * e) + potential - P0
+        V[k] = 0.5 * qd @ plant.mass(q) @ qd + potential(q) - V0
     label = "PD" if compensation is None else "PD + gravity compensation"
     return LyapunovTrace(t=result.t.copy(), V=V, name=f"{label}: 1/2 qd'M qd + 1/2 e'Kp e + P - P_c")
 

@@ -96,7 +96,7 @@ def tracking_metrics(result, *, tolerance: float = 0.02) -> TrackingMetrics:
     overshoot = np.where(direction == 0, 0.0, overshoot)
     ratio = np.where(np.abs(move) > _STILL, overshoot / np.where(np.abs(move) > _STILL, np.abs(move), 1.0), np.nan)
     dt = np.diff(t)
-    if result.metadata.get("mode") == "sampled":
+    if result.mode == "sampled":
         # u[k] is held over [t_k, t_k+1): the integral of u^2 is a plain sum
         effort = (u[:-1] ** 2 * dt[:, None]).sum(axis=0)
     else:

@@ -22,8 +22,8 @@ from typing import Any
 
 import numpy as np
 
-from .._validation import strict_kwargs
-from ._equilibrium import _check_robot
+from .._validation import check_int, strict_kwargs
+from ..robot import check_robot
 
 __all__ = ["PropertyCheck", "PropertiesReport", "check_properties"]
 
@@ -131,27 +131,27 @@ def _sample_q(robot, rng: np.random.Generator) -> np.ndarray:
     return rng.uniform(lo, hi)
 
 
-def _skew(robot, q, qd) -> tuple[float, float]:
+def _skew(kernel, q, qd) -> tuple[float, float]:
     h = _FD_STEP
-    Mdot = (robot._mass(q + h * qd) - robot._mass(q - h * qd)) / (2 * h)
-    N = Mdot - 2.0 * robot._coriolis(q, qd)
-    scale = max(np.abs(Mdot).max(), np.abs(robot._mass(q)).max() * np.abs(qd).max(), 1e-300)
+    Mdot = (kernel.mass(q + h * qd) - kernel.mass(q - h * qd)) / (2 * h)
+    N = Mdot - 2.0 * kernel.coriolis(q, qd)
+    scale = max(np.abs(Mdot).max(), np.abs(kernel.mass(q)).max() * np.abs(qd).max(), 1e-300)
     return float(np.abs(N + N.T).max() / scale), float(abs(qd @ N @ qd) / (scale * (qd @ qd)))
 
 
-def _energy(robot, q, qd) -> float:
-    return 0.5 * float(qd @ robot._mass(q) @ qd) + robot.potential_energy(q)
+def _energy(kernel, q, qd) -> float:
+    return 0.5 * float(qd @ kernel.mass(q) @ qd) + kernel.potential(q)
 
 
-def _energy_balance(robot, q, qd, u) -> tuple[float, float]:
+def _energy_balance(robot, kernel, q, qd, u) -> tuple[float, float]:
     h = _FD_STEP
-    qdd = robot._forward(q, qd, u)
-    dH = (_energy(robot, q + h * qd, qd + h * qdd) - _energy(robot, q - h * qd, qd - h * qdd)) / (2 * h)
+    qdd = kernel.forward(q, qd, u)
+    dH = (_energy(kernel, q + h * qd, qd + h * qdd) - _energy(kernel, q - h * qd, qd - h * qdd)) / (2 * h)
     b = np.diag(robot.damping)
     friction = robot.friction_torque(qd)
     supplied = float(qd @ u)
     dissipated = float(qd @ (b * qd) + qd @ friction)
-    scale = max(abs(supplied), abs(dissipated), abs(float(qd @ robot._gravity(q))), 1e-300)
+    scale = max(abs(supplied), abs(dissipated), abs(float(qd @ kernel.gravity(q))), 1e-300)
     return abs(dH - (supplied - dissipated)) / scale, dissipated
 
 
@@ -173,15 +173,13 @@ def check_properties(robot, n_samples: int = 20, seed: int = 0) -> PropertiesRep
     PropertiesReport
         The figures per property and a readable ``text``.
     """
-    _check_robot(robot, "robot")
-    if isinstance(n_samples, bool) or not isinstance(n_samples, (int, np.integer)) or n_samples < 1:
-        raise ValueError(f"n_samples: expected an int >= 1, got {n_samples!r}")
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
-        raise ValueError(f"seed: expected an int, got {seed!r}")
+    check_robot(robot)
+    n_samples = check_int(n_samples, "n_samples", minimum=1)
+    seed = check_int(seed, "seed", minimum=0)
+    kernel = robot.kernel()
     rng = np.random.default_rng(seed)
     n = robot.n
-    has_regressor = callable(getattr(robot, "regressor", None)) and hasattr(robot, "parameters")
-    theta = np.asarray(robot.parameters, dtype=float) if has_regressor else None
+    theta = robot.parameters
     skew_res, quad_res, bal_res, lin_res, sym_res = [], [], [], [], []
     min_dissipation = np.inf
     lam_min, lam_max, cond_max = np.inf, 0.0, 0.0
@@ -189,22 +187,21 @@ def check_properties(robot, n_samples: int = 20, seed: int = 0) -> PropertiesRep
         q = _sample_q(robot, rng)
         qd = rng.uniform(-_QD_RANGE, _QD_RANGE, n)
         qdd = rng.uniform(-_QD_RANGE, _QD_RANGE, n)
-        u = _U_RANGE * max(np.abs(robot._gravity(q)).max(), 1.0) * rng.uniform(-1.0, 1.0, n)
-        r1, r2 = _skew(robot, q, qd)
+        u = _U_RANGE * max(np.abs(kernel.gravity(q)).max(), 1.0) * rng.uniform(-1.0, 1.0, n)
+        r1, r2 = _skew(kernel, q, qd)
         skew_res.append(r1)
         quad_res.append(r2)
-        r, diss = _energy_balance(robot, q, qd, u)
+        r, diss = _energy_balance(robot, kernel, q, qd, u)
         bal_res.append(r)
         min_dissipation = min(min_dissipation, diss)
-        M = robot._mass(q)
+        M = kernel.mass(q)
         sym_res.append(np.abs(M - M.T).max() / np.abs(M).max())
         eig = np.linalg.eigvalsh(0.5 * (M + M.T))
         lam_min, lam_max = min(lam_min, eig[0]), max(lam_max, eig[-1])
         cond_max = max(cond_max, eig[-1] / eig[0] if eig[0] > 0 else np.inf)
-        if has_regressor:
-            Y = np.asarray(robot.regressor(q, qd, qdd), dtype=float)
-            tau = robot._inverse(q, qd, qdd)
-            lin_res.append(np.abs(Y @ theta - tau).max() / max(np.abs(tau).max(), 1e-300))
+        Y = kernel.regressor(q, qd, qdd)
+        tau = kernel.inverse(q, qd, qdd)
+        lin_res.append(np.abs(Y @ theta - tau).max() / max(np.abs(tau).max(), 1e-300))
 
     skew = PropertyCheck(
         "skew symmetry of Mdot - 2C", True, bool(max(skew_res) <= _FD_TOL), max(skew_res), _FD_TOL,
@@ -219,17 +216,11 @@ def check_properties(robot, n_samples: int = 20, seed: int = 0) -> PropertiesRep
         "differences along the motion; passive when also B >= 0 and qd'(B qd + f_c) >= 0",
         {"min B_ii": b_min, "min dissipation qd'(B qd + f_c) [W]": float(min_dissipation)},
     )
-    if has_regressor:
-        linearity = PropertyCheck(
-            "linearity in the parameters", True, bool(max(lin_res) <= _ID_TOL), max(lin_res), _ID_TOL,
-            "max|Y(q, qd, qdd) theta - inverse_dynamics(q, qd, qdd)| / max|u|",
-            {"parameters": int(theta.shape[0])},
-        )
-    else:
-        linearity = PropertyCheck(
-            "linearity in the parameters", False, None, float("nan"), _ID_TOL,
-            f"robot {robot.name!r} has no regressor(q, qd, qdd) and parameters yet",
-        )
+    linearity = PropertyCheck(
+        "linearity in the parameters", True, bool(max(lin_res) <= _ID_TOL), max(lin_res), _ID_TOL,
+        "max|Y(q, qd, qdd) theta - inverse_dynamics(q, qd, qdd)| / max|u|",
+        {"parameters": int(theta.shape[0])},
+    )
     bounds_ok = bool(lam_min > 0 and max(sym_res) <= _ID_TOL)
     bounds = PropertyCheck(
         "inertia bounds lambda_min I <= M(q) <= lambda_max I", True, bounds_ok, max(sym_res), _ID_TOL,

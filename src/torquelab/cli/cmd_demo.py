@@ -82,7 +82,7 @@ def run(args) -> int:
             results[label] = res
             res.save(os.path.join(out, f"{name}_{label.replace('+', '_')}.npz"))
             settle = np.nanmax(res.settling_time(0.02))
-            sat = "yes" if res.saturated else "no"
+            sat = "yes" if res.saturated.any() else "no"
             lines.append(f"{name:8s} {label:10s} {np.abs(res.final_error).max():13.2e} {settle:8.3f} {sat:>9s}  "
                          f"{_fmt(res.final_error)}")
         eq = pd_equilibrium(robot, kp, q_des)

@@ -5,10 +5,7 @@ listed by :func:`available` (and so by ``torquelab controllers`` and the docs)
 without any other registration.
 """
 
-import importlib
-import pkgutil
-
-from ._base import Controller, ControllerCheckError, check_controller
+from ._base import Controller, ControllerCheckError, check_controller, check_protocol, output_problems, sized
 from .computed_torque import ComputedTorque
 from .open_loop import ConstantTorque
 from .pd import PD, PDGravity
@@ -26,11 +23,17 @@ __all__ = [
     "VoltageDrive",
     "available",
     "check_controller",
+    "check_protocol",
+    "output_problems",
+    "sized",
 ]
 
 
 def available() -> dict[str, type[Controller]]:
     """Every public control law in ``torquelab.control``, by class name."""
+    import importlib
+    import pkgutil
+
     for info in pkgutil.iter_modules(__path__):
         if not info.name.startswith("_"):
             importlib.import_module(f"{__name__}.{info.name}")

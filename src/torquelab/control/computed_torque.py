@@ -20,6 +20,7 @@ import numpy as np
 
 from .._validation import check_gain, strict_kwargs
 from ..trajectory import Reference
+from ..robot import check_robot
 from ._base import Controller
 
 __all__ = ["ComputedTorque"]
@@ -28,10 +29,7 @@ _EMPTY = np.zeros(0)
 
 
 def _check_model(model) -> int:
-    n = getattr(model, "n", None)
-    if not hasattr(model, "_inverse") or not isinstance(n, int):
-        raise ValueError(f"model: expected a torquelab Robot, got {type(model).__name__}")
-    return n
+    return check_robot(model, "model").n
 
 
 class ComputedTorque(Controller):
@@ -60,6 +58,7 @@ class ComputedTorque(Controller):
     def __init__(self, model, kp, kd) -> None:
         n = _check_model(model)
         self.model = model
+        self._kernel = model.kernel()
         self.n = n
         self.n_states = 0
         self.kp = check_gain(kp, "kp", n)
@@ -109,7 +108,7 @@ class ComputedTorque(Controller):
 
     def controller(self, t, q, qd, ref: Reference, z):
         a_q = ref.qdd - self.kp * (q - ref.q) - self.kd * (qd - ref.qd)
-        return self.model._inverse(q, qd, a_q), _EMPTY
+        return self._kernel.inverse(q, qd, a_q), _EMPTY
 
     def __repr__(self) -> str:
         return f"ComputedTorque(model={self.model.name!r}, kp={self.kp.tolist()}, kd={self.kd.tolist()})"

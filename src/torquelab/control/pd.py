@@ -9,6 +9,7 @@ import numpy as np
 
 from .._validation import check_gain, strict_kwargs
 from ..trajectory import Reference
+from ..robot import check_robot
 from ._base import Controller
 
 __all__ = ["PD", "PDGravity"]
@@ -64,10 +65,9 @@ class PDGravity(Controller):
 
     @strict_kwargs
     def __init__(self, model, kp, kd) -> None:
-        n = getattr(model, "n", None)
-        if not hasattr(model, "_gravity") or not isinstance(n, int):
-            raise ValueError(f"model: expected a torquelab Robot, got {type(model).__name__}")
+        n = check_robot(model, "model").n
         self.model = model
+        self._kernel = model.kernel()
         self.n = n
         self.kp = check_gain(kp, "kp", n)
         self.kd = check_gain(kd, "kd", n)
@@ -75,7 +75,7 @@ class PDGravity(Controller):
         self.kp.flags.writeable = self.kd.flags.writeable = False
 
     def controller(self, t, q, qd, ref: Reference, z):
-        u = -self.kp * (q - ref.q) - self.kd * (qd - ref.qd) + self.model._gravity(q)
+        u = -self.kp * (q - ref.q) - self.kd * (qd - ref.qd) + self._kernel.gravity(q)
         return u, _EMPTY
 
     def __repr__(self) -> str:

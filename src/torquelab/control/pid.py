@@ -81,12 +81,14 @@ class PID(Controller):
         is advanced by forward Euler).
     n : int, optional
         Number of joints, when every gain is a scalar and the law should be
-        tied to one robot size. Otherwise taken from the gain vectors.
+        tied to one robot size. Otherwise taken from the gain vectors; with
+        scalar gains and no ``n`` the law fits any robot (the simulator sizes
+        it with :meth:`sized`).
 
     Attributes
     ----------
-    n_states : int
-        ``n``: the integral of e per joint.
+    n_states : int or None
+        ``n``: the integral of e per joint (None until sized).
     """
 
     @strict_kwargs
@@ -103,13 +105,12 @@ class PID(Controller):
         if n is not None and size is not None and size != n:
             raise ValueError(f"n: the gains have length {size}, got n={n}")
         size = size if size is not None else n
-        if size is None:
-            raise ValueError("n: PID keeps one integral per joint; give vector gains or n=")
         if anti_windup not in _ANTI_WINDUP:
             raise ValueError(f"anti_windup: expected one of {list(_ANTI_WINDUP)}, got {anti_windup!r}")
-        self.n = int(size)
+        # all-scalar gains and no n: one integral per joint of whatever robot it runs on (see sized)
+        self.n = None if size is None else int(size)
         self.n_states = self.n
-        full = {k: np.broadcast_to(v, (self.n,)).copy() for k, v in given.items()}
+        full = {k: np.broadcast_to(v, (self.n or 1,)).copy() for k, v in given.items()}
         self.kp, self.ki, self.kd = full["kp"], full["ki"], full["kd"]
         self.u_max = full.get("u_max")
         self.anti_windup = anti_windup
@@ -118,11 +119,36 @@ class PID(Controller):
         else:
             self.tracking_time = np.sqrt((self.kp / self.ki) * (self.kd / self.kp))
         self._limited = self.u_max is not None
-        self._back_gain = 1.0 / (self.ki * self.tracking_time)
+        with np.errstate(over="ignore"):
+            self._back_gain = 1.0 / (self.ki * self.tracking_time)
+        if not np.all(np.isfinite(self._back_gain)):
+            raise ValueError(
+                "tracking_time: the back-calculation gain 1 / (Ki T_t) overflows for "
+                f"Ki = {self.ki.tolist()} and T_t = {self.tracking_time.tolist()}; expected a larger tracking_time"
+            )
         for arr in (self.kp, self.ki, self.kd, self.tracking_time, self._back_gain):
             arr.setflags(write=False)
         if self.u_max is not None:
             self.u_max.setflags(write=False)
+
+    def sized(self, n: int) -> "PID":
+        """This law for a robot of ``n`` joints (a copy when its gains are all scalars).
+
+        Parameters
+        ----------
+        n : int
+            Number of joints.
+
+        Returns
+        -------
+        PID
+        """
+        if self.n is not None:
+            return self
+        first = {k: (None if v is None else float(v[0])) for k, v in
+                 (("u_max", self.u_max), ("tracking_time", self.tracking_time))}
+        return PID(float(self.kp[0]), float(self.ki[0]), float(self.kd[0]), u_max=first["u_max"],
+                   anti_windup=self.anti_windup, tracking_time=first["tracking_time"], n=n)
 
     def controller(self, t, q, qd, ref: Reference, z):
         e = q - ref.q

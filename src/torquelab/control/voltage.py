@@ -23,7 +23,7 @@ import numpy as np
 from .._validation import strict_kwargs
 from ..robot import Actuator
 from ..trajectory import Reference
-from ._base import Controller
+from ._base import Controller, check_protocol
 
 __all__ = ["VoltageDrive"]
 
@@ -59,15 +59,10 @@ class VoltageDrive(Controller):
 
     @strict_kwargs
     def __init__(self, torque_controller, actuators: Sequence[Actuator]) -> None:
-        for attr in ("n_states", "initial_state", "controller"):
-            if not hasattr(torque_controller, attr):
-                raise ValueError(
-                    f"torque_controller: expected a Controller (n_states, initial_state(), "
-                    f"controller(t, q, qd, ref, z)); {type(torque_controller).__name__} has no {attr!r}"
-                )
-        if getattr(torque_controller, "output", "torque") != "torque":
+        n_states, output, kind, update = check_protocol(torque_controller, "torque_controller")
+        if output != "torque":
             raise ValueError("torque_controller: expected a law that outputs joint torques, "
-                             f"got one with output={torque_controller.output!r}")
+                             f"got one with output={output!r}")
         if isinstance(actuators, Actuator) or not isinstance(actuators, Sequence) or len(actuators) == 0:
             raise ValueError(f"actuators: expected a sequence of Actuator (one per joint), got {actuators!r}")
         for k, a in enumerate(actuators):
@@ -80,7 +75,9 @@ class VoltageDrive(Controller):
         self.torque_controller = torque_controller
         self.actuators = tuple(actuators)
         self.n = n
-        self.n_states = int(torque_controller.n_states)
+        self.n_states = n_states
+        self.reference_kind = kind
+        self.state_update = update
         self.gain = np.array([a.voltage_gain for a in self.actuators])
         self.V_max = np.array([np.inf if a.V_max is None else a.V_max for a in self.actuators])
         self._inv_gain = 1.0 / self.gain

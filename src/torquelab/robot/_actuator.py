@@ -104,14 +104,27 @@ class Actuator:
         stall bound |r K_m / R| V_max (back-emf only lowers it in motion; the
         simulator applies the voltage limit itself).
         """
-        bounds = [np.inf]
+        return self.binding_limit()[0]
+
+    def binding_limit(self) -> tuple[float, str]:
+        """The tightest bound on |u| [N m] and which limit it is.
+
+        Returns
+        -------
+        bound : float
+            As :meth:`torque_limit` (inf when there is none).
+        kind : {"voltage", "current", "torque", "none"}
+            The limit that sets it (the first of these on a tie).
+        """
+        bounds = [(np.inf, "none")]
         if self.V_max is not None:
-            bounds.append(abs(self.voltage_gain) * self.V_max)
+            bounds.append((abs(self.voltage_gain) * self.V_max, "voltage"))
         if self.i_max is not None:
-            bounds.append(abs(self.r) * self.K_m * self.i_max)
+            bounds.append((abs(self.r) * self.K_m * self.i_max, "current"))
         if self.tau_max is not None:
-            bounds.append(self.tau_max)
-        return float(min(bounds))
+            bounds.append((self.tau_max, "torque"))
+        bound, kind = min(bounds, key=lambda b: b[0])
+        return float(bound), kind
 
 
 # an unknown field name is a ValueError naming it, as everywhere in torquelab

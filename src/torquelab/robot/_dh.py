@@ -23,8 +23,9 @@ import pinocchio as pin
 from .._validation import check_finite_scalar, check_matrix, check_vector, strict_kwargs
 from ._actuator import Actuator
 from ._robot import Robot
+from ._spec import set_source
 
-__all__ = ["DHLink", "from_dh"]
+__all__ = ["DHLink", "as_dh_links", "from_dh"]
 
 _INERTIA_TOL = 1e-12  # relative: eigenvalues above -tol*max|I| count as >= 0 (round-off)
 
@@ -131,6 +132,27 @@ def _as_link(row: Any, k: int, table: str = "links") -> DHLink:
     raise ValueError(f"{table}[{k}]: expected a DHLink or a mapping of its fields, got {type(row).__name__}")
 
 
+def as_dh_links(links: Any, name: str = "links") -> list[DHLink]:
+    """A DH table as a list of :class:`DHLink` (rows given as DHLink or mappings of its fields).
+
+    The one parser of DH tables, shared by :func:`from_dh` and
+    ``torquelab.symbolic.lagrange``.
+
+    Parameters
+    ----------
+    links : sequence of DHLink or mapping, length n >= 1
+    name : str
+        The argument's name in error messages.
+
+    Returns
+    -------
+    list of DHLink
+    """
+    if isinstance(links, (str, bytes)) or not isinstance(links, Sequence) or len(links) == 0:
+        raise ValueError(f"{name}: expected a non-empty sequence of DHLink rows, got {links!r}")
+    return [_as_link(row, k, name) for k, row in enumerate(links)]
+
+
 def _check_transform(value: Any, name: str) -> pin.SE3:
     T = check_matrix(value, name, (4, 4))
     R = T[:3, :3]
@@ -178,11 +200,9 @@ def from_dh(
     """
     if convention not in ("standard", "modified"):
         raise ValueError(f"convention: expected 'standard' or 'modified', got {convention!r}")
-    if isinstance(links, (str, bytes)) or not isinstance(links, Sequence) or len(links) == 0:
-        raise ValueError(f"links: expected a non-empty sequence of DHLink rows, got {links!r}")
+    rows = as_dh_links(links)
     if not isinstance(name, str):
         raise ValueError(f"name: expected a str, got {type(name).__name__}")
-    rows = [_as_link(row, k) for k, row in enumerate(links)]
     g = check_vector(gravity, "gravity", 3)
     base_T = _se3() if base is None else _check_transform(base, "base")
     tool_T = _se3() if tool is None else _check_transform(tool, "tool")
@@ -230,7 +250,7 @@ def from_dh(
         parent = jid
         after_previous = link_in_joint
     model.addFrame(pin.Frame("tool", parent, 0, after_previous * tool_T, pin.FrameType.OP_FRAME))
-    return Robot(
+    robot = Robot(
         model,
         name=name,
         actuators=actuators,
@@ -239,3 +259,7 @@ def from_dh(
         tool_frame="tool",
         poses=poses,
     )
+    set_source(robot, {"dh": rows, "options": {
+        "convention": convention, "gravity": g, "actuators": actuators, "joint_viscous": joint_viscous,
+        "joint_coulomb": joint_coulomb, "base": base, "tool": tool, "name": name, "poses": poses}})
+    return robot

@@ -5,8 +5,9 @@ the joint frame origin, in the joint frame):
 
     m, m c_x, m c_y, m c_z, I_xx, I_xy, I_yy, I_xz, I_yz, I_zz
 
-then the rotor inertias r_k^2 J_mk (n), the total viscous damping B_kk (n)
-and the Coulomb friction magnitudes F_ck (n): 13 n numbers in all, so that
+then the rotor inertias (Pinocchio's armature: r_k^2 J_mk plus any joint-side
+inertia, n), the total viscous damping B_kk (n) and the Coulomb friction
+magnitudes F_ck (n): 13 n numbers in all, so that
 
     Y = [Y_rigid(q, qd, qdd) | diag(qdd) | diag(qd) | diag(sign qd)]
 
@@ -15,31 +16,27 @@ reproduces the full ``inverse_dynamics`` exactly.
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pinocchio as pin
 
-__all__ = ["parameter_names", "parameters", "regressor", "with_parameters"]
+__all__ = ["parameter_names", "parameters", "with_parameters", "rigid_model"]
 
-_LINK_FIELDS = ("m", "mcx", "mcy", "mcz", "Ixx", "Ixy", "Iyy", "Ixz", "Iyz", "Izz")
+LINK_FIELDS = ("m", "mcx", "mcy", "mcz", "Ixx", "Ixy", "Iyy", "Ixz", "Iyz", "Izz")
 _PSD_TOL = 1e-9  # relative round-off allowed on the inertia about the centre of mass
 
 
-def parameter_names(robot) -> tuple[str, ...]:
-    names = [f"{f}_{j}" for j in robot.joint_names for f in _LINK_FIELDS]
+def parameter_names(joint_names) -> tuple[str, ...]:
+    names = [f"{f}_{j}" for j in joint_names for f in LINK_FIELDS]
     for prefix in ("armature", "damping", "coulomb"):
-        names += [f"{prefix}_{j}" for j in robot.joint_names]
+        names += [f"{prefix}_{j}" for j in joint_names]
     return tuple(names)
 
 
-def parameters(robot) -> np.ndarray:
-    model = robot._model
+def parameters(model: pin.Model, damping: np.ndarray, coulomb: np.ndarray) -> np.ndarray:
     rigid = [np.asarray(model.inertias[i].toDynamicParameters()) for i in range(1, model.njoints)]
-    return np.concatenate(rigid + [np.asarray(model.armature, dtype=float), robot._b, robot._fc])
-
-
-def regressor(robot, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
-    Y = np.asarray(pin.computeJointTorqueRegressor(robot._model, robot._data, q, qd, qdd)).reshape(robot.n, -1)
-    return np.hstack([Y, np.diag(qdd), np.diag(qd), np.diag(np.sign(qd))])
+    return np.concatenate(rigid + [np.asarray(model.armature, dtype=float), damping, coulomb])
 
 
 def _inertia_from_parameters(p: np.ndarray, name: str) -> pin.Inertia:
@@ -53,30 +50,62 @@ def _inertia_from_parameters(p: np.ndarray, name: str) -> pin.Inertia:
     return pin.Inertia(0.0, np.zeros(3), I_o)
 
 
-def with_parameters(robot, theta: np.ndarray):
-    """A copy of ``robot`` whose dynamics are those of ``theta`` (already shape-checked)."""
-    from ._robot import Robot
-
-    n = robot.n
-    names = parameter_names(robot)
-    model = pin.Model(robot._model)
-    for k in range(n):
-        p = theta[10 * k : 10 * k + 10]
+def rigid_model(model: pin.Model, rigid: np.ndarray, joint_names, label: str = "theta") -> pin.Model:
+    """A copy of ``model`` with the 10 n rigid-body parameters ``rigid`` (checked)."""
+    names = parameter_names(joint_names)
+    model = pin.Model(model)
+    for k in range(len(joint_names)):
+        p = rigid[10 * k : 10 * k + 10]
         if p[0] < 0:
-            raise ValueError(f"theta[{10 * k}] ({names[10 * k]}): expected a mass >= 0, got {p[0]}")
-        inertia = _inertia_from_parameters(p, f"theta[{10 * k}:{10 * k + 10}]")
+            raise ValueError(f"{label}[{10 * k}] ({names[10 * k]}): expected a mass >= 0, got {p[0]}")
+        inertia = _inertia_from_parameters(p, f"{label}[{10 * k}:{10 * k + 10}]")
         I_c = np.asarray(inertia.inertia)
         eig = np.linalg.eigvalsh(0.5 * (I_c + I_c.T))
         if eig.min() < -_PSD_TOL * max(1.0, np.abs(eig).max()):
             raise ValueError(
-                f"theta[{10 * k}:{10 * k + 10}] (link {robot.joint_names[k]!r}): the inertia about the centre "
+                f"{label}[{10 * k}:{10 * k + 10}] (link {joint_names[k]!r}): the inertia about the centre "
                 f"of mass is not positive semi-definite (eigenvalues {eig.tolist()})"
             )
         model.inertias[k + 1] = inertia
+    return model
+
+
+def with_parameters(robot, theta: np.ndarray):
+    """The model and constructor changes that give ``robot`` the parameters ``theta``.
+
+    ``theta`` is already shape-checked. Returns ``(model, changes)`` for
+    ``Robot._replace``: the actuators follow the new armature and damping
+    (see ``Robot.with_parameters``), so the result describes one set of motors.
+    """
+    n = robot.n
+    names = robot.parameter_names
+    model = rigid_model(robot._model, theta[: 10 * n], robot.joint_names)
     tail = theta[10 * n :]
     for block, label in enumerate(("armature", "damping", "coulomb")):
         values = tail[block * n : (block + 1) * n]
         if np.any(values < 0):
             k = int(np.argmin(values))
-            raise ValueError(f"theta[{10 * n + block * n + k}] ({label}_{robot.joint_names[k]}): expected >= 0, got {values[k]}")
-    return Robot._from_parts(robot, model, armature=tail[:n], damping=tail[n : 2 * n], coulomb=tail[2 * n :])
+            raise ValueError(f"theta[{10 * n + block * n + k}] ({names[10 * n + block * n + k]}): expected >= 0, got {values[k]}")
+    armature, damping, coulomb = tail[:n], tail[n : 2 * n], tail[2 * n :]
+    joint_arm = np.minimum(robot.joint_armature, armature)
+    viscous = np.minimum(robot.joint_viscous, damping)
+    actuators = robot.actuators
+    if actuators is None:
+        joint_arm, viscous = armature.copy(), damping.copy()
+    else:
+        actuators = tuple(
+            _motor_with(a, armature[k] - joint_arm[k], damping[k] - viscous[k]) for k, a in enumerate(actuators)
+        )
+    return model, {"actuators": actuators, "joint_armature": joint_arm, "joint_viscous": viscous,
+                   "joint_coulomb": coulomb.copy()}
+
+
+def _motor_with(motor, reflected_inertia: float, reflected_damping: float):
+    """``motor`` with r^2 J_m and r^2 (B_m + K_b K_m / R) set, voltage map and limits kept."""
+    r2 = motor.r**2
+    electrical = r2 * motor.K_b * motor.K_m / motor.R
+    if reflected_damping >= electrical:
+        B_m, K_b = (reflected_damping - electrical) / r2, motor.K_b
+    else:  # less damping than the back-emf gives: a motor with a smaller back-emf constant
+        B_m, K_b = 0.0, reflected_damping * motor.R / (r2 * motor.K_m)
+    return dataclasses.replace(motor, J_m=max(reflected_inertia, 0.0) / r2, B_m=B_m, K_b=K_b)

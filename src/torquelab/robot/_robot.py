@@ -4,16 +4,20 @@ Equation of motion (the one convention of torquelab)::
 
     M(q) qdd + C(q, qd) qd + B qd + f_c(qd) + g(q) = u
 
-with ``M = D + diag(r^2 J_m)``, ``B = diag(r^2 (B_m + K_b K_m / R)) + B_joint``,
+with ``M = D + diag(r^2 J_m) + J_joint``, ``B = diag(r^2 (B_m + K_b K_m / R)) + B_joint``,
 ``f_c(qd) = F_c sign(qd)`` (Coulomb, per joint) and ``g(q)`` the torque the
 joints must supply to hold the arm still. The rotor inertias are Pinocchio's
 ``armature``, so CRBA, RNEA and ABA include them exactly.
+
+The checked methods here (``mass_matrix``, ``inverse_dynamics``, ...) validate
+their arguments and call the robot's public fast layer, :meth:`Robot.kernel`,
+which the simulator, the control laws and users' own laws use directly.
 """
 
 from __future__ import annotations
 
+import copy
 from collections.abc import Mapping, Sequence
-from types import MappingProxyType
 from typing import Any
 
 import numpy as np
@@ -21,22 +25,82 @@ import pinocchio as pin
 
 from .._validation import check_finite_scalar, check_positive, check_vector, strict_kwargs
 from . import _parameters as _params
+from . import _spec
 from ._actuator import Actuator
+from ._kernel import Kernel, reference_frame
 
-__all__ = ["Robot"]
-
-_JACOBIAN_KINDS = {
-    "world": pin.ReferenceFrame.WORLD,
-    "local": pin.ReferenceFrame.LOCAL,
-    "local_world_aligned": pin.ReferenceFrame.LOCAL_WORLD_ALIGNED,
-}
+__all__ = ["Robot", "check_robot"]
 
 
-def _reference_frame(kind: Any) -> pin.ReferenceFrame:
-    """Pinocchio's reference frame for a Jacobian ``kind``, or a ValueError naming it."""
-    if not isinstance(kind, str) or kind not in _JACOBIAN_KINDS:
-        raise ValueError(f"kind: expected one of {sorted(_JACOBIAN_KINDS)}, got {kind!r}")
-    return _JACOBIAN_KINDS[kind]
+def check_robot(value: Any, name: str = "robot") -> "Robot":
+    """Return ``value`` if it is a :class:`Robot`, else raise ValueError naming ``name``.
+
+    The one "is this a Robot?" check of torquelab.
+
+    Parameters
+    ----------
+    value : object
+        What the caller passed.
+    name : str
+        The argument's name, for the message.
+
+    Returns
+    -------
+    Robot
+    """
+    if not isinstance(value, Robot):
+        raise ValueError(f"{name}: expected a torquelab Robot, got {type(value).__name__}")
+    return value
+
+
+def _readonly(arr: np.ndarray) -> np.ndarray:
+    arr.setflags(write=False)
+    return arr
+
+
+def _limits(value: Any, name: str, n: int) -> np.ndarray:
+    """A per-joint bound > 0 (inf for none)."""
+    if value is None:
+        return np.full(n, np.inf)
+    arr = check_vector(value, name, n, finite=False)
+    if np.any(np.isnan(arr)) or np.any(arr <= 0):
+        raise ValueError(f"{name}: expected every entry > 0 (inf for no limit), got {arr.tolist()}")
+    return arr
+
+
+class Poses(Mapping):
+    """A robot's named configurations: a read-only mapping of name to array (n,).
+
+    Looking up a name it does not have raises a ``KeyError`` that lists the
+    names it has.
+    """
+
+    def __init__(self, robot_name: str, poses: dict[str, np.ndarray]) -> None:
+        self._robot = robot_name
+        self._poses = poses
+
+    def __getitem__(self, key: str) -> np.ndarray:
+        try:
+            return self._poses[key]
+        except (KeyError, TypeError):
+            raise KeyError(f"poses: robot {self._robot!r} has no pose {key!r}; its poses are {sorted(self._poses)}") from None
+
+    def __iter__(self):
+        return iter(self._poses)
+
+    def __len__(self) -> int:
+        return len(self._poses)
+
+    def __repr__(self) -> str:
+        return f"Poses({sorted(self._poses)})"
+
+
+def _rebuild(state: dict[str, Any]) -> "Robot":
+    """Unpickle a Robot through its constructor (so it is checked and consistent)."""
+    origin = state.pop("origin")
+    robot = Robot(**state)
+    object.__setattr__(robot, "_origin", origin)
+    return robot
 
 
 class Robot:
@@ -59,6 +123,16 @@ class Robot:
         Joint-side viscous friction [N m s/rad], added to B. Default 0.
     joint_coulomb : array_like, shape (n,), optional
         Joint-side Coulomb friction magnitude [N m]. Default 0.
+    joint_armature : array_like, shape (n,), optional
+        Joint-side inertia added to M's diagonal [kg m^2], besides the
+        actuators' ``r^2 J_m`` (e.g. a rotor not modelled as an Actuator).
+        Default 0.
+    effort_limits : array_like, shape (n,), optional
+        Joint torque limits [N m] (a URDF's ``effort``), > 0, inf for none.
+        The plant clips to the tighter of these and the actuators' limits.
+    velocity_limits : array_like, shape (n,), optional
+        Joint speed limits [rad/s or m/s] (a URDF's ``velocity``), > 0, inf
+        for none. A run that exceeds one says so; it is not enforced.
     tool_frame : str, optional
         The frame :meth:`frame_pose` reports by default (the end effector).
         Default: the last frame of the model.
@@ -75,6 +149,9 @@ class Robot:
         actuators: Sequence[Actuator] | None = None,
         joint_viscous: Any = None,
         joint_coulomb: Any = None,
+        joint_armature: Any = None,
+        effort_limits: Any = None,
+        velocity_limits: Any = None,
         tool_frame: str | None = None,
         poses: Mapping[str, Any] | None = None,
     ) -> None:
@@ -87,12 +164,11 @@ class Robot:
             )
         if model.nv == 0:
             raise ValueError("model: expected at least one joint, got none")
-        self._model = pin.Model(model)
-        n = self._model.nv
+        set_ = object.__setattr__
+        model = pin.Model(model)
+        n = model.nv
         if not isinstance(name, str):
             raise ValueError(f"name: expected a str, got {type(name).__name__}")
-        self.name = name
-        self.n = n
 
         if actuators is not None:
             if isinstance(actuators, Actuator) or not isinstance(actuators, Sequence):
@@ -103,73 +179,98 @@ class Robot:
             for k, a in enumerate(actuators):
                 if not isinstance(a, Actuator):
                     raise ValueError(f"actuators[{k}]: expected an Actuator, got {type(a).__name__}")
-        self.actuators: tuple[Actuator, ...] | None = actuators
 
-        viscous = np.zeros(n) if joint_viscous is None else check_positive(joint_viscous, "joint_viscous", n, allow_zero=True)
-        coulomb = np.zeros(n) if joint_coulomb is None else check_positive(joint_coulomb, "joint_coulomb", n, allow_zero=True)
-        armature = np.zeros(n)
+        def nonneg(value, label):
+            return np.zeros(n) if value is None else check_positive(value, label, n, allow_zero=True)
+
+        viscous = nonneg(joint_viscous, "joint_viscous")
+        coulomb = nonneg(joint_coulomb, "joint_coulomb")
+        joint_arm = nonneg(joint_armature, "joint_armature")
+        effort = _limits(effort_limits, "effort_limits", n)
+        speed = _limits(velocity_limits, "velocity_limits", n)
+
+        reflected = np.zeros(n)
         motor_damping = np.zeros(n)
-        self._gain = None  # r K_m / R per joint
+        gain = None
+        kinds = ["effort" if np.isfinite(e) else "none" for e in effort]
+        u_limit = effort.copy()
         if actuators is not None:
-            armature = np.array([a.reflected_inertia for a in actuators])
+            reflected = np.array([a.reflected_inertia for a in actuators])
             motor_damping = np.array([a.reflected_damping for a in actuators])
-            self._gain = np.array([a.voltage_gain for a in actuators])
-            self._gain.setflags(write=False)
-        self._model.armature = armature
-        self._data = self._model.createData()
-        self._viscous = viscous
-        self._b = motor_damping + viscous
-        self._fc = coulomb
-        self._has_coulomb = bool(np.any(coulomb > 0))
-        self._has_damping = bool(np.any(self._b != 0))
-        # |u| bound the plant itself enforces (voltage, current, torque limits)
-        self._u_limit = np.array([a.torque_limit() for a in actuators]) if actuators else np.full(n, np.inf)
-        for arr in (self._b, self._fc, self._viscous, self._u_limit):
-            arr.setflags(write=False)
-
-        self.joint_names: tuple[str, ...] = tuple(self._model.names[1:])
-        self.frame_names: tuple[str, ...] = tuple(f.name for f in self._model.frames)
+            gain = _readonly(np.array([a.voltage_gain for a in actuators]))
+            for k, a in enumerate(actuators):
+                bound, kind = a.binding_limit()
+                if bound < u_limit[k]:
+                    u_limit[k], kinds[k] = bound, kind
+        model.armature = reflected + joint_arm
+        frame_names = tuple(f.name for f in model.frames)
         if tool_frame is None:
-            tool_frame = self.frame_names[-1]
-        self._tool_id = self._frame_id(tool_frame, "tool_frame")
-        self.tool_frame = tool_frame
+            tool_frame = frame_names[-1]
+        if not isinstance(tool_frame, str) or not model.existFrame(tool_frame):
+            raise ValueError(f"tool_frame: expected one of the robot's frames {list(frame_names)}, got {tool_frame!r}")
 
         if poses is not None and not isinstance(poses, Mapping):
             raise ValueError(f"poses: expected a mapping of pose name to configuration, got {type(poses).__name__}")
         checked = {}
         for key, value in (poses or {}).items():
-            arr = check_vector(value, f"poses[{key!r}]", n)
-            arr.setflags(write=False)
-            checked[str(key)] = arr
-        self.poses: Mapping[str, np.ndarray] = MappingProxyType(checked)
-        self._lower = np.array(self._model.lowerPositionLimit, dtype=float)
-        self._upper = np.array(self._model.upperPositionLimit, dtype=float)
-        self._frozen = True
+            if not isinstance(key, str):
+                raise ValueError(f"poses: expected pose names as str, got {key!r}")
+            checked[key] = _readonly(check_vector(value, f"poses[{key!r}]", n))
+
+        set_(self, "_model", model)
+        set_(self, "name", name)
+        set_(self, "n", n)
+        set_(self, "actuators", actuators)
+        set_(self, "_viscous", _readonly(viscous))
+        set_(self, "_joint_armature", _readonly(joint_arm))
+        set_(self, "_b", _readonly(motor_damping + viscous))
+        set_(self, "_fc", _readonly(coulomb))
+        set_(self, "_effort", _readonly(effort))
+        set_(self, "voltage_gain", gain)
+        set_(self, "torque_limits", _readonly(u_limit))
+        set_(self, "torque_limit_kinds", tuple(kinds))
+        set_(self, "velocity_limits", _readonly(speed))
+        set_(self, "joint_names", tuple(model.names[1:]))
+        set_(self, "frame_names", frame_names)
+        set_(self, "tool_frame", tool_frame)
+        set_(self, "_tool_id", model.getFrameId(tool_frame))
+        set_(self, "poses", Poses(name, checked))
+        set_(self, "_lower", _readonly(np.array(model.lowerPositionLimit, dtype=float)))
+        set_(self, "_upper", _readonly(np.array(model.upperPositionLimit, dtype=float)))
+        set_(self, "_k", Kernel(model, self._b, self._fc))
+        set_(self, "_origin", None)
 
     def __setattr__(self, key: str, value: Any) -> None:
-        # public attributes are fixed once built (private scratch may change)
-        if not key.startswith("_") and getattr(self, "_frozen", False):
-            raise AttributeError(f"Robot is immutable: cannot set {key!r} (build a new robot instead)")
-        object.__setattr__(self, key, value)
+        raise AttributeError(f"Robot is immutable: cannot set {key!r} (build a new robot instead)")
 
-    @classmethod
-    def _from_parts(cls, like: "Robot", model: pin.Model, *, armature, damping, coulomb) -> "Robot":
-        """A robot like ``like`` with another rigid-body model and explicit armature, B and F_c.
+    def __delattr__(self, key: str) -> None:
+        raise AttributeError(f"Robot is immutable: cannot delete {key!r}")
 
-        The actuators are kept for their voltage map and limits; M and B
-        come from the numbers given (they need not match r^2 J_m any more).
-        """
-        new = cls(model, name=like.name, actuators=like.actuators, tool_frame=like.tool_frame, poses=like.poses)
-        new._model.armature = np.asarray(armature, dtype=float).copy()
-        new._data = new._model.createData()
-        new._viscous = np.asarray(damping, dtype=float) - (like._b - like._viscous)
-        new._b = np.asarray(damping, dtype=float).copy()
-        new._fc = np.asarray(coulomb, dtype=float).copy()
-        new._has_coulomb = bool(np.any(new._fc > 0))
-        new._has_damping = bool(np.any(new._b != 0))
-        for arr in (new._b, new._fc, new._viscous):
-            arr.setflags(write=False)
-        return new
+    def _constructor_arguments(self) -> dict[str, Any]:
+        """What the constructor needs to build this robot again."""
+        return {
+            "model": self._model,
+            "name": self.name,
+            "actuators": self.actuators,
+            "joint_viscous": self._viscous,
+            "joint_coulomb": self._fc,
+            "joint_armature": self._joint_armature,
+            "effort_limits": self._effort,
+            "velocity_limits": self.velocity_limits,
+            "tool_frame": self.tool_frame,
+            "poses": dict(self.poses),
+        }
+
+    def _replace(self, **changes: Any) -> "Robot":
+        """A new robot with some constructor arguments changed (built and checked anew)."""
+        args = self._constructor_arguments()
+        args.update(changes)
+        return Robot(**args)
+
+    def __reduce__(self):
+        state = self._constructor_arguments()
+        state["origin"] = copy.deepcopy(self._origin)
+        return (_rebuild, (state,))
 
     # ------------------------------------------------------------------ builders
     @classmethod
@@ -186,6 +287,37 @@ class Robot:
 
         return from_urdf(path, **options)
 
+    # ------------------------------------------------------------------ fast layer
+    def kernel(self) -> Kernel:
+        """A new :class:`~torquelab.robot.Kernel`: this robot's unchecked fast calls.
+
+        ``k = robot.kernel()`` then ``k.mass(q)``, ``k.coriolis(q, qd)``,
+        ``k.gravity(q)``, ``k.inverse(q, qd, qdd)``, ``k.forward(q, qd, u)``,
+        ``k.bias(q, qd)``, ``k.regressor(q, qd, qdd)``, ``k.potential(q)`` and
+        ``k.kinematics(q, qd, robot.frame_id(name))`` take float64 arrays of
+        shape (n,) and check nothing. Each kernel has its own scratch memory:
+        make one per rollout or thread, and one per controller.
+
+        Returns
+        -------
+        Kernel
+        """
+        return Kernel(self._model, self._b, self._fc)
+
+    def frame_id(self, frame: str | None = None) -> int:
+        """The index of ``frame`` (default the tool frame) for :meth:`Kernel.kinematics`.
+
+        Parameters
+        ----------
+        frame : str, optional
+            One of :attr:`frame_names`.
+
+        Returns
+        -------
+        int
+        """
+        return self._frame_id(frame)
+
     # --------------------------------------------------------------- attributes
     @property
     def damping(self) -> np.ndarray:
@@ -199,16 +331,23 @@ class Robot:
 
     @property
     def rotor_inertia(self) -> np.ndarray:
-        """J = diag(r^2 J_m), shape (n, n) [kg m^2]: the actuators' part of M."""
+        """diag(r^2 J_m) + J_joint, shape (n, n) [kg m^2]: the part of M outside the rigid bodies."""
         return np.diag(self._model.armature)
 
     @property
-    def torque_limits(self) -> np.ndarray:
-        """Bound on |u| per joint, shape (n,) [N m], from the actuators' limits (inf where none).
+    def joint_viscous(self) -> np.ndarray:
+        """Joint-side viscous friction, shape (n,) [N m s/rad] (B less the actuators' part)."""
+        return self._viscous.copy()
 
-        The simulator clips the applied torque to it, whatever a controller asks for.
-        """
-        return self._u_limit.copy()
+    @property
+    def joint_armature(self) -> np.ndarray:
+        """Joint-side inertia on M's diagonal, shape (n,) [kg m^2] (besides the actuators' rotors)."""
+        return self._joint_armature.copy()
+
+    @property
+    def effort_limits(self) -> np.ndarray:
+        """Joint-side torque limits, shape (n,) [N m] (inf where none); see :attr:`torque_limits`."""
+        return self._effort.copy()
 
     @property
     def gravity(self) -> np.ndarray:
@@ -254,11 +393,7 @@ class Robot:
         ndarray, shape (n, n)
             Symmetric positive definite [kg m^2].
         """
-        return self._mass(self._q(q))
-
-    def _mass(self, q: np.ndarray) -> np.ndarray:
-        M = pin.crba(self._model, self._data, q)
-        return np.triu(M) + np.triu(M, 1).T
+        return self._k.mass(self._q(q))
 
     @strict_kwargs
     def coriolis_matrix(self, q, qd) -> np.ndarray:
@@ -277,10 +412,7 @@ class Robot:
         ndarray, shape (n, n)
             [N m s/rad]
         """
-        return self._coriolis(self._q(q), self._q(qd, "qd"))
-
-    def _coriolis(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
-        return np.array(pin.computeCoriolisMatrix(self._model, self._data, q, qd))
+        return self._k.coriolis(self._q(q), self._q(qd, "qd"))
 
     @strict_kwargs
     def gravity_torque(self, q) -> np.ndarray:
@@ -294,10 +426,7 @@ class Robot:
         q : array_like, shape (n,)
             Joint positions.
         """
-        return self._gravity(self._q(q))
-
-    def _gravity(self, q: np.ndarray) -> np.ndarray:
-        return np.array(pin.computeGeneralizedGravity(self._model, self._data, q))
+        return self._k.gravity(self._q(q))
 
     @strict_kwargs
     def friction_torque(self, qd) -> np.ndarray:
@@ -321,13 +450,7 @@ class Robot:
         q, qd, qdd : array_like, shape (n,)
             Joint positions, velocities and accelerations.
         """
-        return self._inverse(self._q(q), self._q(qd, "qd"), self._q(qdd, "qdd"))
-
-    def _inverse(self, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray) -> np.ndarray:
-        u = pin.rnea(self._model, self._data, q, qd, qdd) + self._b * qd
-        if self._has_coulomb:
-            u += self._fc * np.sign(qd)
-        return u
+        return self._k.inverse(self._q(q), self._q(qd, "qd"), self._q(qdd, "qdd"))
 
     @strict_kwargs
     def forward_dynamics(self, q, qd, u) -> np.ndarray:
@@ -340,14 +463,7 @@ class Robot:
         u : array_like, shape (n,)
             Joint torques [N m].
         """
-        return self._forward(self._q(q), self._q(qd, "qd"), self._q(u, "u"))
-
-    def _forward(self, q: np.ndarray, qd: np.ndarray, u: np.ndarray) -> np.ndarray:
-        # never in place: u may be the caller's (or the controller's) array
-        tau = u - self._b * qd if self._has_damping else u
-        if self._has_coulomb:
-            tau = tau - self._fc * np.sign(qd)
-        return pin.aba(self._model, self._data, q, qd, tau)
+        return self._k.forward(self._q(q), self._q(qd, "qd"), self._q(u, "u"))
 
     @strict_kwargs
     def state_derivative(self, t: float, z, u) -> np.ndarray:
@@ -370,13 +486,13 @@ class Robot:
         z = check_vector(z, "z", 2 * self.n)
         u = self._q(u, "u")
         q, qd = z[: self.n], z[self.n :]
-        return np.concatenate([qd, self._forward(q, qd, u)])
+        return np.concatenate([qd, self._k.forward(q, qd, u)])
 
     # --------------------------------------------------------------- parameters
     @property
     def parameter_names(self) -> tuple[str, ...]:
         """Names of the entries of :attr:`parameters`, length 13 n."""
-        return _params.parameter_names(self)
+        return _params.parameter_names(self.joint_names)
 
     @property
     def parameters(self) -> np.ndarray:
@@ -384,10 +500,10 @@ class Robot:
 
         Per link (Pinocchio's dynamic parameters about the joint frame origin):
         m, m c (3), I_xx, I_xy, I_yy, I_xz, I_yz, I_zz; then the rotor
-        inertias r^2 J_m (n), the viscous damping B (n) and the Coulomb
+        inertias (the armature, n), the viscous damping B (n) and the Coulomb
         magnitudes F_c (n). See :attr:`parameter_names`.
         """
-        return _params.parameters(self)
+        return _params.parameters(self._model, self._b, self._fc)
 
     @strict_kwargs
     def regressor(self, q, qd, qdd) -> np.ndarray:
@@ -403,11 +519,19 @@ class Robot:
         ndarray, shape (n, 13 n)
             With ``Y @ robot.parameters == robot.inverse_dynamics(q, qd, qdd)``.
         """
-        return _params.regressor(self, self._q(q), self._q(qd, "qd"), self._q(qdd, "qdd"))
+        return self._k.regressor(self._q(q), self._q(qd, "qd"), self._q(qdd, "qdd"))
 
     @strict_kwargs
     def with_parameters(self, theta) -> "Robot":
         """A copy of this robot with the parameter vector ``theta`` (model mismatch, payloads).
+
+        The actuators follow the parameters, so the robot never describes two
+        different motors: a joint's new armature goes to its motor's rotor
+        (``J_m = (armature - J_joint) / r^2``; the joint-side part is kept
+        while it fits), its new damping to the motor's viscous friction
+        ``B_m`` (the joint-side viscous friction is kept while it fits), and
+        below the back-emf damping the motor's ``K_b`` is lowered. The voltage
+        map ``r K_m / R`` and the limits are unchanged.
 
         Parameters
         ----------
@@ -421,7 +545,10 @@ class Robot:
         Robot
         """
         theta = check_vector(theta, "theta", 13 * self.n)
-        return _params.with_parameters(self, theta)
+        model, changes = _params.with_parameters(self, theta)
+        new = self._replace(model=model, **changes)
+        object.__setattr__(new, "_origin", _spec.modified_origin(self._origin, new))
+        return new
 
     # --------------------------------------------------------------- energy
     @strict_kwargs
@@ -434,7 +561,7 @@ class Robot:
             Joint positions and velocities.
         """
         q, qd = self._q(q), self._q(qd, "qd")
-        return 0.5 * float(qd @ self._mass(q) @ qd)
+        return 0.5 * float(qd @ self._k.mass(q) @ qd)
 
     @strict_kwargs
     def potential_energy(self, q) -> float:
@@ -445,13 +572,13 @@ class Robot:
         q : array_like, shape (n,)
             Joint positions.
         """
-        return float(pin.computePotentialEnergy(self._model, self._data, self._q(q)))
+        return self._k.potential(self._q(q))
 
     # --------------------------------------------------------------- actuators
     def _require_actuators(self, what: str) -> np.ndarray:
-        if self._gain is None:
+        if self.voltage_gain is None:
             raise ValueError(f"{what}: robot {self.name!r} has no actuators (built with actuators=None)")
-        return self._gain
+        return self.voltage_gain
 
     @strict_kwargs
     def voltage_to_torque(self, V) -> np.ndarray:
@@ -477,6 +604,22 @@ class Robot:
         gain = self._require_actuators("torque_to_voltage")
         return self._q(u, "u") / gain
 
+    @strict_kwargs
+    def with_actuators(self, actuators: Sequence[Actuator] | None) -> "Robot":
+        """A copy of this robot with other actuators.
+
+        The joint-side terms (viscous and Coulomb friction, joint armature,
+        effort limits) are kept; M and B change by what the actuators change.
+
+        Parameters
+        ----------
+        actuators : sequence of Actuator (length n) or None
+            The new motors and gears; None removes them.
+        """
+        new = self._replace(actuators=actuators)
+        object.__setattr__(new, "_origin", _spec.modified_origin(self._origin, new))
+        return new
+
     # --------------------------------------------------------------- kinematics
     @strict_kwargs
     def frame_pose(self, q, frame: str | None = None) -> np.ndarray:
@@ -493,9 +636,7 @@ class Robot:
         ndarray, shape (4, 4)
         """
         fid = self._frame_id(frame)
-        q = self._q(q)
-        pin.framesForwardKinematics(self._model, self._data, q)
-        return np.array(self._data.oMf[fid].homogeneous)
+        return self._k.frame_pose(self._q(q), fid)
 
     @strict_kwargs
     def jacobian(self, q, frame: str | None = None, *, kind: str = "local_world_aligned") -> np.ndarray:
@@ -516,11 +657,8 @@ class Robot:
             Linear rows first [m/s per joint rate], then angular [rad/s].
         """
         fid = self._frame_id(frame)
-        ref = _reference_frame(kind)
-        q = self._q(q)
-        pin.computeJointJacobians(self._model, self._data, q)
-        pin.updateFramePlacements(self._model, self._data)
-        return np.array(pin.getFrameJacobian(self._model, self._data, fid, ref))
+        reference_frame(kind)
+        return self._k.frame_jacobian(self._q(q), fid, kind)
 
     @strict_kwargs
     def jacobian_dot_qd(self, q, qd, frame: str | None = None, *, kind: str = "local_world_aligned") -> np.ndarray:
@@ -546,37 +684,37 @@ class Robot:
             Linear [m/s^2] then angular [rad/s^2].
         """
         fid = self._frame_id(frame)
-        ref = _reference_frame(kind)
-        q, qd = self._q(q), self._q(qd, "qd")
-        pin.forwardKinematics(self._model, self._data, q, qd, np.zeros(self.n))
-        pin.updateFramePlacements(self._model, self._data)
-        if kind == "local_world_aligned":
-            acc = pin.getFrameClassicalAcceleration(self._model, self._data, fid, ref)
-        else:  # the twist's own coordinates: its time derivative is the spatial acceleration
-            acc = pin.getFrameAcceleration(self._model, self._data, fid, ref)
-        return np.array(acc.vector)
+        reference_frame(kind)
+        return self._k.frame_acceleration(self._q(q), self._q(qd, "qd"), fid, kind)
 
-    @strict_kwargs
-    def with_actuators(self, actuators: Sequence[Actuator] | None) -> "Robot":
-        """A copy of this robot with other actuators.
+    # --------------------------------------------------------------- description
+    def spec(self) -> dict[str, Any] | None:
+        """A JSON-serialisable description that :meth:`from_spec` builds this robot from.
+
+        ``{"source": ..., "parameters": [...] or None, "actuators": [...] or None}``:
+        how the robot was first built (a built-in name and its options, a URDF
+        path, a DH table) and, when it was changed since
+        (:meth:`with_parameters`, :meth:`with_actuators`), the parameter
+        vector and actuators that differ. None for a robot built directly from a
+        Pinocchio model, which no file can describe.
+
+        Returns
+        -------
+        dict or None
+        """
+        return copy.deepcopy(self._origin)
+
+    @staticmethod
+    def from_spec(spec: Mapping[str, Any]) -> "Robot":
+        """Build the robot a :meth:`spec` describes (nothing in it is executed).
 
         Parameters
         ----------
-        actuators : sequence of Actuator (length n) or None
-            The new motors and gears; None removes them.
+        spec : mapping
+            As returned by :meth:`spec`.
+
+        Returns
+        -------
+        Robot
         """
-        if np.any(self._viscous < 0):
-            raise ValueError(
-                "actuators: this robot's damping B (set by with_parameters) is below what its own actuators "
-                "contribute, so it cannot be split into actuators plus joint friction; change B with "
-                "with_parameters after with_actuators instead"
-            )
-        return Robot(
-            self._model,
-            name=self.name,
-            actuators=actuators,
-            joint_viscous=self._viscous,
-            joint_coulomb=self._fc,
-            tool_frame=self.tool_frame,
-            poses=self.poses,
-        )
+        return _spec.robot_from_spec(spec)

@@ -12,6 +12,7 @@ import pinocchio as pin
 from .._validation import check_finite_scalar, check_vector, strict_kwargs
 from ._actuator import Actuator
 from ._robot import Robot
+from ._spec import set_source
 
 __all__ = ["from_urdf"]
 
@@ -113,7 +114,7 @@ def from_urdf(
                 f"missing {missing}, unknown {unknown}"
             )
         actuators = [actuators[j] for j in joint_names]
-    return Robot(
+    robot = Robot(
         model,
         name=name if name is not None else model.name,
         actuators=actuators,
@@ -122,3 +123,7 @@ def from_urdf(
         tool_frame=tool_frame,
         poses=poses,
     )
+    set_source(robot, {"urdf": os.path.abspath(path), "options": {
+        "locked_joints": locked_joints, "actuators": actuators, "joint_viscous": joint_viscous,
+        "joint_coulomb": joint_coulomb, "gravity": g, "tool_frame": tool_frame, "name": name, "poses": poses}})
+    return robot

@@ -25,6 +25,7 @@ from ._actuator import Actuator
 from ._dh import DHLink, from_dh
 from ._robot import Robot
 from ._urdf import from_urdf
+from ._spec import set_source
 
 __all__ = ["names", "load", "example_robot_data_dir"]
 
@@ -255,4 +256,6 @@ def load(name: str, **options) -> Robot:
     -------
     Robot
     """
-    return _builder(name)(**options)
+    robot = _builder(name)(**options)
+    set_source(robot, {"library": name, "options": options})
+    return robot

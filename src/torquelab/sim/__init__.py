@@ -1,6 +1,11 @@
-"""Simulation of the closed loop: ``simulate(plant, controller, reference, ...) -> Result``."""
+"""Simulation of the closed loop: ``simulate(plant, controller, reference, ...) -> Result``.
 
-from ._result import Result
+``from_spec(result.spec)`` gives back the arguments of a run
+(``simulate(**from_spec(spec))``), and ``Result.rerun()`` runs it again.
+"""
+
+from ._result import STATUS, Result
 from ._simulate import simulate
+from ._spec import from_spec
 
-__all__ = ["Result", "simulate"]
+__all__ = ["Result", "STATUS", "from_spec", "simulate"]

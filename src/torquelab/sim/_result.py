@@ -1,9 +1,12 @@
-"""The Result of a simulation: samples, status and error metrics; save and load."""
+"""The Result of a simulation: samples, typed status, saturation, the run's spec; save and load."""
 
 from __future__ import annotations
 
 import json
+import math
 import os
+import zipfile
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -12,15 +15,32 @@ import numpy as np
 from .._io import atomic_write
 from .._validation import check_finite_scalar
 
-__all__ = ["Result"]
+__all__ = ["Result", "STATUS"]
 
-_ARRAYS = ("t", "q", "qd", "u", "u_commanded", "z", "q_des", "qd_des", "qdd_des")
-_FORMAT = "torquelab.Result/1"
+_ARRAYS = ("t", "q", "qd", "u", "u_commanded", "z")
+_FORMAT = "torquelab.Result/2"
+_MAX_HEADER = 50_000_000  # bytes of JSON header accepted by load (a spec is a few kB)
+_SETTLE_FLOOR = 1e-9  # rad: the smallest settling band, so a joint that never moves is not judged by round-off
+
+#: ``Result.status`` codes (as ``OdeResult.status``): what ended the run.
+STATUS = {
+    0: "reached t_final",
+    1: "blow-up: the state became non-finite or a joint speed passed max_speed",
+    2: "the controller returned a non-finite output",
+    3: "the reference returned a non-finite value",
+    4: "the solver failed or ran out of its evaluation budget (continuous mode)",
+}
+
+
+def _readonly(value: Any, dtype=np.float64) -> np.ndarray:
+    arr = np.array(value, dtype=dtype)
+    arr.flags.writeable = False
+    return arr
 
 
 @dataclass(frozen=True, eq=False)
 class Result:
-    """What :func:`torquelab.simulate` computed.
+    """What :func:`torquelab.simulate` computed, and how to run it again.
 
     Attributes
     ----------
@@ -31,20 +51,51 @@ class Result:
         Joint positions and velocities at ``t``.
     u : ndarray, shape (T, n)
         Torque applied to the plant from ``t[k]`` (held until ``t[k+1]`` in
-        sampled-data mode), after the plant's actuator limits.
+        sampled-data mode), after the plant's limits.
     u_commanded : ndarray, shape (T, n)
         What the controller asked for, before the limits (for a law that
         commands voltages: the torque its voltages would give unclipped).
     z : ndarray, shape (T, n_z)
         Controller state.
-    q_des, qd_des, qdd_des : ndarray, shape (T, n)
-        The reference at ``t``.
+    reference : mapping of str to ndarray
+        The reference at ``t``, one array per field of its kind (see
+        ``torquelab.trajectory.reference_fields``): ``"q", "qd", "qdd"`` of
+        shape (T, n) for a joint reference.
     success : bool
-        False when the run stopped early (blow-up, controller failure).
+        False when the run stopped early; ``status`` says why.
     message : str
-        What happened, and when.
-    metadata : dict
-        JSON-serialisable description of the run (robot, controller, options).
+        What happened, and when; for a run that saturated, which joints were
+        at which limit for how long.
+    status : int
+        0 reached t_final; 1 blow-up; 2 controller output non-finite;
+        3 reference non-finite; 4 solver failure (see ``STATUS``).
+    mode : {"sampled", "continuous"}
+    control_period : float or None
+        T [s] in sampled-data mode.
+    substeps : int or None
+        RK4 steps per control period in sampled-data mode.
+    nfev : int
+        Evaluations of the plant's forward dynamics.
+    input : {"torque", "voltage"}
+        What the controller commanded.
+    reference_kind : {"joint", "task"}
+    joint_names : tuple of str
+        The plant's joint names (columns of :meth:`to_pandas`).
+    voltage_gain : ndarray, shape (n,), or None
+        ``r K_m / R`` of the plant's actuators (None: no actuators).
+    torque_limits : ndarray, shape (n,)
+        The plant's bound on |u| [N m] (inf where none).
+    limit_kinds : tuple of str
+        Which limit that is per joint: ``"voltage"``, ``"current"``,
+        ``"torque"``, ``"effort"`` or ``"none"``.
+    velocity_limits : ndarray, shape (n,)
+        The plant's joint speed limits (inf where none); see
+        :attr:`velocity_exceeded`.
+    spec : dict or None
+        The run's specification (robot, controller, reference, options) in
+        JSON form, from which :meth:`rerun` and ``torquelab.sim.from_spec``
+        rebuild it; None where a part cannot be described (a user's own
+        controller or reference, a robot built from a bare Pinocchio model).
     """
 
     t: np.ndarray
@@ -53,19 +104,75 @@ class Result:
     u: np.ndarray
     u_commanded: np.ndarray
     z: np.ndarray
-    q_des: np.ndarray
-    qd_des: np.ndarray
-    qdd_des: np.ndarray
+    reference: Mapping[str, np.ndarray]
     success: bool
     message: str
-    metadata: dict[str, Any] = field(default_factory=dict)
+    status: int = 0
+    mode: str = "sampled"
+    control_period: float | None = None
+    substeps: int | None = None
+    nfev: int = 0
+    input: str = "torque"
+    reference_kind: str = "joint"
+    joint_names: tuple[str, ...] = ()
+    voltage_gain: np.ndarray | None = None
+    torque_limits: np.ndarray | None = None
+    limit_kinds: tuple[str, ...] = ()
+    velocity_limits: np.ndarray | None = None
+    spec: dict[str, Any] | None = field(default=None, repr=False)
 
     def __post_init__(self) -> None:
         # a Result is a record of what happened: its own read-only copies
+        set_ = object.__setattr__
         for name in _ARRAYS:
-            arr = np.array(getattr(self, name), dtype=np.float64)
-            arr.flags.writeable = False
-            object.__setattr__(self, name, arr)
+            set_(self, name, _readonly(getattr(self, name)))
+        K, n = self.q.shape
+        if not isinstance(self.reference, Mapping):
+            raise ValueError(f"reference: expected a mapping of field name to array, got {type(self.reference).__name__}")
+        set_(self, "reference", {str(k): _readonly(v) for k, v in self.reference.items()})
+        set_(self, "success", bool(self.success))
+        set_(self, "message", str(self.message))
+        set_(self, "joint_names", tuple(self.joint_names) or tuple(f"joint{i + 1}" for i in range(n)))
+        set_(self, "torque_limits", _readonly(np.full(n, np.inf) if self.torque_limits is None else self.torque_limits))
+        set_(self, "velocity_limits", _readonly(np.full(n, np.inf) if self.velocity_limits is None else self.velocity_limits))
+        set_(self, "limit_kinds", tuple(self.limit_kinds) or ("none",) * n)
+        if self.voltage_gain is not None:
+            set_(self, "voltage_gain", _readonly(self.voltage_gain))
+        for name in ("t",):
+            if getattr(self, name).shape != (K,):
+                raise ValueError(f"{name}: expected shape ({K},), got {getattr(self, name).shape}")
+        for name in ("qd", "u", "u_commanded"):
+            if getattr(self, name).shape != (K, n):
+                raise ValueError(f"{name}: expected shape ({K}, {n}), got {getattr(self, name).shape}")
+        if self.z.ndim != 2 or self.z.shape[0] != K:
+            raise ValueError(f"z: expected shape ({K}, n_z), got {self.z.shape}")
+        for key, arr in self.reference.items():
+            if arr.shape[:1] != (K,):
+                raise ValueError(f"reference[{key!r}]: expected {K} samples, got shape {arr.shape}")
+        for name in ("joint_names", "limit_kinds"):
+            if len(getattr(self, name)) != n:
+                raise ValueError(f"{name}: expected {n} entries, got {len(getattr(self, name))}")
+
+    # ----------------------------------------------------------- the reference
+    def _joint_reference(self, key: str) -> np.ndarray:
+        if self.reference_kind != "joint" or key not in self.reference:
+            raise ValueError(f"{key}_des: this run tracked a {self.reference_kind!r} reference; see result.reference")
+        return self.reference[key]
+
+    @property
+    def q_des(self) -> np.ndarray:
+        """Desired joint positions, shape (T, n) (joint references)."""
+        return self._joint_reference("q")
+
+    @property
+    def qd_des(self) -> np.ndarray:
+        """Desired joint velocities, shape (T, n) (joint references)."""
+        return self._joint_reference("qd")
+
+    @property
+    def qdd_des(self) -> np.ndarray:
+        """Desired joint accelerations, shape (T, n) (joint references)."""
+        return self._joint_reference("qdd")
 
     # ----------------------------------------------------------- errors
     @property
@@ -98,18 +205,15 @@ class Result:
         """e at the last sample, shape (n,)."""
         return self.error[-1].copy()
 
-    @property
-    def saturated(self) -> bool:
-        """True when the plant's limits clipped the commanded torque at some sample."""
-        return bool(np.any(self.u != self.u_commanded))
-
     def settling_time(self, tolerance: float = 0.02) -> np.ndarray:
         """Time after which |e_i| stays within ``tolerance`` of its final band, per joint.
 
-        The band is ``tolerance * max(|e_i(0) - e_i(end)|, 1e-12)`` around the
-        final error, so the measure applies whether or not the error goes to
-        zero (PD under gravity settles at an offset). A joint that never moves
-        settles at t[0]; one still outside the band at the end gets ``nan``.
+        The band is ``max(tolerance * |e_i(0) - e_i(end)|, 1e-9)`` around the
+        final error: relative to the move, so the measure applies whether or
+        not the error goes to zero (PD under gravity settles at an offset),
+        with an absolute floor of 1e-9 rad (or m) so that a joint with no
+        commanded move is not judged by round-off; such a joint settles at
+        ``t[0]``. One still outside the band at the end gets ``nan``.
 
         Parameters
         ----------
@@ -123,7 +227,7 @@ class Result:
         tolerance = check_finite_scalar(tolerance, "tolerance", positive=True)
         e = self.error
         final = e[-1]
-        band = tolerance * np.maximum(np.abs(e[0] - final), 1e-12)
+        band = np.maximum(tolerance * np.abs(e[0] - final), _SETTLE_FLOOR)
         out = np.empty(self.n)
         for i in range(self.n):
             outside = np.nonzero(np.abs(e[:, i] - final[i]) > band[i])[0]
@@ -135,12 +239,35 @@ class Result:
                 out[i] = self.t[outside[-1] + 1]
         return out
 
+    # ----------------------------------------------------------- limits
+    @property
+    def saturated(self) -> np.ndarray:
+        """Shape (T, n) bool: the plant's limits clipped joint i's command at sample k."""
+        with np.errstate(invalid="ignore"):
+            return (self.u != self.u_commanded) & np.isfinite(self.u)
+
+    @property
+    def saturation_fraction(self) -> np.ndarray:
+        """Fraction of the samples at which each joint was at its limit, shape (n,)."""
+        return self.saturated.mean(axis=0) if len(self.t) else np.zeros(self.n)
+
+    @property
+    def velocity_exceeded(self) -> np.ndarray:
+        """Shape (n,) bool: |qd_i| went past the plant's velocity limit at some sample."""
+        return np.any(np.abs(self.qd) > self.velocity_limits, axis=0)
+
+    @property
+    def velocity_exceeded_at(self) -> np.ndarray:
+        """First sample time at which |qd_i| passed its velocity limit, shape (n,) [s] (nan: never)."""
+        over = np.abs(self.qd) > self.velocity_limits
+        first = np.argmax(over, axis=0)
+        return np.where(over.any(axis=0), self.t[first], np.nan)
+
     # ----------------------------------------------------------- voltages
     def _voltage_gain(self, what: str) -> np.ndarray:
-        gain = self.metadata.get("voltage_gain")
-        if gain is None:
+        if self.voltage_gain is None:
             raise ValueError(f"{what}: the plant of this run has no actuators, so there are no motor voltages")
-        return np.asarray(gain, dtype=float)
+        return self.voltage_gain
 
     @property
     def V(self) -> np.ndarray:
@@ -160,7 +287,36 @@ class Result:
         """
         return self.u_commanded / self._voltage_gain("V_commanded")
 
+    # ----------------------------------------------------------- running again
+    def rerun(self) -> "Result":
+        """Run the same simulation again from :attr:`spec` (robot, law, reference, options).
+
+        Returns
+        -------
+        Result
+            Bit-identical to this one for a deterministic run.
+        """
+        from ._spec import from_spec
+        from ._simulate import simulate
+
+        if self.spec is None:
+            raise ValueError("spec: this run cannot be rebuilt (a user's own controller, reference or robot model)")
+        return simulate(**from_spec(self.spec))
+
     # ----------------------------------------------------------- I/O
+    def _header(self) -> dict[str, Any]:
+        return {
+            "format": _FORMAT, "success": self.success, "message": self.message, "status": self.status,
+            "mode": self.mode, "control_period": self.control_period, "substeps": self.substeps,
+            "nfev": self.nfev, "input": self.input, "reference_kind": self.reference_kind,
+            "joint_names": list(self.joint_names), "limit_kinds": list(self.limit_kinds),
+            "voltage_gain": None if self.voltage_gain is None else self.voltage_gain.tolist(),
+            "torque_limits": [None if math.isinf(x) else x for x in self.torque_limits.tolist()],
+            "velocity_limits": [None if math.isinf(x) else x for x in self.velocity_limits.tolist()],
+            "reference_fields": sorted(self.reference), "spec": self.spec,
+            "shape": [len(self.t), self.n, self.z.shape[1]],
+        }
+
     def save(self, path: str | os.PathLike) -> None:
         """Write the result to an ``.npz`` file, atomically (temp file, then rename).
 
@@ -169,44 +325,63 @@ class Result:
         path : str or path-like
             Target file; ``.npz`` is not appended.
         """
-        header = {"format": _FORMAT, "success": self.success, "message": self.message, "metadata": self.metadata}
         try:
-            header_text = json.dumps(header)
-        except TypeError as exc:
-            raise ValueError(f"metadata: expected JSON-serialisable values ({exc})") from None
+            header_text = json.dumps(self._header(), allow_nan=False)
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"spec: expected JSON-serialisable values ({exc})") from None
         arrays = {k: getattr(self, k) for k in _ARRAYS}
+        arrays.update({f"ref_{k}": v for k, v in self.reference.items()})
         atomic_write(path, lambda fh: np.savez(fh, header=np.array(header_text), **arrays))
 
     @classmethod
     def load(cls, path: str | os.PathLike) -> "Result":
-        """Read a result written by :meth:`save` (no pickled objects are loaded)."""
-        path = os.fspath(path)
-        if not os.path.isfile(path):
-            raise FileNotFoundError(f"path: no result file at {path!r}")
-        try:
-            with np.load(path, allow_pickle=False) as data:
-                header = json.loads(str(data["header"]))
-                arrays = {k: np.array(data[k], dtype=np.float64) for k in _ARRAYS}
-        except (ValueError, KeyError, OSError) as exc:
-            raise ValueError(f"path: {path!r} is not a torquelab result file ({exc})") from None
-        if header.get("format") != _FORMAT:
-            raise ValueError(f"path: expected format {_FORMAT!r}, got {header.get('format')!r}")
-        return cls(**arrays, success=bool(header["success"]), message=str(header["message"]), metadata=header["metadata"])
+        """Read a result written by :meth:`save`.
+
+        No pickled object is loaded, and every declared type and shape is
+        checked before an array is read, so a corrupt or crafted file is a
+        ``ValueError`` naming the path, never a crash or a huge allocation.
+
+        Parameters
+        ----------
+        path : str or path-like
+            A file written by :meth:`save`.
+
+        Returns
+        -------
+        Result
+        """
+        from ._load import load_result
+
+        return load_result(cls, path, _FORMAT, _ARRAYS, _MAX_HEADER)
 
     def to_pandas(self):
-        """A pandas DataFrame indexed by t, with columns q0.., qd0.., u0.., q_des0.., e0.., z0.."""
-        try:
-            import pandas as pd
-        except ImportError:  # pandas is optional
-            raise ImportError("to_pandas needs pandas: pip install pandas") from None
+        """A pandas DataFrame indexed by t: one column per quantity and joint.
+
+        Columns are ``<quantity>_<joint name>`` for q, qd, u, u_commanded,
+        e (joint references: q_des, qd_des, qdd_des too), V and V_commanded
+        (plants with actuators), then z0, z1, ... for the controller state.
+
+        Returns
+        -------
+        pandas.DataFrame
+        """
+        import pandas as pd
+
         columns: dict[str, np.ndarray] = {}
-        for label, arr in (("q", self.q), ("qd", self.qd), ("u", self.u), ("q_des", self.q_des),
-                           ("qd_des", self.qd_des), ("e", self.error), ("z", self.z)):
-            for i in range(arr.shape[1]):
-                columns[f"{label}{i}"] = arr[:, i]
+        blocks = [("q", self.q), ("qd", self.qd), ("u", self.u), ("u_commanded", self.u_commanded)]
+        if self.reference_kind == "joint":
+            blocks += [("q_des", self.q_des), ("qd_des", self.qd_des), ("qdd_des", self.qdd_des), ("e", self.error)]
+        if self.voltage_gain is not None:
+            blocks += [("V", self.V), ("V_commanded", self.V_commanded)]
+        for label, arr in blocks:
+            for i, joint in enumerate(self.joint_names):
+                columns[f"{label}_{joint}"] = arr[:, i]
+        for i in range(self.z.shape[1]):
+            columns[f"z{i}"] = self.z[:, i]
         return pd.DataFrame(columns, index=pd.Index(self.t, name="t"))
 
     def __repr__(self) -> str:
         status = "ok" if self.success else "FAILED"
+        err = f"max|e|={self.max_error.max():.3g}, " if self.reference_kind == "joint" and len(self.t) else ""
         return (f"Result({status}, T={len(self.t)}, n={self.n}, t=[{self.t[0]:g}, {self.t[-1]:g}] s, "
-                f"max|e|={self.max_error.max():.3g}, message={self.message!r})")
+                f"{err}message={self.message!r})")

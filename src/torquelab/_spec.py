@@ -1,0 +1,98 @@
+"""Descriptions of objects that rebuild them: controllers and references in a run's spec.
+
+An object is described by its class name and its constructor arguments, read
+back from the attributes of the same names (the built-in laws and references
+keep each constructor argument under its own name)::
+
+    {"class": "PDGravity", "parameters": {"model": {"$robot": {...}}, "kp": [...], "kd": [...]}}
+
+Values are plain JSON; a Robot is tagged ``{"$robot": spec}``, a nested
+description ``{"$object": ...}`` and a list of actuators ``{"$actuators": [...]}``.
+Building from a description looks the class up in a fixed table of torquelab's
+own classes: nothing named in a description is imported or executed.
+"""
+
+from __future__ import annotations
+
+import inspect
+from collections.abc import Callable, Mapping
+from typing import Any
+
+import numpy as np
+
+__all__ = ["describe", "build"]
+
+
+class NotDescribable(Exception):
+    """An object whose constructor arguments cannot be read back as plain data."""
+
+
+def _encode(value: Any, describe_object: Callable[[Any], dict[str, Any]]) -> Any:
+    from .robot import Actuator, Robot
+    from .robot._spec import jsonable
+
+    if isinstance(value, Robot):
+        spec = value.spec()
+        if spec is None:
+            raise NotDescribable(f"robot {value.name!r} was built from a Pinocchio model, which no spec can describe")
+        return {"$robot": spec}
+    if isinstance(value, (list, tuple)) and value and all(isinstance(a, Actuator) for a in value):
+        return {"$actuators": jsonable(list(value))}
+    if hasattr(value, "controller") and hasattr(value, "n_states") or hasattr(value, "evaluate"):
+        return {"$object": describe_object(value)}
+    try:
+        return jsonable(value)
+    except TypeError as exc:
+        raise NotDescribable(str(exc)) from None
+
+
+def describe(obj: Any, allowed: Mapping[str, type]) -> dict[str, Any]:
+    """``{"class": name, "parameters": {...}}`` for an object of one of the ``allowed`` classes.
+
+    Raises NotDescribable when the class is not allowed (a user's own class)
+    or an argument cannot be read back.
+    """
+    cls = type(obj)
+    if allowed.get(cls.__name__) is not cls:
+        raise NotDescribable(f"{cls.__name__} is not one of torquelab's own classes, so no file can rebuild it")
+    params: dict[str, Any] = {}
+    for p in list(inspect.signature(cls.__init__).parameters.values())[1:]:
+        if p.kind in (p.VAR_POSITIONAL, p.VAR_KEYWORD):
+            continue
+        if not hasattr(obj, p.name):
+            raise NotDescribable(f"{cls.__name__} keeps no attribute {p.name!r} for its argument of that name")
+        params[p.name] = _encode(getattr(obj, p.name), lambda o: describe(o, allowed))
+    return {"class": cls.__name__, "parameters": params}
+
+
+def _decode(value: Any, allowed: Mapping[str, type], where: str) -> Any:
+    from .robot import Actuator, Robot
+
+    if isinstance(value, Mapping) and len(value) == 1:
+        (tag, inner), = value.items()
+        if tag == "$robot":
+            return Robot.from_spec(inner)
+        if tag == "$actuators":
+            if not isinstance(inner, list) or not all(isinstance(a, Mapping) for a in inner):
+                raise ValueError(f"{where}: expected a list of actuator field mappings")
+            return [Actuator(**a) for a in inner]
+        if tag == "$object":
+            return build(inner, allowed, where)
+    if isinstance(value, list):
+        try:
+            return np.array(value, dtype=float)
+        except (TypeError, ValueError):
+            return value
+    return value
+
+
+def build(spec: Any, allowed: Mapping[str, type], where: str) -> Any:
+    """The object a :func:`describe` output describes (checked by its own constructor)."""
+    if not isinstance(spec, Mapping) or not isinstance(spec.get("class"), str) \
+            or not isinstance(spec.get("parameters", {}), Mapping):
+        raise ValueError(f"{where}: expected {{'class': name, 'parameters': {{...}}}}, got {spec!r:.80}")
+    name = spec["class"]
+    if name not in allowed:
+        raise ValueError(f"{where}: class {name!r} is not one of {sorted(allowed)}")
+    params = {k: _decode(v, allowed, f"{where}.{k}") for k, v in spec.get("parameters", {}).items()}
+    return allowed[name](**params)

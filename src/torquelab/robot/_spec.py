@@ -1,0 +1,134 @@
+"""Robot descriptions that rebuild a robot: what ``Robot.spec()`` returns.
+
+A spec is plain JSON (dicts, lists, numbers, strings)::
+
+    {"source": {"library": "puma560", "options": {...}}     # or
+               {"urdf": "/abs/path.urdf", "options": {...}}  # or
+               {"dh": [{DHLink fields}, ...], "options": {...}},
+     "modified": None or {"rigid": [10 n numbers], "actuators": [...] or None,
+                          "joint_viscous": [...], "joint_coulomb": [...],
+                          "joint_armature": [...]}}
+
+``source`` says how the robot was first built; ``modified`` holds what
+``with_parameters`` / ``with_actuators`` changed since, exactly (the rigid-body
+parameters and every constructor argument they touch). Building from a spec
+calls the same builders a user would; nothing in a spec is executed.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+__all__ = ["jsonable", "set_source", "modified_origin", "robot_from_spec"]
+
+
+def jsonable(value: Any) -> Any:
+    """``value`` as plain JSON types (arrays as lists, dataclasses as dicts)."""
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, (np.floating, np.integer, np.bool_)):
+        return value.item()
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        return {f.name: jsonable(getattr(value, f.name)) for f in dataclasses.fields(value)}
+    if isinstance(value, Mapping):
+        return {str(k): jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [jsonable(v) for v in value]
+    if isinstance(value, os.PathLike):
+        return os.fspath(value)
+    if value is None or isinstance(value, (bool, int, float, str)):
+        return value
+    raise TypeError(f"cannot describe a {type(value).__name__} in a spec")
+
+
+def set_source(robot, source: dict[str, Any]) -> None:
+    """Record how ``robot`` was built (used by the builders of this package)."""
+    try:
+        origin = {"source": jsonable(source), "modified": None}
+    except TypeError:  # e.g. an option that is not plain data: the robot cannot be described
+        origin = None
+    object.__setattr__(robot, "_origin", origin)
+
+
+def modified_origin(origin: dict[str, Any] | None, new) -> dict[str, Any] | None:
+    """The spec of ``new``, a changed copy of a robot whose spec was ``origin``."""
+    if origin is None:
+        return None
+    args = new._constructor_arguments()
+    return {
+        "source": origin["source"],
+        "modified": {
+            "rigid": new.parameters[: 10 * new.n].tolist(),
+            "actuators": jsonable(args["actuators"]),
+            "joint_viscous": args["joint_viscous"].tolist(),
+            "joint_coulomb": args["joint_coulomb"].tolist(),
+            "joint_armature": args["joint_armature"].tolist(),
+        },
+    }
+
+
+def _options(source: Mapping[str, Any]) -> dict[str, Any]:
+    options = source.get("options", {})
+    if not isinstance(options, Mapping):
+        raise ValueError(f"spec: source options must be a mapping, got {type(options).__name__}")
+    return dict(options)
+
+
+def _actuators(value: Any, where: str):
+    from ._actuator import Actuator
+
+    if value is None:
+        return None
+    if not isinstance(value, list) or not all(isinstance(a, Mapping) for a in value):
+        raise ValueError(f"{where}: expected a list of actuator field mappings or null, got {value!r}")
+    return [Actuator(**a) for a in value]
+
+
+def robot_from_spec(spec: Any):
+    """Build the robot ``spec`` describes (see the module docstring)."""
+    from ._dh import from_dh
+    from ._robot import Robot
+    from ._urdf import from_urdf
+    from .library import load
+
+    if not isinstance(spec, Mapping) or not isinstance(spec.get("source"), Mapping):
+        raise ValueError(f"spec: expected a mapping with a 'source' entry (Robot.spec()), got {spec!r:.80}")
+    source = spec["source"]
+    options = _options(source)
+    if "actuators" in options:
+        options["actuators"] = _actuators(options["actuators"], "spec.source.options.actuators") \
+            if isinstance(options["actuators"], list) else options["actuators"]
+    if "library" in source:
+        robot = load(source["library"], **options)
+    elif "urdf" in source:
+        robot = from_urdf(source["urdf"], **options)
+    elif "dh" in source:
+        robot = from_dh(source["dh"], **options)
+    else:
+        raise ValueError(f"spec.source: expected one of 'library', 'urdf', 'dh', got {sorted(source)}")
+    mod = spec.get("modified")
+    if mod is None:
+        return robot
+    if not isinstance(mod, Mapping):
+        raise ValueError(f"spec.modified: expected a mapping or null, got {type(mod).__name__}")
+    from .._validation import check_vector
+    from ._parameters import rigid_model
+
+    rigid = check_vector(mod.get("rigid"), "spec.modified.rigid", 10 * robot.n)
+    model = rigid_model(robot._model, rigid, robot.joint_names, "spec.modified.rigid")
+    new = robot._replace(
+        model=model,
+        actuators=_actuators(mod.get("actuators"), "spec.modified.actuators"),
+        joint_viscous=mod.get("joint_viscous"),
+        joint_coulomb=mod.get("joint_coulomb"),
+        joint_armature=mod.get("joint_armature"),
+    )
+    object.__setattr__(new, "_origin", {"source": robot._origin["source"], "modified": modified_origin(
+        robot._origin, new)["modified"]} if robot._origin else None)
+    assert isinstance(new, Robot)
+    return new

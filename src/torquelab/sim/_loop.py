@@ -1,0 +1,222 @@
+"""One control period, written once: reference, law, voltage map, saturation, checks, logging.
+
+Every driver (sampled-data, continuous-time, and batched ones to come) is a
+thin loop over :class:`ControlPeriod`: it asks for the command at a state
+(:meth:`ControlPeriod.command`), logs a sample (:meth:`ControlPeriod.record`),
+advances the plant (:func:`rk4_hold` or an ODE solver) and the controller
+state, and finally turns the log into a :class:`Result`
+(:meth:`ControlPeriod.result`).
+
+The per-sample checks are passive (as Gymnasium's ``passive_env_checker``):
+cheap tests on every sample, and on a failure the same description of the
+problem that ``torquelab.control.check_controller`` gives
+(``torquelab.control.output_problems``).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from ..control import check_protocol, output_problems, sized
+from ..robot import check_robot
+from ..trajectory import reference_fields
+from ._result import Result
+
+__all__ = ["Setup", "ControlPeriod", "LawFailure", "rk4_hold"]
+
+
+class LawFailure(Exception):
+    """The law returned a non-finite output: the run stops with its samples (status 2)."""
+
+    def __init__(self, t: float, text: str) -> None:
+        super().__init__(text)
+        self.t = t
+        self.text = text
+
+
+class Setup:
+    """A run's checked ingredients: plant, law, reference and what they declare."""
+
+    def __init__(self, plant: Any, controller: Any, reference: Any) -> None:
+        plant = check_robot(plant, "plant")
+        n = plant.n
+        controller = sized(controller, n)
+        n_z, output, kind, update = check_protocol(controller)
+        n_ctrl = getattr(controller, "n", None)
+        if n_ctrl is not None and n_ctrl != n:
+            raise ValueError(f"controller: built for {n_ctrl} joints, but the plant {plant.name!r} has {n}")
+        if output == "voltage" and plant.voltage_gain is None:
+            raise ValueError(f"controller: it commands motor voltages, but the plant {plant.name!r} has no actuators")
+        if not callable(reference):
+            raise ValueError(f"reference: expected a callable reference(t) -> Reference, got {type(reference).__name__}")
+        ref_kind = getattr(reference, "kind", "joint")
+        if ref_kind != kind:
+            raise ValueError(
+                f"reference: the controller {type(controller).__name__} takes {kind!r} references, "
+                f"got a {ref_kind!r} reference ({type(reference).__name__})"
+            )
+        n_ref = getattr(reference, "n", None)
+        if kind == "joint" and n_ref is not None and n_ref != n:
+            raise ValueError(f"reference: has {n_ref} joints, but the plant {plant.name!r} has {n}")
+        from .._validation import check_vector
+
+        self.plant, self.controller, self.reference = plant, controller, reference
+        self.kernel = plant.kernel()
+        self.n, self.n_z = n, n_z
+        self.output, self.kind, self.update = output, kind, update
+        self.fields = reference_fields(kind, n)
+        self.z0 = check_vector(controller.initial_state(), "controller.initial_state()", n_z)
+        self.u_lim = plant.torque_limits
+        self.limited = bool(np.any(np.isfinite(self.u_lim)))
+        self.gain = plant.voltage_gain if output == "voltage" else None
+
+    def check_first(self, t: float) -> None:
+        """Call the reference once and check the fields of its kind (before any sample is logged)."""
+        ref = self.reference(t)
+        for name, shape in self.fields:
+            value = getattr(ref, name, None)
+            if value is None or np.shape(value) != shape:
+                raise ValueError(
+                    f"reference: reference({t:g}) must return an object with .{name} of shape {shape} "
+                    f"(a {self.kind!r} reference), got {type(ref).__name__}"
+                    + ("" if value is None else f" with .{name} of shape {np.shape(value)}")
+                )
+
+
+class ControlPeriod:
+    """Reference, law, voltage map, saturation, checks and the log of one run (``K`` samples)."""
+
+    def __init__(self, setup: Setup, K: int) -> None:
+        self.s = setup
+        n, n_z = setup.n, setup.n_z
+        self.t = np.empty(K)
+        self.q, self.qd, self.u, self.u_cmd = (np.empty((K, n)) for _ in range(4))
+        self.z = np.empty((K, n_z))
+        self.ref = {name: np.empty((K, *shape)) for name, shape in setup.fields}
+        self._ref_logs = tuple((name, self.ref[name]) for name, _ in setup.fields)
+        self._law = setup.controller.controller
+        self._reference = setup.reference
+        self._shapes = ((n,), (n_z,))
+        self._zero_u, self._zero_z = np.zeros(n), np.zeros(n_z)
+        self._lo, self._hi = -setup.u_lim, setup.u_lim
+        self._limited = setup.limited
+        self._gain = setup.gain
+
+    def command(self, t: float, q: np.ndarray, v: np.ndarray, z: np.ndarray):
+        """Reference and law at (t, q, v, z): ``(ref, u_commanded, u_applied, z_out)``.
+
+        ``u_commanded`` is joint torque (a voltage law's volts mapped through
+        the plant's actuators); ``u_applied`` is it clipped to the plant's
+        limits; ``z_out`` is ``z_dot`` or the next state. The state is handed
+        to the law read-only. Raises :class:`LawFailure` for a non-finite
+        output and ``ValueError`` for a malformed one.
+        """
+        q.flags.writeable = v.flags.writeable = z.flags.writeable = False
+        ref = self._reference(t)
+        out = self._law(t, q, v, ref, z)
+        try:
+            u_cmd, z_out = out
+            if u_cmd.__class__ is not np.ndarray or u_cmd.dtype != np.float64:
+                u_cmd = np.asarray(u_cmd, dtype=float)
+            if z_out.__class__ is not np.ndarray or z_out.dtype != np.float64:
+                z_out = np.asarray(z_out, dtype=float)
+            ok = u_cmd.shape == self._shapes[0] and z_out.shape == self._shapes[1]
+        except (TypeError, ValueError):
+            ok = False
+        if not ok:
+            problems = output_problems(out, *(s[0] for s in self._shapes))
+            raise ValueError(f"controller: at t = {t:g} s {type(self.s.controller).__name__}.controller(...) "
+                             f"returned a bad output: {'; '.join(problems) or 'not a (u, z_dot) pair of arrays'}")
+        # x @ 0 is 0 exactly when x is finite (inf * 0 and nan * 0 are nan), with no overflow
+        if not (u_cmd @ self._zero_u == 0.0 and z_out @ self._zero_z == 0.0):
+            problems = output_problems((u_cmd, z_out), *(s[0] for s in self._shapes))
+            raise LawFailure(t, "; ".join(problems))
+        if self._gain is not None:
+            u_cmd = self._gain * u_cmd
+        u = np.clip(u_cmd, self._lo, self._hi) if self._limited else u_cmd
+        return ref, u_cmd, u, z_out
+
+    def record(self, k: int, t: float, q, v, z, ref, u_cmd, u) -> None:
+        """Log sample ``k``."""
+        self.t[k] = t
+        self.q[k], self.qd[k], self.z[k], self.u_cmd[k], self.u[k] = q, v, z, u_cmd, u
+        for name, log in self._ref_logs:
+            log[k] = getattr(ref, name)
+
+    def record_failure(self, k: int, t: float, q, v, z) -> None:
+        """Log sample ``k`` where the law failed: the state, and NaN for what it did not give."""
+        self.t[k] = t
+        self.q[k], self.qd[k], self.z[k] = q, v, z
+        self.u[k] = self.u_cmd[k] = np.nan
+        ref = self._reference(t)
+        for name, log in self._ref_logs:
+            log[k] = getattr(ref, name)
+
+    def result(self, K: int, *, success: bool, message: str, status: int, **typed: Any) -> Result:
+        """The first ``K`` samples as a Result, with the after-run checks applied.
+
+        A reference value that was not finite ends the run at that sample
+        (status 3). Saturation and velocity-limit excursions are added to the
+        message, per joint.
+        """
+        plant = self.s.plant
+        for name, log in self._ref_logs:
+            rows = log[:K].reshape(K, -1)
+            bad = ~np.isfinite(rows).all(axis=1)
+            if bad.any():
+                k0 = int(np.argmax(bad))
+                K = k0 + 1
+                success, status = False, 3
+                message = f"the reference returned a non-finite {name} at t = {self.t[k0]:g} s"
+        s = slice(0, K)
+        res = Result(
+            t=self.t[s], q=self.q[s], qd=self.qd[s], u=self.u[s], u_commanded=self.u_cmd[s], z=self.z[s],
+            reference={name: log[s] for name, log in self._ref_logs}, success=success, message=message,
+            status=status, input=self.s.output, reference_kind=self.s.kind, joint_names=plant.joint_names,
+            voltage_gain=plant.voltage_gain, torque_limits=plant.torque_limits,
+            limit_kinds=plant.torque_limit_kinds, velocity_limits=plant.velocity_limits, **typed,
+        )
+        notes = []
+        for i, frac in enumerate(res.saturation_fraction):
+            if frac > 0:
+                notes.append(f"{plant.joint_names[i]} was at its {plant.torque_limit_kinds[i]} limit "
+                             f"{100 * frac:.3g} % of the time")
+        for i in np.nonzero(res.velocity_exceeded)[0]:
+            notes.append(f"{plant.joint_names[i]} exceeded its velocity limit {plant.velocity_limits[i]:g} "
+                         f"first at t = {res.velocity_exceeded_at[i]:g} s")
+        if notes:
+            object.__setattr__(res, "message", res.message + "; " + "; ".join(notes))
+        return res
+
+
+def rk4_hold(forward, q: np.ndarray, v: np.ndarray, u: np.ndarray, h: float, steps: int):
+    """``steps`` classical RK4 steps of size h of ``qdd = forward(q, v, u)`` with u held.
+
+    Returns the new ``(q, v)`` (new arrays).
+    """
+    h2, h6 = 0.5 * h, h / 6.0
+    for _ in range(steps):
+        a1 = forward(q, v, u)
+        q2, v2 = q + h2 * v, v + h2 * a1
+        a2 = forward(q2, v2, u)
+        q3, v3 = q + h2 * v2, v + h2 * a2
+        a3 = forward(q3, v3, u)
+        q4, v4 = q + h * v3, v + h * a3
+        a4 = forward(q4, v4, u)
+        q = q + h6 * (v + 2.0 * (v2 + v3) + v4)
+        v = v + h6 * (a1 + 2.0 * (a2 + a3) + a4)
+    return q, v
+
+
+def blow_up(q: np.ndarray, v: np.ndarray, z: np.ndarray, max_speed: float) -> str | None:
+    """What is wrong with a state after a step, or None (the cheap test passed or all is well)."""
+    speed = np.abs(v).max()
+    if speed <= max_speed and np.isfinite(q).all() and np.isfinite(z).all():
+        return None
+    if np.isfinite(speed) and np.isfinite(q).all():
+        return f"joint speed {speed:.3g} exceeded max_speed = {max_speed:g}"
+    return "the state became non-finite"
+
+
