@@ -42,9 +42,11 @@ def reference(robot):
     return Sine()
 
 
-def bare_loop(model, q0, law_name, ref):
-    """The same run written directly against Pinocchio."""
+def bare_loop(model, damping, q0, law_name, ref):
+    """The same run written directly against Pinocchio (with the robot's joint damping B)."""
     data = model.createData()
+    b = damping
+    damped = bool(np.any(b))
     n = model.nv
     K = int(round(T_FINAL / T)) + 1
     q_log, v_log, u_log = np.empty((K, n)), np.empty((K, n)), np.empty((K, n))
@@ -57,17 +59,26 @@ def bare_loop(model, q0, law_name, ref):
             u = -KP * (q - qd_) - KD * (v - vd_) + pin.computeGeneralizedGravity(model, data, q)
         else:
             a = ad_ - k0 * (q - qd_) - k1 * (v - vd_)
-            u = pin.rnea(model, data, q, v, a)
+            u = pin.rnea(model, data, q, v, a) + b * v if damped else pin.rnea(model, data, q, v, a)
         q_log[k], v_log[k], u_log[k] = q, v, u
         if k == K - 1:
             break
-        a1 = pin.aba(model, data, q, v, u)
-        q2, v2 = q + h2 * v, v + h2 * a1
-        a2 = pin.aba(model, data, q2, v2, u)
-        q3, v3 = q + h2 * v2, v + h2 * a2
-        a3 = pin.aba(model, data, q3, v3, u)
-        q4, v4 = q + h * v3, v + h * a3
-        a4 = pin.aba(model, data, q4, v4, u)
+        if damped:
+            a1 = pin.aba(model, data, q, v, u - b * v)
+            q2, v2 = q + h2 * v, v + h2 * a1
+            a2 = pin.aba(model, data, q2, v2, u - b * v2)
+            q3, v3 = q + h2 * v2, v + h2 * a2
+            a3 = pin.aba(model, data, q3, v3, u - b * v3)
+            q4, v4 = q + h * v3, v + h * a3
+            a4 = pin.aba(model, data, q4, v4, u - b * v4)
+        else:
+            a1 = pin.aba(model, data, q, v, u)
+            q2, v2 = q + h2 * v, v + h2 * a1
+            a2 = pin.aba(model, data, q2, v2, u)
+            q3, v3 = q + h2 * v2, v + h2 * a2
+            a3 = pin.aba(model, data, q3, v3, u)
+            q4, v4 = q + h * v3, v + h * a3
+            a4 = pin.aba(model, data, q4, v4, u)
         q = q + h6 * (v + 2 * (v2 + v3) + v4)
         v = v + h6 * (a1 + 2 * (a2 + a3) + a4)
     return q_log, v_log, u_log
@@ -80,6 +91,8 @@ def main() -> None:
     args = parser.parse_args()
 
     robot = tl.robots.load("panda")
+    if np.any(robot.coulomb):  # the bare loop below models viscous damping only
+        robot = tl.robots.load("panda", friction=False)
     model = robot.pinocchio_model()
     ref = reference(robot)
     q0 = robot.poses["ready"].copy()
@@ -94,7 +107,7 @@ def main() -> None:
         res = tl.simulate(robot, law, ref, t_final=T_FINAL, q0=q0, control_period=T)
         best_sim = min(best_sim, time.perf_counter() - t0)
         t0 = time.perf_counter()
-        q_log, _, _ = bare_loop(model, q0, args.law, ref)
+        q_log, _, _ = bare_loop(model, np.diag(robot.damping), q0, args.law, ref)
         best_bare = min(best_bare, time.perf_counter() - t0)
     assert res.success, res.message
     same = np.abs(res.q - q_log).max()

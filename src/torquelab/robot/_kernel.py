@@ -76,6 +76,8 @@ class Kernel:
         C qd + B qd + f_c(qd) + g: ``inverse`` at qdd = 0 [N m].
     regressor(q, qd, qdd) -> (n, 13 n)
         Y with ``Y @ robot.parameters == inverse(q, qd, qdd)``.
+    rigid_regressor(q, qd, qdd) -> (n, 10 n)
+        Pinocchio's rigid-body regressor alone (the first 10 n columns).
     potential(q) -> float
         P(q) [J].
     kinematics(q, qd, frame_id) -> (pose (4, 4), J (6, n), Jdot_qd (6,))
@@ -110,7 +112,10 @@ class Kernel:
             sign = np.sign
             self.inverse = lambda q, qd, qdd: rnea(q, qd, qdd) + (b * qd + fc * sign(qd))
             self.forward = lambda q, qd, u: aba(q, qd, u - (b * qd + fc * sign(qd)))
-        self._frames = {}
+        # Pinocchio's rigid-body regressor alone, (n, 10 n): the first 10 n columns of regressor
+        self.rigid_regressor = partial(pin.computeJointTorqueRegressor, model, data)
+        idx = np.arange(n)
+        self._diag = idx * 13 * n + 10 * n + idx
 
     def bias(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
         """C qd + B qd + f_c(qd) + g, shape (n,) [N m]: ``inverse`` at qdd = 0.
@@ -132,11 +137,11 @@ class Kernel:
         """
         n = self.n
         Y = np.zeros((n, 13 * n))
-        Y[:, : 10 * n] = pin.computeJointTorqueRegressor(self._model, self._data, q, qd, qdd)
-        idx = np.arange(n)
-        Y[idx, 10 * n + idx] = qdd
-        Y[idx, 11 * n + idx] = qd
-        Y[idx, 12 * n + idx] = np.sign(qd)
+        Y[:, : 10 * n] = self.rigid_regressor(q, qd, qdd)
+        flat = Y.reshape(-1)  # a view: the diagonals of the last three blocks by flat index
+        flat[self._diag] = qdd
+        flat[self._diag + n] = qd
+        flat[self._diag + 2 * n] = np.sign(qd)
         return Y
 
     def potential(self, q: np.ndarray) -> float:
