@@ -39,7 +39,7 @@ def output_derivatives(system, law_u, v, r):
 
 def check_law(lin):
     s = lin.system
-    law = lin.u_matrix
+    law = lin.u
     for i, top in enumerate(output_derivatives(s, law, lin.v, lin.degrees)):
         assert is_zero(top - lin.v[i]), f"y{i}^(r) - v{i} = {sp.simplify(top - lin.v[i])}"
         assert sp.simplify(top - lin.v[i]) == 0
@@ -88,9 +88,9 @@ def test_planar_arm_law_is_computed_torque_from_lagrange_and_pinocchio():
     qd = sp.Matrix(model.qd)
     computed_torque = model.D * sp.Matrix(lin.v) + model.C * qd + model.g
     rename = dict(zip(lin.system.states, [*model.q, *model.qd]))
-    assert all(is_zero(e) for e in (lin.u_matrix.subs(rename) - computed_torque))
+    assert all(is_zero(e) for e in (lin.u.subs(rename) - computed_torque))
     robot = from_dh(links, gravity=(0, -9.81, 0))
-    law = sp.lambdify([list(lin.system.states), list(lin.v)], list(lin.u_matrix))
+    law = sp.lambdify([list(lin.system.states), list(lin.v)], list(lin.u))
     rng = np.random.default_rng(3)
     for _ in range(5):
         q, qdv, a = rng.uniform(-2, 2, 2), rng.uniform(-2, 2, 2), rng.uniform(-2, 2, 2)
@@ -157,7 +157,7 @@ def test_the_lecture_working_law_is_not_the_linearizing_law_but_stabilizes():
     lin = io_linearize(examples.working_example())
     x1, x2 = lin.system.states
     lecture = x1 - x1 * x2 - x2 - 1
-    assert not is_zero(lin.feedback - lecture)
+    assert not is_zero(lin.feedback[0] - lecture)
     run = simulate(lin.system, "x1 - x1*x2 - x2 - 1", x0=[0.5, 0.5], t_final=30.0)
     assert run.success and np.allclose(run.x[-1], [0.0, -1.0], atol=1e-4)
 

@@ -2,7 +2,13 @@
 Euler-Lagrange equations from DH tables, and safe expression parsing.
 
 Expressions read from files are parsed through a whitelist
-(:func:`parse_expression`), never by ``eval``.
+(:func:`parse_expression`), never by ``eval``; the other entry points take
+SymPy objects and numbers only and refuse strings. Every expression is
+measured before SymPy expands it (``MAX_EXPRESSION_LENGTH``,
+``MAX_EXPRESSION_NODES``, ``MAX_EXPRESSION_DEPTH``, ``MAX_DEGREE``,
+``MAX_EXPANDED_TERMS``, ``MAX_CONSTANT_BITS``; intermediate results
+``MAX_INTERMEDIATE_TERMS``) and the long steps carry a ``time_budget``
+(default ``TIME_BUDGET`` seconds); see :mod:`torquelab.symbolic._limits`.
 """
 
 from . import examples
@@ -19,7 +25,17 @@ from ._lie import (
     relative_degree,
     vector_relative_degree,
 )
-from ._linearize import IOLinearization, NormalForm, default_gains, gains_from_poles, io_linearize
+from ._limits import (
+    MAX_CONSTANT_BITS,
+    MAX_DEGREE,
+    MAX_EXPANDED_TERMS,
+    MAX_EXPRESSION_DEPTH,
+    MAX_EXPRESSION_LENGTH,
+    MAX_EXPRESSION_NODES,
+    MAX_INTERMEDIATE_TERMS,
+    TIME_BUDGET,
+)
+from ._linearize import MAX_GAIN, IOLinearization, NormalForm, default_gains, gains_from_poles, io_linearize
 from ._parse import ALLOWED_FUNCTIONS, parse_expression
 from ._plot import plot_internal_dynamics
 from ._simulate import SimulationResult, simulate
@@ -28,6 +44,15 @@ from ._zero_dynamics import Dynamics, Equilibrium
 
 __all__ = [
     "ALLOWED_FUNCTIONS",
+    "MAX_CONSTANT_BITS",
+    "MAX_DEGREE",
+    "MAX_EXPANDED_TERMS",
+    "MAX_EXPRESSION_DEPTH",
+    "MAX_EXPRESSION_LENGTH",
+    "MAX_EXPRESSION_NODES",
+    "MAX_GAIN",
+    "MAX_INTERMEDIATE_TERMS",
+    "TIME_BUDGET",
     "ControlAffineSystem",
     "Dynamics",
     "Equilibrium",

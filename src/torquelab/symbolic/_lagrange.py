@@ -28,6 +28,7 @@ import sympy as sp
 
 from .._validation import check_vector, strict_kwargs
 from ..robot import as_dh_links
+from ._parse import as_expression
 from ._simplify import simplify as _bounded_simplify
 from ._system import ControlAffineSystem
 
@@ -42,7 +43,7 @@ def _exact(x: float, angle: bool = False) -> sp.Expr:
         k = round(x / (np.pi / 12))
         if abs(x - k * np.pi / 12) <= _PI_FRACTION_TOL:
             return sp.pi * sp.Rational(k, 12)
-    return sp.nsimplify(repr(float(x)), rational=True)
+    return sp.nsimplify(sp.Float(repr(float(x))), rational=True)  # a Float from digits: no sympify of a string
 
 
 def _rot_z(t: sp.Expr) -> sp.Matrix:
@@ -131,6 +132,9 @@ class LagrangeModel:
         """
         if qdd is None:
             qdd = sp.symbols(f"qdd1:{self.n + 1}", real=True)
+        if isinstance(qdd, (str, bytes)) or not isinstance(qdd, Sequence) or len(qdd) != self.n:
+            raise ValueError(f"qdd: expected {self.n} expressions (one per joint), got {qdd!r}")
+        qdd = [as_expression(a, f"qdd[{k}]") for k, a in enumerate(qdd)]
         return self.D * sp.Matrix(qdd) + self.C * sp.Matrix(self.qd) + self.g
 
     def lambdify(self) -> NumericLagrange:

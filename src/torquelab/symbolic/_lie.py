@@ -5,6 +5,10 @@ Conventions: ``L_f h = dh/dx f``; ``[f, g] = dg/dx f - df/dx g`` and
 output ``y_i`` is the smallest ``r_i`` with ``L_G L_f^(r_i - 1) h_i`` not
 identically zero; it is *defined at* ``x0`` when that row does not vanish
 there (the lower-order rows vanish identically).
+
+Every function here takes SymPy expressions (or numbers) and SymPy symbols
+only: a string is refused, never handed to ``sympify`` (which evaluates it).
+Parse text with :func:`torquelab.symbolic.parse_expression` first.
 """
 
 from __future__ import annotations
@@ -17,7 +21,9 @@ from typing import Any
 import numpy as np
 import sympy as sp
 
-from .._validation import check_vector, strict_kwargs
+from .._validation import check_finite_scalar, check_vector, strict_kwargs
+from ._limits import TIME_BUDGET, Budget
+from ._parse import as_expression
 from ._simplify import is_zero, simplify
 from ._system import ControlAffineSystem
 
@@ -35,8 +41,32 @@ __all__ = [
 ]
 
 
-def _col(v: Any) -> sp.Matrix:
-    return sp.Matrix(v).reshape(len(v), 1) if not isinstance(v, sp.MatrixBase) else sp.Matrix(v).reshape(len(v), 1)
+def _states(states: Any) -> tuple[sp.Symbol, ...]:
+    if isinstance(states, (str, bytes)) or not isinstance(states, Sequence) or not states:
+        raise ValueError(f"states: expected a non-empty sequence of SymPy symbols, got {states!r}")
+    for k, x in enumerate(states):
+        if not isinstance(x, sp.Symbol):
+            raise ValueError(f"states[{k}]: expected a SymPy symbol (e.g. from system.states), got {x!r}")
+    return tuple(states)
+
+
+def _field(v: Any, name: str, n: int) -> sp.Matrix:
+    """A vector field as an (n, 1) matrix of checked expressions (strings refused)."""
+    if isinstance(v, sp.MatrixBase):
+        if 1 not in v.shape:
+            raise ValueError(f"{name}: expected a vector of {n} expressions, got a matrix of shape {v.shape}")
+        v = list(v)
+    if isinstance(v, (str, bytes)) or not isinstance(v, Sequence):
+        raise ValueError(f"{name}: expected a sequence of {n} expressions (one per state), got {v!r}")
+    if len(v) != n:
+        raise ValueError(f"{name}: expected {n} entries (one per state), got {len(v)}")
+    return sp.Matrix([as_expression(e, f"{name}[{i}]") for i, e in enumerate(v)])
+
+
+def _order(k: Any, name: str) -> int:
+    if isinstance(k, bool) or not isinstance(k, (int, np.integer)) or k < 0:
+        raise ValueError(f"{name}: expected an integer >= 0, got {k!r}")
+    return int(k)
 
 
 @strict_kwargs
@@ -45,7 +75,8 @@ def lie_derivative(h: Any, f: Any, states: Sequence[sp.Symbol], order: int = 1) 
 
     Parameters
     ----------
-    h : sympy expression
+    h : sympy.Expr or number
+        A scalar (not a matrix, not a string).
     f : sequence or sympy Matrix, length n
     states : sequence of sympy.Symbol, length n
     order : int, >= 0
@@ -53,18 +84,19 @@ def lie_derivative(h: Any, f: Any, states: Sequence[sp.Symbol], order: int = 1) 
     Returns
     -------
     sympy.Expr
+        Always a scalar expression.
     """
-    if isinstance(order, bool) or not isinstance(order, int) or order < 0:
-        raise ValueError(f"order: expected an integer >= 0, got {order!r}")
-    f = _col(f)
-    if len(f) != len(states):
-        raise ValueError(f"f: expected {len(states)} entries (one per state), got {len(f)}")
-    out = sp.sympify(h)
+    order = _order(order, "order")
+    states = _states(states)
+    h = as_expression(h, "h")
+    f = _field(f, "f", len(states))
+    out = h
     for _ in range(order):
         out = simplify(sum(sp.diff(out, x) * fi for x, fi in zip(states, f)))
     return out
 
 
+@strict_kwargs
 def lie_bracket(f: Any, g: Any, states: Sequence[sp.Symbol]) -> sp.Matrix:
     """The Lie bracket ``[f, g] = dg/dx f - df/dx g``.
 
@@ -77,11 +109,16 @@ def lie_bracket(f: Any, g: Any, states: Sequence[sp.Symbol]) -> sp.Matrix:
     -------
     sympy.Matrix, shape (n, 1)
     """
-    f, g = _col(f), _col(g)
+    states = _states(states)
+    return _bracket(_field(f, "f", len(states)), _field(g, "g", len(states)), states)
+
+
+def _bracket(f: sp.Matrix, g: sp.Matrix, states: tuple) -> sp.Matrix:
     X = sp.Matrix(states)
     return (g.jacobian(X) * f - f.jacobian(X) * g).applyfunc(simplify)
 
 
+@strict_kwargs
 def ad(f: Any, g: Any, states: Sequence[sp.Symbol], k: int = 1) -> sp.Matrix:
     """``ad_f^k g``: ``k`` nested brackets ``[f, [f, ... g]]`` (``ad_f^0 g = g``).
 
@@ -95,9 +132,11 @@ def ad(f: Any, g: Any, states: Sequence[sp.Symbol], k: int = 1) -> sp.Matrix:
     -------
     sympy.Matrix, shape (n, 1)
     """
-    out = _col(g)
+    k = _order(k, "k")
+    states = _states(states)
+    f, out = _field(f, "f", len(states)), _field(g, "g", len(states))
     for _ in range(k):
-        out = lie_bracket(f, out, states)
+        out = _bracket(f, out, states)
     return out
 
 
@@ -109,7 +148,7 @@ class SingularSet:
     ----------
     condition : sympy.Expr
         The set is ``{x : condition(x) = 0}`` (the decoupling term, or the
-        determinant of the decoupling matrix); ``0`` never vanishes... see ``empty``.
+        determinant of the decoupling matrix).
     empty : bool
         True when the condition is a non-zero constant (under the
         parameters' sign assumptions): the relative degree is defined everywhere.
@@ -134,9 +173,20 @@ class SingularSet:
             Values of parameters in the condition.
         tol : float
             ``|condition(x)| <= tol`` counts as zero.
+
+        Returns
+        -------
+        bool
         """
         x = check_vector(x, "x", len(self.states))
-        subs = {**dict(zip(self.states, x)), **(params or {})}
+        if params is not None and not isinstance(params, Mapping):
+            raise ValueError(f"params: expected a mapping of SymPy symbols to numbers, got {params!r}")
+        values = {}
+        for key, value in (params or {}).items():
+            if not isinstance(key, sp.Symbol):
+                raise ValueError(f"params: expected SymPy symbols as keys (e.g. from system.params), got {key!r}")
+            values[key] = check_finite_scalar(value, f"params[{key}]")  # never a string: subs would sympify it
+        subs = {**dict(zip(self.states, x)), **values}
         value = complex(sp.N(self.condition.subs(subs)))
         return abs(value) <= tol
 
@@ -151,10 +201,6 @@ class SingularSet:
 
 def _singular_set(condition: sp.Expr, states: tuple) -> SingularSet:
     condition = simplify(condition)
-    if condition.free_symbols.isdisjoint(states):
-        nonzero = condition.is_zero is False or (condition.is_number and condition != 0)
-        if nonzero:
-            return SingularSet(condition, True, (), states)
     pieces: tuple = ()
     numerator = sp.numer(sp.together(condition))
     if numerator.free_symbols.isdisjoint(states) and not is_zero(numerator):
@@ -221,24 +267,37 @@ class RelativeDegree:
         return "\n".join(lines)
 
 
-def _params_subs(system: ControlAffineSystem) -> dict:
-    return system.param_values()
+def _check_system(system: Any) -> ControlAffineSystem:
+    if not isinstance(system, ControlAffineSystem):
+        raise ValueError(f"system: expected a ControlAffineSystem, got {type(system).__name__}")
+    return system
 
 
 @strict_kwargs
-def analyze_relative_degree(system: ControlAffineSystem) -> RelativeDegree:
+def analyze_relative_degree(system: ControlAffineSystem, *, time_budget: float | None = TIME_BUDGET) -> RelativeDegree:
     """Generic (vector) relative degree, decoupling matrix and singular set.
 
     Parameters
     ----------
     system : ControlAffineSystem
+    time_budget : float or None
+        Seconds allowed (checked between steps; ``None``: no limit).
+        Default ``TIME_BUDGET``.
 
     Returns
     -------
     RelativeDegree
+
+    Raises
+    ------
+    ValueError
+        When the time budget is spent, or an intermediate expression grows
+        past ``MAX_INTERMEDIATE_TERMS``.
     """
-    if not isinstance(system, ControlAffineSystem):
-        raise ValueError(f"system: expected a ControlAffineSystem, got {type(system).__name__}")
+    return _analyze(_check_system(system), Budget(time_budget, "analyze_relative_degree"))
+
+
+def _analyze(system: ControlAffineSystem, budget: Budget) -> RelativeDegree:
     X = sp.Matrix(system.states)
     degrees, rows, drift, chains = [], [], [], []
     for i in range(system.p):
@@ -246,6 +305,7 @@ def analyze_relative_degree(system: ControlAffineSystem) -> RelativeDegree:
         chain = []
         found = None
         for k in range(system.n):
+            budget.check(f"L_f^{k} h[{i}]")
             chain.append(term)
             grad = sp.Matrix([term]).jacobian(X)
             row = (grad * system.G).applyfunc(simplify)
@@ -262,6 +322,7 @@ def analyze_relative_degree(system: ControlAffineSystem) -> RelativeDegree:
             drift.append(sp.Integer(0))
         chains.append(tuple(chain[: found if found else len(chain)]))
     A = sp.Matrix.vstack(*rows)
+    budget.check("the singular set")
     if A.shape[0] == A.shape[1]:
         condition = A[0, 0] if A.shape == (1, 1) else simplify(A.det())
     else:
@@ -304,8 +365,7 @@ def relative_degree(system: ControlAffineSystem, *, at: Any = None) -> int | Non
         ``at``) when the relative degree is not defined at that state, i.e.
         the state lies in the singular set where ``L_g L_f^(r-1) h = 0``.
     """
-    if not isinstance(system, ControlAffineSystem):
-        raise ValueError(f"system: expected a ControlAffineSystem, got {type(system).__name__}")
+    _check_system(system)
     if system.p != 1:
         raise ValueError(f"system: expected one output, got {system.p} (use vector_relative_degree)")
     info = analyze_relative_degree(system)
@@ -330,7 +390,7 @@ def vector_relative_degree(system: ControlAffineSystem, *, at: Any = None) -> tu
     tuple of int, or None
         ``None`` when not defined (at ``at``, or anywhere).
     """
-    info = analyze_relative_degree(system)
+    info = analyze_relative_degree(_check_system(system))
     if not info.defined:
         return None
     if at is not None and not _at_point(info, system, at):
@@ -399,7 +459,9 @@ def _generic_rank(A: sp.Matrix) -> int:
 
 
 @strict_kwargs
-def input_state_linearizability(system: ControlAffineSystem) -> InputStateLinearizability:
+def input_state_linearizability(
+    system: ControlAffineSystem, *, time_budget: float | None = TIME_BUDGET
+) -> InputStateLinearizability:
     """Test whether a single-input system is input-state linearizable.
 
     The test (Isidori, Thm 4.2.3; Spong, Hutchinson & Vidyasagar, Thm 12.2):
@@ -412,27 +474,36 @@ def input_state_linearizability(system: ControlAffineSystem) -> InputStateLinear
     ----------
     system : ControlAffineSystem
         With one input.
+    time_budget : float or None
+        Seconds allowed (checked between steps; ``None``: no limit).
+        Default ``TIME_BUDGET``.
 
     Returns
     -------
     InputStateLinearizability
     """
-    if not isinstance(system, ControlAffineSystem):
-        raise ValueError(f"system: expected a ControlAffineSystem, got {type(system).__name__}")
-    if system.m != 1:
+    if _check_system(system).m != 1:
         raise ValueError(f"system: expected one input for the input-state test, got {system.m}")
+    return _input_state(system, Budget(time_budget, "input_state_linearizability"))
+
+
+def _input_state(system: ControlAffineSystem, budget: Budget) -> InputStateLinearizability:
     n, xs = system.n, system.states
     g = sp.Matrix(system.G[:, 0])
+    f = sp.Matrix(system.f)
     dist = [g]
-    for _ in range(n - 1):
-        dist.append(lie_bracket(system.f, dist[-1], xs))
+    for k in range(n - 1):
+        budget.check(f"ad_f^{k + 1} g")
+        dist.append(_bracket(f, dist[-1], xs))
+    budget.check("the rank of [g, ad_f g, ...]")
     C = sp.Matrix.hstack(*dist)
     det = simplify(C.det())
     rank = _generic_rank(C)
     lower = dist[: n - 1]
     involutive = True
     for a, b in combinations(range(len(lower)), 2):
-        if not _in_span(lower, lie_bracket(lower[a], lower[b], xs)):
+        budget.check("the involutivity test")
+        if not _in_span(lower, _bracket(lower[a], lower[b], xs)):
             involutive = False
             break
     linearizable = rank == n and involutive

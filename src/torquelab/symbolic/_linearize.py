@@ -22,14 +22,79 @@ import numpy as np
 import sympy as sp
 
 from .._validation import strict_kwargs
-from ._lie import RelativeDegree, SingularSet, analyze_relative_degree, input_state_linearizability
+from ._lie import RelativeDegree, SingularSet, _analyze, input_state_linearizability
+from ._limits import TIME_BUDGET, Budget
 from ._simplify import is_zero, simplify
 from ._system import ControlAffineSystem
 from ._zero_dynamics import STABLE, UNSTABLE, Dynamics, analyze_dynamics
 
-__all__ = ["IOLinearization", "NormalForm", "io_linearize", "default_gains", "gains_from_poles"]
+__all__ = ["MAX_GAIN", "IOLinearization", "NormalForm", "io_linearize", "default_gains", "gains_from_poles"]
 
 _POLE_PAIR_TOL = 1e-9  # relative: how far a pole's conjugate may sit from another given pole (round-off)
+# relative: a numerically found root whose imaginary part is below this is real. numpy.roots on a
+# separable polynomial (the numeric path only sees irreducible factors, so simple roots) is accurate to
+# ~1e-15 relative; 1e-9 leaves room for ill-conditioned coefficients and is far below any pole a user picks.
+_REAL_ROOT_TOL = 1e-9
+#: Largest outer-loop gain magnitude accepted (``gains``, or those that ``poles`` give). Beyond it the
+#: closed loop's coefficients span more than float64's 16 digits against unit-size terms, so neither a
+#: simulation nor numeric poles mean anything; a bandwidth of 1e7 rad/s at r = 2 is still far below.
+MAX_GAIN = 1e15
+_EVALF_DIGITS = 2000  # extra precision SymPy may use to evaluate an exact root without cancellation
+_EXACT_DEGREE = 2  # factors up to this degree get exact roots; higher irreducible ones numeric (Cardano is unreadable)
+
+
+def _poles(gains: tuple) -> tuple:
+    """Roots of ``s^r + a_(r-1) s^(r-1) + ... + a_0``, with multiplicity, sorted by real then imaginary part.
+
+    The polynomial is factored over the rationals; factors of degree <= 2
+    get exact roots (so repeated poles are exactly repeated, real poles
+    exactly real), higher irreducible factors numeric ones (``numpy.roots``
+    on float coefficients, imaginary round-off removed, conjugates paired).
+    """
+    s = sp.Symbol("s")
+    poly = sp.Poly(s ** len(gains) + sum(a * s**k for k, a in enumerate(gains)), s)
+    out: list = []
+    for factor, mult in sp.factor_list(poly)[1]:
+        if factor.degree() <= _EXACT_DEGREE:
+            roots = sp.roots(factor, multiple=True)
+        else:
+            roots = _numeric_roots(factor)
+        out.extend(r for r in roots for _ in range(mult))
+    return tuple(sorted(out, key=lambda z: (_complex(z).real, _complex(z).imag)))
+
+
+def _numeric_roots(factor: sp.Poly) -> list:
+    coeffs = [float(c) for c in factor.all_coeffs()]
+    with np.errstate(all="ignore"):
+        found = np.roots(coeffs) if all(np.isfinite(coeffs)) else np.array([np.nan])
+    if not np.all(np.isfinite(found)):
+        try:  # coefficients too large for float64: arbitrary precision
+            found = np.array([complex(z) for z in factor.nroots(n=15, maxsteps=500)])
+        except Exception:  # noqa: BLE001 - mpmath's NoConvergence and friends: report, never crash
+            return [sp.nan] * factor.degree()
+    roots = []
+    for z in found:
+        if abs(z.imag) <= _REAL_ROOT_TOL * max(1.0, abs(z)):
+            roots.append(sp.Float(z.real))
+        else:
+            roots.append(sp.Float(z.real) + sp.I * sp.Float(z.imag))
+    return roots
+
+
+def _complex(z: sp.Expr) -> complex:
+    try:
+        return complex(z.evalf(15, maxn=_EVALF_DIGITS))
+    except (TypeError, ValueError, AttributeError):
+        return complex(np.nan, np.nan)
+
+
+def _format_pole(z: sp.Expr) -> str:
+    c = _complex(z)
+    if not np.isfinite(c.real):
+        return "(not computed)"
+    if c.imag == 0:
+        return f"{c.real:.4g}"
+    return f"{c.real:.4g}{c.imag:+.4g}j"
 
 
 def default_gains(r: int) -> tuple:
@@ -60,7 +125,7 @@ def gains_from_poles(poles: Sequence[complex], name: str = "poles") -> tuple:
     Parameters
     ----------
     poles : sequence of complex
-        Complex poles in conjugate pairs.
+        Complex poles in conjugate pairs (numbers, not strings).
     name : str
         The argument's name, for error messages.
 
@@ -68,13 +133,22 @@ def gains_from_poles(poles: Sequence[complex], name: str = "poles") -> tuple:
     -------
     tuple of sympy.Rational
     """
-    p = np.asarray(poles, dtype=complex).ravel()
+    if isinstance(poles, (str, bytes)) or not isinstance(poles, (Sequence, np.ndarray)) \
+            or any(isinstance(z, (str, bytes, bool)) for z in poles):
+        raise ValueError(f"{name}: expected a list of numbers, got {poles!r}")
+    try:
+        p = np.asarray(poles, dtype=complex).ravel()
+    except (TypeError, ValueError):
+        raise ValueError(f"{name}: expected a list of numbers, got {poles!r}") from None
     if p.size == 0 or not np.all(np.isfinite(p)):
         raise ValueError(f"{name}: expected a non-empty list of finite poles, got {poles!r}")
     for z in p[np.abs(p.imag) > 0]:
         if not np.any(np.abs(p - np.conj(z)) <= _POLE_PAIR_TOL * max(1.0, abs(z))):
             raise ValueError(f"{name}: expected complex poles in conjugate pairs, got {z} without its conjugate")
     coeffs = np.real(np.poly(p))  # [1, c_(r-1), ..., c_0]
+    if not np.all(np.abs(coeffs) <= MAX_GAIN):
+        raise ValueError(f"{name}: expected poles whose gains are at most MAX_GAIN = {MAX_GAIN:g} in magnitude, "
+                         f"got gains up to {np.max(np.abs(coeffs)):.3g} from {poles!r}")
     return tuple(sp.nsimplify(float(c), rational=True, tolerance=1e-12) for c in coeffs[::-1][:-1])
 
 
@@ -87,6 +161,8 @@ def _check_gains(gains: Any, r: int, name: str) -> tuple:
             a = float(a)
         if isinstance(a, bool) or not isinstance(a, (int, float, np.integer, np.floating)) or not np.isfinite(a):
             raise ValueError(f"{name}[{k}]: expected a finite real number, got {a!r}")
+        if not abs(float(a)) <= MAX_GAIN:
+            raise ValueError(f"{name}[{k}]: expected a gain of at most MAX_GAIN = {MAX_GAIN:g} in magnitude, got {a!r}")
         out.append(sp.Integer(int(a)) if float(a).is_integer() else sp.nsimplify(float(a), rational=True))
     return tuple(out)
 
@@ -132,13 +208,14 @@ class NormalForm:
         return "\n".join(lines)
 
 
-def _choose_coordinates(chain: list, states: tuple, siso: bool) -> tuple[int, tuple, sp.Expr] | None:
+def _choose_coordinates(chain: list, states: tuple, siso: bool, budget: Budget) -> tuple[int, tuple, sp.Expr] | None:
     n, rho = len(states), len(chain)
     X = sp.Matrix(states)
     ks = [rho] + (list(range(rho - 1, 0, -1)) if siso else [])
     generic = None
     for k in ks:
         for S in combinations(range(n), n - k):
+            budget.check("choosing normal-form coordinates")
             J = sp.Matrix([*chain[:k], *(states[j] for j in S)]).jacobian(X)
             det = simplify(J.det())
             if is_zero(det):
@@ -159,25 +236,22 @@ class IOLinearization:
     system : ControlAffineSystem
     info : RelativeDegree
         Relative degree, decoupling matrix, output chain, singular set.
-    relative_degree : int or tuple of int
-        ``r`` for one output, ``(r_1, ..., r_p)`` for several.
+    relative_degree : int
+        ``r`` of the single output (a ``ValueError`` for several: use ``degrees``).
     degrees : tuple of int
-        Always a tuple.
+        ``(r_1, ..., r_p)``, one per output.
     v : tuple of sympy.Symbol
         The new (synthetic) inputs.
     alpha, beta : sympy.Matrix, shapes (m, 1) and (m, m)
         ``u = alpha(x) + beta(x) v``.
-    u : sympy.Expr or sympy.Matrix
-        The law ``alpha + beta v``: an expression for one input, an (m, 1)
-        matrix for several.
+    u : sympy.Matrix, shape (m, 1)
+        The law ``alpha + beta v`` (a matrix also for one input).
     gains : tuple of tuple
         Outer-loop gains ``(a_0, ..., a_(r_i - 1))`` per output.
     outer_loop : sympy.Matrix, shape (p, 1)
         ``v`` as functions of the state.
-    feedback : sympy.Expr or sympy.Matrix
+    feedback : sympy.Matrix, shape (m, 1)
         The full law with its outer loop, in the states only.
-    feedback_matrix : sympy.Matrix, shape (m, 1)
-        The same, always as a matrix.
     closed_loop : sympy.Matrix, shape (n, 1)
         ``f + G feedback``.
     singular_set : SingularSet
@@ -197,7 +271,7 @@ class IOLinearization:
     beta: sp.Matrix
     gains: tuple
     outer_loop: sp.Matrix
-    feedback_matrix: sp.Matrix
+    feedback: sp.Matrix
     closed_loop: sp.Matrix
     normal_form: NormalForm | None
     internal_dynamics: Dynamics
@@ -212,9 +286,11 @@ class IOLinearization:
         return tuple(self.info.degrees)
 
     @property
-    def relative_degree(self) -> int | tuple:
-        """``r`` for one output, ``(r_1, ..., r_p)`` for several."""
-        return self.degrees[0] if self.system.p == 1 else self.degrees
+    def relative_degree(self) -> int:
+        """``r`` of the single output; for several outputs use :attr:`degrees` (``ValueError`` here)."""
+        if self.system.p != 1:
+            raise ValueError(f"relative_degree: the system has {self.system.p} outputs; use degrees, got {self.degrees}")
+        return self.degrees[0]
 
     @property
     def singular_set(self) -> SingularSet:
@@ -222,25 +298,34 @@ class IOLinearization:
         return self.info.singular_set
 
     @property
-    def u_matrix(self) -> sp.Matrix:
-        """``alpha + beta v`` as an (m, 1) matrix."""
+    def u(self) -> sp.Matrix:
+        """The law ``alpha + beta v`` in the states and ``v``, an (m, 1) matrix."""
         return (self.alpha + self.beta * sp.Matrix(self.v)).applyfunc(simplify)
 
-    @property
-    def u(self) -> sp.Expr | sp.Matrix:
-        """The law ``alpha + beta v`` in the states and ``v`` (an (m, 1) matrix when m > 1)."""
-        um = self.u_matrix
-        return um[0] if self.system.m == 1 else um
-
-    @property
-    def feedback(self) -> sp.Expr | sp.Matrix:
-        """The full law, outer loop substituted (an (m, 1) matrix when m > 1)."""
-        return self.feedback_matrix[0] if self.system.m == 1 else self.feedback_matrix
-
     def characteristic_polynomials(self) -> tuple:
-        """Per output, ``s^r + a_(r-1) s^(r-1) + ... + a_0`` (in the symbol ``s``)."""
+        """Per output, ``s^r + a_(r-1) s^(r-1) + ... + a_0`` (in the symbol ``s``).
+
+        Returns
+        -------
+        tuple of sympy.Expr, length p
+        """
         s = sp.Symbol("s")
         return tuple(s ** len(a) + sum(ak * s**k for k, ak in enumerate(a)) for a in self.gains)
+
+    def output_poles(self) -> tuple:
+        """Per output, the roots of its characteristic polynomial (the output error's poles).
+
+        Exact (SymPy numbers, repeated with their multiplicity) for the
+        rational factors of degree <= 2 of the polynomial; ``sympy.Float``
+        values from ``numpy.roots`` for higher irreducible factors, with
+        round-off imaginary parts removed. Sorted by real, then imaginary part.
+
+        Returns
+        -------
+        tuple of tuple of sympy.Expr
+            One tuple of r_i poles per output.
+        """
+        return tuple(_poles(a) for a in self.gains)
 
     def report(self) -> str:
         """A readable account of the whole analysis."""
@@ -248,18 +333,18 @@ class IOLinearization:
         lines = [sysm.describe(), "", self.info.report(), ""]
         names = ", ".join(map(str, self.v))
         lines.append(f"input-output linearizing law (gives y^(r) = {names}):")
-        for k, uk in enumerate(self.u_matrix):
+        for k, uk in enumerate(self.u):
             lines.append(f"  {sysm.inputs[k]} = {sp.sstr(uk)}")
         lines.append("outer loop:")
-        for i, (a, poly) in enumerate(zip(self.gains, self.characteristic_polynomials())):
-            roots = [complex(z) for z in sp.Poly(poly).nroots()]
-            hurwitz = all(z.real < 0 for z in roots)
+        polys = self.characteristic_polynomials()
+        for i, (a, poly, roots) in enumerate(zip(self.gains, polys, self.output_poles())):
+            hurwitz = all(_complex(z).real < 0 for z in roots)
             lines.append(f"  {self.v[i]} = {sp.sstr(self.outer_loop[i])}   (gains a = {[sp.sstr(x) for x in a]})")
             lines.append(f"  output error dynamics {sp.sstr(poly)} = 0, poles "
-                         f"{', '.join(f'{z.real:.4g}{z.imag:+.4g}j' for z in roots)}"
+                         f"{', '.join(_format_pole(z) for z in roots)}"
                          f"{'' if hurwitz else '  (NOT all in the left half-plane)'}")
         lines.append("full law:")
-        for k, uk in enumerate(self.feedback_matrix):
+        for k, uk in enumerate(self.feedback):
             lines.append(f"  {sysm.inputs[k]} = {sp.sstr(uk)}")
         lines.append("closed loop:")
         for x, rhs in zip(sysm.states, self.closed_loop):
@@ -320,7 +405,9 @@ def _point(e) -> str:
 
 
 @strict_kwargs
-def io_linearize(system: ControlAffineSystem, *, gains: Any = None, poles: Any = None) -> IOLinearization:
+def io_linearize(
+    system: ControlAffineSystem, *, gains: Any = None, poles: Any = None, time_budget: float | None = TIME_BUDGET
+) -> IOLinearization:
     """Input-output linearize ``system`` and analyse what the law leaves inside.
 
     Parameters
@@ -332,6 +419,10 @@ def io_linearize(system: ControlAffineSystem, *, gains: Any = None, poles: Any =
         Default: :func:`default_gains` (the lecture's ``v = -y - y'`` for r = 2).
     poles : sequence of complex (or one per output), optional
         Desired output poles instead of ``gains``.
+    time_budget : float or None
+        Seconds the analysis may take, checked between its steps (``None``:
+        no limit). Default ``TIME_BUDGET`` (120 s; the lecture's examples
+        take well under a second, the 2-link arm a few seconds).
 
     Returns
     -------
@@ -340,8 +431,10 @@ def io_linearize(system: ControlAffineSystem, *, gains: Any = None, poles: Any =
     Raises
     ------
     ValueError
-        When p != m, when some output's relative degree is not defined, or
-        when the decoupling matrix is singular everywhere.
+        When p != m, when some output's relative degree is not defined, when
+        the decoupling matrix is singular everywhere, or when the analysis
+        runs past ``time_budget`` or an intermediate expression past
+        ``MAX_INTERMEDIATE_TERMS`` (the message says which step).
     """
     if not isinstance(system, ControlAffineSystem):
         raise ValueError(f"system: expected a ControlAffineSystem, got {type(system).__name__}")
@@ -349,7 +442,8 @@ def io_linearize(system: ControlAffineSystem, *, gains: Any = None, poles: Any =
         raise ValueError(f"system: expected as many outputs as inputs, got p = {system.p}, m = {system.m}")
     if gains is not None and poles is not None:
         raise ValueError("gains, poles: expected one of them, got both")
-    info = analyze_relative_degree(system)
+    budget = Budget(time_budget, "io_linearize")
+    info = _analyze(system, budget)
     if any(r is None for r in info.degrees):
         bad = [i for i, r in enumerate(info.degrees) if r is None]
         raise ValueError(f"system: the input does not affect output(s) {bad}; no relative degree")
@@ -383,11 +477,13 @@ def io_linearize(system: ControlAffineSystem, *, gains: Any = None, poles: Any =
         else:
             all_gains.append(default_gains(r))
     outer = sp.Matrix([-sum(a * c for a, c in zip(all_gains[i], info.chain[i])) for i in range(system.p)])
+    budget.check("the full law")
     feedback = (alpha + beta * outer).applyfunc(simplify)
+    budget.check("the closed loop")
     closed = (system.f + system.G * feedback).applyfunc(simplify)
 
     chain = [c for ch in info.chain for c in ch]
-    chosen = _choose_coordinates(chain, system.states, system.p == 1)
+    chosen = _choose_coordinates(chain, system.states, system.p == 1, budget)
     nf, internal, zero, in_singular = None, None, None, False
     if chosen is not None:
         k, S, det = chosen
@@ -395,6 +491,7 @@ def io_linearize(system: ControlAffineSystem, *, gains: Any = None, poles: Any =
         eta = tuple(system.states[j] for j in S)
         others = [x for x in system.states if x not in eta]
         inverse = None
+        budget.check("solving for the normal-form coordinates")
         try:
             sols = sp.solve([c - z for c, z in zip(chain[:k], xi)], others, dict=True)
             if len(sols) == 1 and set(sols[0]) == set(others):
@@ -409,14 +506,15 @@ def io_linearize(system: ControlAffineSystem, *, gains: Any = None, poles: Any =
             constraints = tuple(simplify(c.subs(inverse)) for c in chain[k:])
             cond = simplify(info.singular_set.condition.subs(inverse).subs(dict.fromkeys(xi, 0)))
             in_singular = not info.singular_set.empty and is_zero(cond)
-            internal = analyze_dynamics(eta, rhs_xi, drivers=xi)
+            internal = analyze_dynamics(eta, rhs_xi, drivers=xi, budget=budget)
             zero_rhs = rhs_xi.subs(dict.fromkeys(xi, 0))
             zero_cons = tuple(c.subs(dict.fromkeys(xi, 0)) for c in constraints)
-            zero = analyze_dynamics(eta, zero_rhs, constraints=zero_cons)
+            zero = analyze_dynamics(eta, zero_rhs, constraints=zero_cons, budget=budget)
         else:
             notes.append("the other states could not be solved for in terms of (xi, eta); shown in the original states")
-            internal = analyze_dynamics(eta, rhs, drivers=tuple(others), notes=tuple(notes))
-            zero = analyze_dynamics(eta, rhs.subs(dict.fromkeys(others, 0)), notes=("states other than eta set to 0",))
+            internal = analyze_dynamics(eta, rhs, drivers=tuple(others), notes=tuple(notes), budget=budget)
+            zero = analyze_dynamics(eta, rhs.subs(dict.fromkeys(others, 0)), notes=("states other than eta set to 0",),
+                                    budget=budget)
     else:
         internal = analyze_dynamics((), sp.zeros(0, 1))
         zero = internal

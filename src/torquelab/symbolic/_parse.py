@@ -8,16 +8,39 @@ their bare name. Anything else (attribute access, subscripts, keyword
 arguments, lambdas, comprehensions, strings, undeclared names, ...) is
 refused with a ``ValueError`` naming the offending token. Nothing is ever
 evaluated by Python; the SymPy expression is built node by node.
+
+Size is bounded before SymPy does any work (see :mod:`._limits`): the length
+of the text, its number of tokens, the nesting depth, the size of exact
+numbers (checked before a power of numbers is computed), the exponents, and
+then the degree and expanded size of the result. Non-finite numbers
+(``1e400``, ``nan``, ``inf``, a division by zero) are refused.
+
+:func:`as_expression` is the other door: it takes SymPy objects and plain
+numbers from Python code, applies the same limits, and refuses strings (which
+SymPy's own ``sympify`` would evaluate).
 """
 
 from __future__ import annotations
 
 import ast
+import math
+import re
 from collections.abc import Mapping
+from typing import Any
 
+import numpy as np
 import sympy as sp
 
-__all__ = ["ALLOWED_FUNCTIONS", "parse_expression"]
+from ._limits import (
+    MAX_CONSTANT_BITS,
+    MAX_DEGREE,
+    MAX_EXPRESSION_DEPTH,
+    MAX_EXPRESSION_LENGTH,
+    MAX_EXPRESSION_NODES,
+    check_expression,
+)
+
+__all__ = ["ALLOWED_FUNCTIONS", "parse_expression", "as_expression"]
 
 #: Functions an expression may call, by name, with their arity.
 ALLOWED_FUNCTIONS: Mapping[str, tuple[object, int]] = {
@@ -41,8 +64,7 @@ ALLOWED_FUNCTIONS: Mapping[str, tuple[object, int]] = {
 #: Named constants an expression may use.
 ALLOWED_CONSTANTS: Mapping[str, sp.Expr] = {"pi": sp.pi, "E": sp.E}
 
-_MAX_LENGTH = 10_000  # characters; a longer "expression" is not a hand-written model
-_MAX_POWER = 1000  # |integer exponent|; x**10**10 would hang SymPy's expansion
+_TOKEN = re.compile(r"[A-Za-z_][A-Za-z_0-9]*|[0-9.]+(?:[eE][-+]?[0-9]+)?|\*\*|\S")
 
 _BINARY = {
     ast.Add: lambda a, b: a + b,
@@ -51,11 +73,57 @@ _BINARY = {
     ast.Div: lambda a, b: a / b,
     ast.Pow: lambda a, b: a**b,
 }
+# a left-nested chain of one family (a + b - c, a * b / c) is one level of nesting, not one per operator
+_FAMILY = {ast.Add: "add", ast.Sub: "add", ast.Mult: "mul", ast.Div: "mul"}
 
 
 def _token(node: ast.AST, text: str) -> str:
     segment = ast.get_source_segment(text, node)
-    return segment if segment else type(node).__name__
+    if not segment:
+        return type(node).__name__
+    return segment if len(segment) <= 60 else segment[:57] + "..."
+
+
+def _family(node: ast.AST) -> str | None:
+    return _FAMILY.get(type(node.op)) if isinstance(node, ast.BinOp) else None
+
+
+def _depth_and_nodes(tree: ast.AST) -> tuple[int, int]:
+    """Nesting depth (chains of one family count once) and node count, without recursion."""
+    deepest, nodes = 0, 0
+    stack = [(tree, 1)]
+    while stack:
+        node, depth = stack.pop()
+        nodes += 1
+        deepest = max(deepest, depth)
+        if depth > MAX_EXPRESSION_DEPTH:
+            break
+        fam = _family(node)
+        for child in ast.iter_child_nodes(node):
+            if isinstance(child, (ast.expr_context, ast.operator, ast.unaryop)):
+                continue
+            same = fam is not None and child is node.left and _family(child) == fam
+            stack.append((child, depth if same else depth + 1))
+    return deepest, nodes
+
+
+def _bits(q: sp.Rational) -> int:
+    return max(int(q.p).bit_length(), int(q.q).bit_length())
+
+
+def _number(value: float | int, name: str, token: str) -> sp.Expr:
+    if isinstance(value, (bool, np.bool_)):
+        raise ValueError(f"{name}: expected an expression (string or number), got {value!r}")
+    if isinstance(value, (int, np.integer)):
+        out = sp.Integer(int(value))
+    else:
+        if not math.isfinite(value):
+            raise ValueError(f"{name}: refused token {token!r}: expected a finite number, got {float(value)}")
+        out = sp.nsimplify(float(value), rational=True)
+    if _bits(out) > MAX_CONSTANT_BITS:
+        raise ValueError(f"{name}: refused token {token!r}: numbers are limited to MAX_CONSTANT_BITS = "
+                         f"{MAX_CONSTANT_BITS} bits, got {_bits(out)}")
+    return out
 
 
 def parse_expression(text: str, symbols: Mapping[str, sp.Symbol], *, name: str = "expression") -> sp.Expr:
@@ -65,7 +133,7 @@ def parse_expression(text: str, symbols: Mapping[str, sp.Symbol], *, name: str =
     ----------
     text : str or number
         The expression, e.g. ``"x1*x2 - sin(x1)"``. ``^`` is read as a power.
-        A plain int or float is accepted as a constant.
+        A plain int or finite float is accepted as a constant.
     symbols : mapping of str to sympy.Symbol
         The names the expression may use (states, inputs, parameters).
     name : str
@@ -80,34 +148,68 @@ def parse_expression(text: str, symbols: Mapping[str, sp.Symbol], *, name: str =
     ValueError
         On a syntax error, or on any token outside the whitelist (named in
         the message): undeclared names, attribute access, subscripts,
-        keyword arguments, strings, comparisons, other functions.
+        keyword arguments, strings, comparisons, other functions. Also on
+        an expression over the size limits of :mod:`torquelab.symbolic`
+        (``MAX_EXPRESSION_LENGTH`` characters, ``MAX_EXPRESSION_NODES``
+        tokens, ``MAX_EXPRESSION_DEPTH`` levels, ``MAX_CONSTANT_BITS`` per
+        number, ``MAX_DEGREE``, ``MAX_EXPANDED_TERMS``) and on non-finite
+        numbers; the message gives the limit.
     """
-    if isinstance(text, bool):
+    if isinstance(text, (bool, np.bool_)):
         raise ValueError(f"{name}: expected an expression (string or number), got {text!r}")
-    if isinstance(text, (int, float)):
-        return sp.nsimplify(text, rational=True) if isinstance(text, float) else sp.Integer(text)
+    if isinstance(text, (int, float, np.integer, np.floating)):
+        return _number(text, name, repr(text))
     if not isinstance(text, str):
         raise ValueError(f"{name}: expected an expression (string or number), got {type(text).__name__}")
-    if len(text) > _MAX_LENGTH:
-        raise ValueError(f"{name}: expected at most {_MAX_LENGTH} characters, got {len(text)}")
+    if not isinstance(symbols, Mapping) or not all(isinstance(k, str) and isinstance(v, sp.Symbol) for k, v in symbols.items()):
+        raise ValueError(f"symbols: expected a mapping of names to SymPy symbols, got {symbols!r}")
+    if len(text) > MAX_EXPRESSION_LENGTH:
+        raise ValueError(f"{name}: expected at most MAX_EXPRESSION_LENGTH = {MAX_EXPRESSION_LENGTH} characters, "
+                         f"got {len(text)}")
     source = text.replace("^", "**").strip()
     if not source:
         raise ValueError(f"{name}: expected an expression, got an empty string")
+    tokens = sum(1 for _ in _TOKEN.finditer(source))
+    if tokens > MAX_EXPRESSION_NODES:
+        raise ValueError(f"{name}: expected at most MAX_EXPRESSION_NODES = {MAX_EXPRESSION_NODES} names, numbers "
+                         f"and operators, got {tokens} (a hand-written model has far fewer)")
     try:
         tree = ast.parse(source, mode="eval")
     except SyntaxError as exc:
-        raise ValueError(f"{name}: invalid expression {text!r} ({exc.msg})") from None
+        raise ValueError(f"{name}: invalid expression {_short(text)!r} ({exc.msg})") from None
+    except (RecursionError, MemoryError):
+        raise ValueError(f"{name}: expected an expression nested at most MAX_EXPRESSION_DEPTH = "
+                         f"{MAX_EXPRESSION_DEPTH} levels deep, got one too deep for Python's parser") from None
+    depth, _ = _depth_and_nodes(tree.body)
+    if depth > MAX_EXPRESSION_DEPTH:
+        raise ValueError(f"{name}: expected an expression nested at most MAX_EXPRESSION_DEPTH = "
+                         f"{MAX_EXPRESSION_DEPTH} levels deep (parentheses, calls, signs), got deeper")
     for key in symbols:
         if key in ALLOWED_FUNCTIONS or key in ALLOWED_CONSTANTS:
             raise ValueError(f"{name}: the symbol name {key!r} clashes with a built-in function or constant")
+
+    def combine(node: ast.BinOp, left: sp.Expr, right: sp.Expr) -> sp.Expr:
+        if isinstance(node.op, ast.Pow) and right.is_Rational:
+            if left.is_Rational:
+                # a power of exact numbers is computed by SymPy at once: bound its size before
+                if _bits(left) * abs(float(right)) > MAX_CONSTANT_BITS and abs(left) != 1 and left != 0:
+                    raise ValueError(f"{name}: refused token {_token(node, source)!r}: the number would have about "
+                                     f"{_bits(left) * abs(float(right)):.3g} bits (limit MAX_CONSTANT_BITS = "
+                                     f"{MAX_CONSTANT_BITS})")
+            elif abs(right) > MAX_DEGREE:
+                raise ValueError(f"{name}: refused token {_token(node, source)!r}: exponent above "
+                                 f"MAX_DEGREE = {MAX_DEGREE}")
+        out = _BINARY[type(node.op)](left, right)
+        if out.is_Rational and _bits(out) > MAX_CONSTANT_BITS:
+            raise ValueError(f"{name}: refused token {_token(node, source)!r}: numbers are limited to "
+                             f"MAX_CONSTANT_BITS = {MAX_CONSTANT_BITS} bits, got {_bits(out)}")
+        return out
 
     def build(node: ast.AST) -> sp.Expr:
         if isinstance(node, ast.Constant):
             if isinstance(node.value, bool) or not isinstance(node.value, (int, float)):
                 raise ValueError(f"{name}: refused token {_token(node, source)!r}: only numbers are allowed as constants")
-            if isinstance(node.value, int):
-                return sp.Integer(node.value)
-            return sp.nsimplify(node.value, rational=True)
+            return _number(node.value, name, _token(node, source))
         if isinstance(node, ast.Name):
             if node.id in symbols:
                 return symbols[node.id]
@@ -116,10 +218,17 @@ def parse_expression(text: str, symbols: Mapping[str, sp.Symbol], *, name: str =
             allowed = sorted(symbols)
             raise ValueError(f"{name}: refused token {node.id!r}: unknown name (expected one of {allowed})")
         if isinstance(node, ast.BinOp) and type(node.op) in _BINARY:
-            left, right = build(node.left), build(node.right)
-            if isinstance(node.op, ast.Pow) and right.is_Integer and abs(int(right)) > _MAX_POWER:
-                raise ValueError(f"{name}: refused token {_token(node, source)!r}: exponent above {_MAX_POWER}")
-            return _BINARY[type(node.op)](left, right)
+            fam = _family(node)
+            if fam is None:
+                return combine(node, build(node.left), build(node.right))
+            chain = []  # the left spine of a + b - c ...: built in a loop, not by recursion
+            while _family(node) == fam:
+                chain.append(node)
+                node = node.left
+            out = build(node)
+            for link in reversed(chain):
+                out = combine(link, out, build(link.right))
+            return out
         if isinstance(node, ast.UnaryOp) and isinstance(node.op, (ast.UAdd, ast.USub)):
             operand = build(node.operand)
             return -operand if isinstance(node.op, ast.USub) else operand
@@ -139,4 +248,52 @@ def parse_expression(text: str, symbols: Mapping[str, sp.Symbol], *, name: str =
             return func(*(build(arg) for arg in node.args))
         raise ValueError(f"{name}: refused token {_token(node, source)!r} ({type(node).__name__} is not allowed)")
 
-    return build(tree.body)
+    return check_expression(build(tree.body), name)
+
+
+def as_expression(value: Any, name: str) -> sp.Expr:
+    """A SymPy expression or a real number from Python code, checked; strings are refused.
+
+    Parameters
+    ----------
+    value : sympy.Expr, int or float
+        A finite number, or a SymPy expression within the size limits.
+    name : str
+        The argument, for the message (e.g. ``"G[1, 0]"``).
+
+    Returns
+    -------
+    sympy.Expr
+        Integers as ``sympy.Integer``, floats as ``sympy.Float``, SymPy
+        expressions unchanged.
+
+    Raises
+    ------
+    ValueError
+        On a string (SymPy's ``sympify`` would evaluate it: parse it with
+        :func:`parse_expression` or build the system with
+        ``ControlAffineSystem.from_strings``), on anything that is not a
+        scalar expression, on non-finite numbers and on expressions over the
+        size limits.
+    """
+    if isinstance(value, (str, bytes)):
+        raise ValueError(
+            f"{name}: expected a SymPy expression or a number, got the string {_short(value)!r}; strings are read "
+            "only by parse_expression or ControlAffineSystem.from_strings (never evaluated)"
+        )
+    if isinstance(value, (bool, np.bool_)):
+        raise ValueError(f"{name}: expected a SymPy expression or a real number, got {value!r}")
+    if isinstance(value, (int, np.integer)):
+        return check_expression(sp.Integer(int(value)), name)
+    if isinstance(value, (float, np.floating)):
+        if not math.isfinite(value):
+            raise ValueError(f"{name}: expected a finite number, got {float(value)}")
+        return sp.Float(float(value))
+    if not isinstance(value, sp.Expr) or isinstance(value, sp.MatrixBase):
+        raise ValueError(f"{name}: expected a SymPy expression or a real number, got {type(value).__name__}")
+    return check_expression(value, name)
+
+
+def _short(text: Any) -> str:
+    text = str(text)
+    return text if len(text) <= 60 else text[:57] + "..."

@@ -7,12 +7,18 @@ points first: one clearly non-zero value proves it is not zero; when every
 sample vanishes, a symbolic simplification confirms, and failing that the
 sampled verdict stands (a non-zero analytic function vanishing at several
 random points has probability zero).
+
+Both refuse, before expanding, an expression whose expansion could pass
+``MAX_INTERMEDIATE_TERMS`` (see :mod:`._limits`), and take SymPy objects
+only (``sympify(..., strict=True)``: a string is never parsed here).
 """
 
 from __future__ import annotations
 
 import numpy as np
 import sympy as sp
+
+from ._limits import check_growth
 
 __all__ = ["simplify", "is_zero"]
 
@@ -58,9 +64,10 @@ def _trig_canonical(expr: sp.Expr) -> sp.Expr | None:
 
 def simplify(expr: sp.Expr) -> sp.Expr:
     """A bounded simplification: ``cancel`` for rational parts, a canonical sin/cos reduction when trigonometric."""
-    expr = sp.sympify(expr)
+    expr = sp.sympify(expr, strict=True)
     if expr.is_number and not expr.free_symbols:
         return sp.nsimplify(expr) if expr.is_Float else expr
+    check_growth(expr, "simplify")
     out = sp.cancel(sp.together(sp.expand(expr)))
     if out.has(sp.sin, sp.cos, sp.tan):
         try:
@@ -98,11 +105,12 @@ def _sample_values(expr: sp.Expr, rng: np.random.Generator) -> list[float]:
 
 def is_zero(expr: sp.Expr) -> bool:
     """Whether ``expr`` is identically zero (for all values of its symbols)."""
-    expr = sp.sympify(expr)
+    expr = sp.sympify(expr, strict=True)
     if expr == 0:
         return True
     if not expr.free_symbols:
         return bool(abs(sp.N(expr, _SAMPLE_DIGITS)) < _ZERO_TOL)
+    check_growth(expr, "is_zero")
     expanded = sp.expand(expr)
     if expanded == 0:
         return True

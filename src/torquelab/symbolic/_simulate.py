@@ -5,6 +5,10 @@ The plant ``xdot = f(x) + G(x) u(x)`` is integrated step by step with one of
 beyond ``escape_bound``, a non-finite law near a singular set, or the solver
 failing as the step size collapses) ends the run with the samples up to it
 kept and a message saying when and what.
+
+A right-hand side that is not finite where the solver evaluates it (``1/x1``
+at ``x1 = 0``, ``log`` of a negative number: NaN makes the solver's step-size
+control loop forever at the same time) stops the run at once, also at t = 0.
 """
 
 from __future__ import annotations
@@ -18,13 +22,21 @@ from scipy.integrate import DOP853, LSODA, RK45, Radau
 
 from .._validation import check_finite_scalar, check_vector, strict_kwargs
 from ._linearize import IOLinearization
-from ._parse import parse_expression
+from ._parse import as_expression, parse_expression
 from ._system import ControlAffineSystem
 
 __all__ = ["SimulationResult", "simulate", "law_from_strings"]
 
 _METHODS = {"RK45": RK45, "DOP853": DOP853, "Radau": Radau, "LSODA": LSODA}
 _BISECT_STEPS = 60  # halvings of a step to locate the escape time: 2^-60 of a step is round-off
+
+
+class _NonFinite(Exception):
+    """Raised from inside the solver's right-hand side; caught around ``step``."""
+
+    def __init__(self, t: float, x: np.ndarray, what: str) -> None:
+        super().__init__(what)
+        self.t, self.x, self.what = t, x, what
 
 
 @dataclass(frozen=True)
@@ -57,15 +69,33 @@ class SimulationResult:
 
 
 def law_from_strings(system: ControlAffineSystem, law: Any) -> sp.Matrix:
-    """Parse a user's law (a string per input, in the states and parameters) safely."""
+    """Parse a user's law (a string per input, in the states and parameters) safely.
+
+    Parameters
+    ----------
+    system : ControlAffineSystem
+    law : str, sympy.Expr or number, or a sequence of them (one per input)
+        Strings go through :func:`parse_expression`; SymPy expressions are
+        checked like any input (size limits, finite constants).
+
+    Returns
+    -------
+    sympy.Matrix, shape (m, 1)
+    """
     table = {str(s): s for s in (*system.states, *system.params)}
-    items = [law] if isinstance(law, (str, sp.Basic, int, float)) else list(law)
+    if isinstance(law, (str, sp.Basic, int, float, np.integer, np.floating)):
+        items = [law]
+    elif isinstance(law, (list, tuple)):
+        items = list(law)
+    else:
+        raise ValueError(f"law: expected an IOLinearization, or an expression per input, got {type(law).__name__}")
     if len(items) != system.m:
         raise ValueError(f"law: expected {system.m} expression(s) (one per input), got {len(items)}")
     out = []
     for k, item in enumerate(items):
         name = "law" if system.m == 1 else f"law[{k}]"
         if isinstance(item, sp.Basic):
+            item = as_expression(item, name)
             stray = item.free_symbols - set(table.values())
             if stray:
                 raise ValueError(f"{name}: expected an expression in the states and parameters, got symbols {sorted(map(str, stray))}")
@@ -117,9 +147,9 @@ def simulate(
     if not isinstance(system, ControlAffineSystem):
         raise ValueError(f"system: expected a ControlAffineSystem, got {type(system).__name__}")
     if isinstance(law, IOLinearization):
-        if law.system is not system:
+        if law.system != system:  # by value: the same system built twice is the same system
             raise ValueError("law: expected a linearization of this system, got one of another system")
-        expr = law.feedback_matrix
+        expr = law.feedback
     else:
         expr = law_from_strings(system, law)
     x0 = check_vector(x0, "x0", system.n)
@@ -144,20 +174,37 @@ def simulate(
         with np.errstate(all="ignore"):
             u = law_at(x)
             out = np.asarray(f_fun(x), dtype=float).reshape(system.n) + np.asarray(G_fun(x), dtype=float).reshape(system.n, system.m) @ u
+        if not np.all(np.isfinite(out)):
+            what = "the law" if not np.all(np.isfinite(u)) else "the dynamics f(x) + G(x) u"
+            raise _NonFinite(float(t), np.array(x, dtype=float), what)
         return out
 
-    solver = _METHODS[method](rhs, 0.0, x0, t_final, rtol=rtol, atol=atol, max_step=max_step)
     grid = np.linspace(0.0, t_final, int(n_samples))
     ts, xs_out = [0.0], [x0.copy()]
     k = 1
     message, success, t_escape = "reached t_final", True, None
+    try:
+        solver = _METHODS[method](rhs, 0.0, x0, t_final, rtol=rtol, atol=atol, max_step=max_step)
+    except _NonFinite as exc:
+        return _stopped(system, exc, ts, xs_out, h_fun, law_at, 1)
 
     def bad(x: np.ndarray) -> bool:
         return not np.all(np.isfinite(x)) or np.max(np.abs(x)) > escape_bound or not np.all(np.isfinite(law_at(x)))
 
     while solver.status == "running":
         t_prev = solver.t
-        status = solver.step()
+        try:
+            status = solver.step()
+        except _NonFinite as exc:
+            # the solver keeps its last accepted state when a stage evaluation raises
+            if solver.t > ts[-1]:
+                while k < grid.size and grid[k] < solver.t:
+                    ts.append(grid[k])
+                    xs_out.append(solver.dense_output()(grid[k]) if solver.t_old is not None else solver.y.copy())
+                    k += 1
+                ts.append(float(solver.t))
+                xs_out.append(solver.y.copy())
+            return _stopped(system, exc, ts, xs_out, h_fun, law_at, int(solver.nfev))
         if solver.status == "failed" or status is not None:
             success = False
             t_escape = float(solver.t)
@@ -188,9 +235,20 @@ def simulate(
             ts.append(grid[k])
             xs_out.append(dense(grid[k]))
             k += 1
-    t = np.asarray(ts)
-    x = np.asarray(xs_out).reshape(len(ts), system.n)
+    return _result(system, ts, xs_out, h_fun, law_at, success, message, t_escape, int(solver.nfev))
+
+
+def _result(system, ts, xs_out, h_fun, law_at, success, message, t_escape, nfev) -> SimulationResult:
+    t = np.asarray(ts, dtype=float)
+    x = np.asarray(xs_out, dtype=float).reshape(len(ts), system.n)
     with np.errstate(all="ignore"):
         y = np.array([np.asarray(h_fun(xi), dtype=float).reshape(system.p) for xi in x]).reshape(len(ts), system.p)
         u = np.array([law_at(xi) for xi in x]).reshape(len(ts), system.m)
-    return SimulationResult(t, x, y, u, success, message, t_escape, int(solver.nfev))
+    return SimulationResult(t, x, y, u, success, message, t_escape, nfev)
+
+
+def _stopped(system, exc: _NonFinite, ts, xs_out, h_fun, law_at, nfev) -> SimulationResult:
+    message = (f"{exc.what} is not finite at t = {exc.t:.6g} s, state {np.array2string(exc.x, precision=4)} "
+               f"(a division by zero, a log or square root of a negative number, or a singular set); "
+               f"stopped, the samples up to t = {ts[-1]:.6g} s are kept")
+    return _result(system, ts, xs_out, h_fun, law_at, False, message, exc.t, nfev)

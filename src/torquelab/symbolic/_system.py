@@ -13,11 +13,10 @@ import re
 from collections.abc import Mapping, Sequence
 from typing import Any
 
-import numpy as np
 import sympy as sp
 
 from .._validation import check_finite_scalar, strict_kwargs
-from ._parse import ALLOWED_CONSTANTS, ALLOWED_FUNCTIONS, parse_expression
+from ._parse import ALLOWED_CONSTANTS, ALLOWED_FUNCTIONS, as_expression, parse_expression
 from ._simplify import is_zero, simplify
 
 __all__ = ["ControlAffineSystem"]
@@ -26,7 +25,7 @@ _NAME = re.compile(r"^[A-Za-z][A-Za-z0-9_]*$")
 
 
 def _symbols(names: Any, what: str, *, allow_empty: bool = False) -> tuple[sp.Symbol, ...]:
-    if isinstance(names, (str, sp.Symbol)) or not isinstance(names, Sequence):
+    if isinstance(names, (str, bytes, sp.Symbol)) or not isinstance(names, Sequence):
         raise ValueError(f"{what}: expected a list of names or SymPy symbols, got {names!r}")
     if not names and not allow_empty:
         raise ValueError(f"{what}: expected at least one name, got an empty list")
@@ -40,17 +39,46 @@ def _symbols(names: Any, what: str, *, allow_empty: bool = False) -> tuple[sp.Sy
             out.append(sp.Symbol(item, real=True))
         else:
             raise ValueError(f"{what}[{k}]: expected a name (letter, then letters, digits, _), got {item!r}")
+        if str(out[-1]) in map(str, out[:-1]):
+            raise ValueError(f"{what}: expected distinct names, got {str(out[-1])!r} twice")
     return tuple(out)
 
 
 def _column(values: Any, what: str, length: int | None = None) -> sp.ImmutableMatrix:
-    if isinstance(values, (sp.MatrixBase,)):
+    if isinstance(values, sp.MatrixBase):
         values = list(values)
     if isinstance(values, (str, bytes)) or not isinstance(values, Sequence):
-        raise ValueError(f"{what}: expected a list of expressions, got {values!r}")
+        raise ValueError(f"{what}: expected a list of expressions, got {_describe(values)}")
     if length is not None and len(values) != length:
         raise ValueError(f"{what}: expected {length} expressions, got {len(values)}")
-    return sp.ImmutableMatrix([sp.sympify(v) if not isinstance(v, sp.Basic) else v for v in values])
+    return sp.ImmutableMatrix([as_expression(v, f"{what}[{k}]") for k, v in enumerate(values)])
+
+
+def _input_matrix(G: Any, n: int, m: int) -> sp.ImmutableMatrix:
+    """G as an (n, m) matrix: a SymPy matrix, n rows of m entries, or (one input) n entries."""
+    if isinstance(G, sp.MatrixBase):
+        rows = G.tolist()
+    elif isinstance(G, (str, bytes)) or not isinstance(G, Sequence):
+        raise ValueError(f"G: expected {n} rows of {m} expressions (or a SymPy matrix), got {_describe(G)}")
+    else:
+        rows = list(G)
+    if m == 1 and len(rows) == 1 and n != 1 and isinstance(rows[0], Sequence) and len(rows[0]) == n:
+        rows = [[v] for v in rows[0]]  # a (1, n) row for one input
+    if len(rows) != n:
+        raise ValueError(f"G: expected {n} rows (one per state), got {len(rows)}")
+    out = []
+    for i, row in enumerate(rows):
+        if m == 1 and (isinstance(row, (str, bytes)) or not isinstance(row, (Sequence, sp.MatrixBase))):
+            row = [row]
+        if isinstance(row, (str, bytes)) or not isinstance(row, Sequence) or len(row) != m:
+            raise ValueError(f"G[{i}]: expected {m} expression(s) (one per input), got {_describe(row)}")
+        out.append([as_expression(v, f"G[{i}, {j}]") for j, v in enumerate(row)])
+    return sp.ImmutableMatrix(out)
+
+
+def _describe(value: Any) -> str:
+    text = repr(value)
+    return text if len(text) <= 60 else text[:57] + "..."
 
 
 class ControlAffineSystem:
@@ -72,10 +100,20 @@ class ControlAffineSystem:
         (``None``: symbolic only; such a system cannot be simulated).
     name : str
 
+    Raises
+    ------
+    ValueError
+        On a string anywhere in ``f``, ``G`` or ``h`` (SymPy's own parser
+        evaluates Python; use :meth:`from_strings`, which parses through a
+        whitelist), on non-finite constants, on expressions over the size
+        limits of :mod:`torquelab.symbolic` (``MAX_DEGREE``,
+        ``MAX_EXPANDED_TERMS``, ...), on repeated names and wrong shapes.
+
     Notes
     -----
-    Strings are not accepted here (SymPy's own parser evaluates Python);
-    use :meth:`from_strings`, which parses through a whitelist.
+    The system is constant. Two systems are equal (``==``, and equal
+    hashes) when their states, inputs, ``f``, ``G``, ``h`` and parameters
+    with their values are equal; the name is a label and does not count.
     """
 
     @strict_kwargs
@@ -93,34 +131,54 @@ class ControlAffineSystem:
         self.states = _symbols(states, "states")
         self.inputs = _symbols(inputs, "inputs")
         n, m = len(self.states), len(self.inputs)
-        if len(set(self.states) | set(self.inputs)) != n + m:
+        if len({str(s) for s in (*self.states, *self.inputs)}) != n + m:
             raise ValueError(f"states, inputs: expected distinct names, got {self.states} and {self.inputs}")
-        for what, value in (("f", f), ("h", h)):
-            if isinstance(value, str) or (isinstance(value, Sequence) and any(isinstance(v, str) for v in value)):
-                raise ValueError(f"{what}: expected SymPy expressions, got strings (use ControlAffineSystem.from_strings)")
         self.f = _column(f, "f", n)
-        G = sp.ImmutableMatrix(G)
-        if m == 1 and G.shape == (1, n):
-            G = G.T
-        if G.shape != (n, m):
-            raise ValueError(f"G: expected shape ({n}, {m}), got shape {G.shape}")
-        self.G = G
+        self.G = _input_matrix(G, n, m)
         self.h = _column(h, "h")
         if len(self.h) == 0:
             raise ValueError("h: expected at least one output, got none")
-        self.params: dict[sp.Symbol, float | None] = {}
+        if params is not None and not isinstance(params, Mapping):
+            raise ValueError(f"params: expected a mapping of parameter names to numbers (or None), got {_describe(params)}")
+        values: dict[sp.Symbol, float | None] = {}
         for key, value in (params or {}).items():
             sym = key if isinstance(key, sp.Symbol) else _symbols([key], "params")[0]
-            self.params[sym] = None if value is None else check_finite_scalar(value, f"params[{key!s}]")
+            values[sym] = None if value is None else check_finite_scalar(value, f"params[{key!s}]")
+        taken = {str(s) for s in (*self.states, *self.inputs)}
+        clash = sorted(str(s) for s in values if str(s) in taken)
+        if clash or len({str(s) for s in values}) != len(values):
+            raise ValueError(f"params: expected names distinct from each other, the states and the inputs, got {clash or list(map(str, values))}")
+        self._params = values
         self.name = str(name)
-        allowed = set(self.states) | set(self.params)
+        allowed = set(self.states) | set(values)
         for what, mat in (("f", self.f), ("G", self.G), ("h", self.h)):
             stray = sorted((mat.free_symbols - allowed), key=str)
             if stray:
                 raise ValueError(
                     f"{what}: expected expressions in the states {list(map(str, self.states))} and "
-                    f"parameters {list(map(str, self.params))}, got unknown symbol(s) {list(map(str, stray))}"
+                    f"parameters {list(map(str, values))}, got unknown symbol(s) {list(map(str, stray))}"
                 )
+
+    @property
+    def params(self) -> dict[sp.Symbol, float | None]:
+        """The parameters and their values (``None``: symbolic only); a new dict on each access."""
+        return dict(self._params)
+
+    def _key(self) -> tuple:
+        return (self.states, self.inputs, self.f, self.G, self.h)
+
+    def __eq__(self, other: object) -> bool:
+        """Equal when states, inputs, ``f``, ``G``, ``h`` and the parameters with their values are equal.
+
+        The name is a label and does not count: two systems built the same
+        way twice are equal.
+        """
+        if not isinstance(other, ControlAffineSystem):
+            return NotImplemented
+        return self._key() == other._key() and self._params == other._params
+
+    def __hash__(self) -> int:
+        return hash((self._key(), frozenset(self._params.items())))
 
     # ------------------------------------------------------------ builders
     @classmethod
@@ -167,14 +225,21 @@ class ControlAffineSystem:
         """
         xs = _symbols(states, "states")
         us = _symbols(inputs, "inputs")
+        if params is not None and not isinstance(params, Mapping):
+            raise ValueError(f"params: expected a mapping of parameter names to numbers (or None), got {_describe(params)}")
         ps = {}
         for key, value in (params or {}).items():
+            if not isinstance(key, str):
+                raise ValueError(f"params: expected parameter names (strings), got {key!r}")
             sym = _symbols([key], "params")[0]
-            positive = value is None or (not isinstance(value, bool) and np.isscalar(value) and float(value) > 0)
+            value = None if value is None else check_finite_scalar(value, f"params[{key}]")
+            positive = value is None or value > 0
             ps[sp.Symbol(str(sym), real=True, positive=True) if positive else sym] = value
+        taken = {str(s) for s in (*xs, *us)}
+        clash = sorted(str(p) for p in ps if str(p) in taken)
+        if clash:
+            raise ValueError(f"params: expected names distinct from the states and inputs, got {clash}")
         table = {str(s): s for s in (*xs, *ps)}
-        if len(table) != len(xs) + len(ps):
-            raise ValueError(f"params: expected names distinct from the states, got {list(ps)}")
         table_u = {**table, **{str(s): s for s in us}}
 
         def parse_list(values: Any, what: str, names: Mapping[str, sp.Symbol]) -> list[sp.Expr]:

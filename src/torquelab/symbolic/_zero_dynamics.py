@@ -25,6 +25,7 @@ from dataclasses import dataclass, field
 
 import sympy as sp
 
+from ._limits import TIME_BUDGET, Budget
 from ._simplify import is_zero, simplify
 
 __all__ = ["Dynamics", "Equilibrium", "analyze_dynamics"]
@@ -194,6 +195,7 @@ def analyze_dynamics(
     drivers: tuple = (),
     constraints: tuple = (),
     notes: tuple = (),
+    budget: Budget | None = None,
 ) -> Dynamics:
     """Analyse ``z' = rhs(z, drivers)`` with the drivers at zero.
 
@@ -205,18 +207,26 @@ def analyze_dynamics(
         Signals that tend to zero (set to zero for equilibria and stability).
     constraints : tuple of sympy.Expr
         The dynamics live on ``{constraints = 0}``; equilibria satisfy them too.
+    notes : tuple of str
+        Remarks for the report.
+    budget : Budget, optional
+        The caller's time budget, checked between steps.
 
     Returns
     -------
     Dynamics
     """
+    budget = budget if budget is not None else Budget(TIME_BUDGET, "analyze_dynamics")
+    if not isinstance(rhs, sp.MatrixBase):
+        raise ValueError(f"rhs: expected a SymPy matrix, got {type(rhs).__name__}")
     rhs = sp.Matrix(rhs).applyfunc(simplify)
     if not variables:
         return Dynamics((), sp.zeros(0, 1), drivers, (), False, "", constraints, True, notes)
     zero = dict.fromkeys(drivers, 0)
     F = rhs.subs(zero).applyfunc(simplify)
-    cons = tuple(c for c in (simplify(sp.sympify(c).subs(zero)) for c in constraints) if not is_zero(c))
+    cons = tuple(c for c in (simplify(sp.sympify(c, strict=True).subs(zero)) for c in constraints) if not is_zero(c))
     solved = True
+    budget.check("solving for the equilibria")
     try:
         sols = sp.solve(list(F) + list(cons), list(variables), dict=True)
     except (NotImplementedError, ValueError, TypeError):
@@ -243,6 +253,7 @@ def analyze_dynamics(
             equilibria.append(Equilibrium(r, _eigen(J.subs(r)), stab))
     else:
         for r in real:
+            budget.check("the stability of an equilibrium")
             eigs = _eigen(J.subs(r).applyfunc(simplify))
             stab = _stability(eigs) if not cons else UNDECIDED.replace("eigenvalue on the imaginary axis", "constrained")
             equilibria.append(Equilibrium(r, eigs, stab))
