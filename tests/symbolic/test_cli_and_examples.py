@@ -56,3 +56,64 @@ def test_example_script_runs(tmp_path, capsys, monkeypatch):
     text = capsys.readouterr().out
     assert "finite escape" in text
     assert (tmp_path / "nonworking_example.png").exists()
+
+
+def _one_line_error(capsys, argv):
+    assert main(argv) == 2
+    captured = capsys.readouterr()
+    err = captured.err.strip()
+    assert err.startswith("torquelab linearize: error: ") and "\n" not in err and "Traceback" not in err
+    return err
+
+
+def test_cli_bad_paths_give_one_line_and_exit_2(tmp_path, capsys, monkeypatch):
+    assert "folder" in _one_line_error(capsys, ["linearize", str(tmp_path)])
+    assert "no such file" in _one_line_error(capsys, ["linearize", str(tmp_path / "missing.yaml")])
+    binary = tmp_path / "bin.yaml"
+    binary.write_bytes(b"\xff\xfe\x00garbage")
+    assert "UTF-8" in _one_line_error(capsys, ["linearize", str(binary)])
+    assert "not valid YAML" in _one_line_error(capsys, ["linearize", str(ROOT / "README.md")])
+    unreadable = tmp_path / "secret.yaml"
+    unreadable.write_text("states: [x1]\n")
+
+    def refuse(self, *args, **kwargs):
+        raise PermissionError(13, "Permission denied", str(self))
+
+    monkeypatch.setattr(Path, "read_text", refuse)  # root reads any file, so the refusal is simulated
+    assert "Permission denied" in _one_line_error(capsys, ["linearize", str(unreadable)])
+
+
+BASE = "states: [x1, x2]\ninputs: [u]\nf: ['x1*x2', 'x2']\ng: ['0', '1']\nh: ['x1']\n"
+
+
+@pytest.mark.parametrize(
+    "body, field",
+    [
+        (BASE + "params: [a, b]\n", "params: expected a mapping"),
+        (BASE + "params: {a: hello}\n", "params[a]: expected a real number"),
+        (BASE + "params: {a: .nan}\n", "params[a]: expected a finite"),
+        (BASE.replace("[x1, x2]", "[x1, x1]"), "states: expected distinct names"),
+        (BASE.replace("'x2']", ".inf]"), "f[1]"),
+        (BASE.replace("h: ['x1']", "h: ['(x1+x2+1)**200']"), "h[0]: refused token '(x1+x2+1)**200': exponent above MAX_DEGREE"),
+        (BASE.replace("h: ['x1']", "h: ['" + "-" * 5000 + "x1']"), "h[0]: expected at most MAX_EXPRESSION_NODES"),
+        (BASE + "gains: 3\n", "gains: expected a list"),
+    ],
+)
+def test_cli_bad_fields_name_the_field_in_one_line(tmp_path, capsys, body, field):
+    f = tmp_path / "sys.yaml"
+    f.write_text(body)
+    assert field in _one_line_error(capsys, ["linearize", str(f)])
+
+
+def test_cli_huge_gains_and_plot_path_are_one_line_errors(tmp_path, capsys):
+    err = _one_line_error(capsys, ["linearize", str(YAML_EXAMPLE), "--gains", "1e308", "1e308"])
+    assert "--gains" in err and "MAX_GAIN" in err
+    err = _one_line_error(capsys, ["linearize", str(YAML_EXAMPLE), "--plot", str(tmp_path / "no" / "dir.png")])
+    assert "--plot" in err
+
+
+def test_cli_relative_degree_three_default_gains(tmp_path, capsys):
+    f = tmp_path / "chain.yaml"
+    f.write_text("states: [x1, x2, x3]\ninputs: [u]\nf: [x2, x3, '0']\ng: ['0', '0', '1']\nh: [x1]\n")
+    assert main(["linearize", str(f)]) == 0
+    assert "poles -1, -1, -1" in capsys.readouterr().out

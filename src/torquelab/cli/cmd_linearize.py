@@ -11,6 +11,10 @@ whitelist, never evaluated)::
     h: ["x1"]
     params: {}                # name: value
     gains: [1, 1]             # optional: a_0 ... a_(r-1); or poles: [-1, -2]
+
+Every problem with the file (missing, a folder, unreadable, not UTF-8, not
+YAML, a wrong field) is a ``ValueError`` naming the path and the field, which
+the command prints as one line (exit status 2).
 """
 
 from __future__ import annotations
@@ -21,6 +25,7 @@ from pathlib import Path
 HELP = "input-output linearize a nonlinear system from a YAML file and report its internal dynamics"
 
 _KEYS = {"name", "states", "inputs", "f", "g", "F", "h", "params", "gains", "poles"}
+_MAX_FILE_BYTES = 1_000_000  # a system file is a few hundred bytes; refuse before reading a huge one
 
 
 def add_arguments(parser) -> None:
@@ -29,36 +34,88 @@ def add_arguments(parser) -> None:
     parser.add_argument("--plot", metavar="OUT.png", help="save a phase-plane plot of the internal dynamics")
 
 
+def _read_text(path: str | os.PathLike) -> str:
+    p = Path(path)
+    try:
+        if p.is_dir():
+            raise ValueError(f"{path}: expected a YAML file, got a folder")
+        if p.exists() and p.stat().st_size > _MAX_FILE_BYTES:
+            raise ValueError(f"{path}: expected a system file of at most {_MAX_FILE_BYTES} bytes, "
+                             f"got {p.stat().st_size}")
+        return p.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise ValueError(f"{path}: no such file") from None
+    except UnicodeDecodeError as exc:
+        raise ValueError(f"{path}: expected a UTF-8 text file (YAML), got undecodable bytes at position {exc.start}") from None
+    except OSError as exc:
+        raise ValueError(f"{path}: cannot read the file ({exc.strerror or exc})") from None
+
+
+def _yaml_problem(exc) -> str:
+    """One line from a PyYAML error: the problem and where it is."""
+    problem = getattr(exc, "problem", None) or getattr(exc, "context", None) or type(exc).__name__
+    mark = getattr(exc, "problem_mark", None) or getattr(exc, "context_mark", None)
+    where = f" at line {mark.line + 1}, column {mark.column + 1}" if mark is not None else ""
+    return " ".join(f"{problem}{where}".split())
+
+
 def load_system_file(path: str | os.PathLike):
-    """Read a system YAML file: returns ``(system, options)`` with the outer-loop options."""
+    """Read a system YAML file: returns ``(system, options)`` with the outer-loop options.
+
+    Parameters
+    ----------
+    path : str or path-like
+
+    Returns
+    -------
+    tuple of (ControlAffineSystem, dict)
+        The system, and ``{"gains": ...}`` or ``{"poles": ...}`` when the file gives them.
+
+    Raises
+    ------
+    ValueError
+        Naming the path (and the field, for a wrong one), on any problem.
+    """
     import yaml
 
     from ..symbolic import ControlAffineSystem
 
-    text = Path(path).read_text(encoding="utf-8")
+    text = _read_text(path)
     try:
         data = yaml.safe_load(text)
     except yaml.YAMLError as exc:
-        raise ValueError(f"{path}: not valid YAML ({exc})") from None
+        raise ValueError(f"{path}: not valid YAML ({_yaml_problem(exc)})") from None
+    except RecursionError:
+        raise ValueError(f"{path}: not valid YAML (nested too deeply)") from None
     if not isinstance(data, dict):
         raise ValueError(f"{path}: expected a mapping with keys states, inputs, f, g (or F), h; got {type(data).__name__}")
-    unknown = sorted(set(data) - _KEYS)
+    unknown = sorted(map(str, set(data) - _KEYS))
     if unknown:
         raise ValueError(f"{path}: unknown key(s) {unknown}; expected some of {sorted(_KEYS)}")
     for key in ("states", "inputs", "h"):
         if key not in data:
             raise ValueError(f"{path}: missing key {key!r}")
-    system = ControlAffineSystem.from_strings(
-        states=data["states"],
-        inputs=data["inputs"],
-        f=data.get("f"),
-        g=data.get("g"),
-        F=data.get("F"),
-        h=data["h"],
-        params=data.get("params") or {},
-        name=str(data.get("name", Path(path).stem)),
-    )
+    name = data.get("name", Path(path).stem)
+    if not isinstance(name, (str, int, float)) or isinstance(name, bool):
+        raise ValueError(f"{path}: name: expected a text, got {type(name).__name__}")
     options = {k: data[k] for k in ("gains", "poles") if data.get(k) is not None}
+    for key, value in options.items():
+        if not isinstance(value, list):
+            raise ValueError(f"{path}: {key}: expected a list of numbers, got {type(value).__name__}")
+    params = data.get("params")
+    try:
+        system = ControlAffineSystem.from_strings(
+            states=data["states"],
+            inputs=data["inputs"],
+            f=data.get("f"),
+            g=data.get("g"),
+            F=data.get("F"),
+            h=data["h"],
+            params={} if params is None else params,
+            name=str(name),
+        )
+    except ValueError as exc:
+        raise ValueError(f"{path}: {exc}") from None
     return system, options
 
 
@@ -72,10 +129,21 @@ def run(args) -> int:
     system, options = load_system_file(args.file)
     if args.gains:
         options = {"gains": args.gains}
-    result = io_linearize(system, **options)
-    print(result.report())
+    try:
+        result = io_linearize(system, **options)
+        text = result.report()
+    except ValueError as exc:
+        if args.gains and "gains" in str(exc):
+            raise ValueError(f"--gains: {exc}") from None
+        raise ValueError(f"{args.file}: {exc}") from None
+    except RecursionError:
+        raise ValueError(f"{args.file}: the expressions are too deeply nested for the symbolic analysis") from None
+    print(text)
     if args.plot:
         fig = plot_internal_dynamics(result)
-        save_figure(fig, args.plot)
+        try:
+            save_figure(fig, args.plot)
+        except OSError as exc:
+            raise ValueError(f"--plot: cannot write {args.plot} ({exc.strerror or exc})") from None
         print(f"\nplot written to {args.plot}")
     return 0
