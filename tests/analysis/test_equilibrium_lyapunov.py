@@ -96,7 +96,10 @@ def test_lyapunov_function_never_increases(robot_cache, name, case):
     assert res.success
     trace = pd_lyapunov(res, plant, kp, compensation=comp)
     assert trace.is_nonincreasing(V_RISE_REL * abs(trace.V[0]))
-    assert trace.V[-1] < 0.5 * trace.V[0] or case == "PD under gravity"  # it really decreases
+    assert trace.V[-1] < 0.5 * trace.V[0]  # it really decreases
+    # centred at the rest point the loop settles to (for PD under gravity: q_des plus the offset),
+    # so it stays >= 0 and ends near 0 instead of going negative (issue 7: it ended at -0.27 J)
+    assert trace.V.min() >= -V_RISE_REL * abs(trace.V[0])
 
 
 def test_lyapunov_check_can_fail(robot_cache):

@@ -23,7 +23,7 @@ import numpy as np
 from .._validation import strict_kwargs
 from ..robot import Actuator
 from ..trajectory import Reference
-from ._base import Controller, check_protocol
+from ._base import Controller, check_protocol, sized
 
 __all__ = ["VoltageDrive"]
 
@@ -59,6 +59,8 @@ class VoltageDrive(Controller):
 
     @strict_kwargs
     def __init__(self, torque_controller, actuators: Sequence[Actuator]) -> None:
+        if isinstance(actuators, Sequence) and not isinstance(actuators, (str, bytes)) and len(actuators):
+            torque_controller = sized(torque_controller, len(actuators))  # one motor per joint fixes n
         n_states, output, kind, update = check_protocol(torque_controller, "torque_controller")
         if output != "torque":
             raise ValueError("torque_controller: expected a law that outputs joint torques, "

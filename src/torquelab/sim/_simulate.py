@@ -182,6 +182,17 @@ def _sampled(setup: Setup, K: int, q0, qd0, T: float, substeps: int, max_speed: 
     setup.check_first(0.0)
     success, status, message, last = True, 0, f"reached t = {(K - 1) * T:g} s", K - 1
     steps = 0
+    # x @ 0 (the finiteness test of ControlPeriod.command) flags inf as "invalid": the run reports it
+    with np.errstate(invalid="ignore"):
+        last, success, status, message, steps, q, v, z = _sampled_loop(
+            K, T, h, substeps, speed2, max_speed, n_z, discrete, command, record, period, fd, q, v, z,
+            success, status, message, last, steps)
+    return period.result(last + 1, success=success, message=message, status=status, mode="sampled",
+                         control_period=T, substeps=substeps, nfev=4 * substeps * steps, spec=spec)
+
+
+def _sampled_loop(K, T, h, substeps, speed2, max_speed, n_z, discrete, command, record, period, fd, q, v, z,
+                  success, status, message, last, steps):
     for k in range(K):
         t = k * T
         try:
@@ -207,8 +218,7 @@ def _sampled(setup: Setup, K: int, q0, qd0, T: float, substeps: int, max_speed: 
             success, status, last = False, 1, k
             message = f"blow-up between t = {t:g} s and t = {t + T:g} s: {what}"
             break
-    return period.result(last + 1, success=success, message=message, status=status, mode="sampled",
-                         control_period=T, substeps=substeps, nfev=4 * substeps * steps, spec=spec)
+    return last, success, status, message, steps, q, v, z
 
 
 class _OutOfBudget(Exception):
@@ -242,10 +252,22 @@ def _integrate_in_chunks(rhs, event, y0, t_eval, method, rtol, atol, max_evaluat
             return (np.concatenate(ts), np.vstack(ys), 4,
                     f"gave up at t = {stop.t:g} s after max_evaluations = {max_evaluations} derivative evaluations "
                     "(stiff or discontinuous dynamics, e.g. Coulomb friction near rest: try the sampled-data mode)")
-        except LawFailure as failure:
-            return (np.concatenate(ts), np.vstack(ys), 2,
-                    f"controller returned a non-finite output at t = {failure.t:g} s ({failure.text})")
-        except _NonFinite as stop:
+        except (LawFailure, _NonFinite) as stop:
+            # keep this chunk's samples before the failure: integrate again up to them
+            before = t_eval[a + 1 : b + 1][t_eval[a + 1 : b + 1] < stop.t]
+            if before.size:
+                try:
+                    with np.errstate(all="ignore"):
+                        part = solve_ivp(rhs, (t_eval[a], before[-1]), y, method=method, t_eval=before,
+                                         rtol=rtol, atol=atol)
+                    if part.status == 0 and np.isfinite(part.y).all():
+                        ts.append(part.t)
+                        ys.append(part.y.T)
+                except Exception:  # noqa: BLE001 - the first failure is the one to report
+                    pass
+            if isinstance(stop, LawFailure):
+                return (np.concatenate(ts), np.vstack(ys), 2,
+                        f"controller returned a non-finite output at t = {stop.t:g} s ({stop.text})")
             return (np.concatenate(ts), np.vstack(ys), 1,
                     f"blow-up at t = {stop.t:g} s: the plant's acceleration became non-finite")
         except _LawRaised as raised:
@@ -253,7 +275,8 @@ def _integrate_in_chunks(rhs, event, y0, t_eval, method, rtol, atol, max_evaluat
         except Exception as exc:  # the solver itself broke down: keep what came before
             return (np.concatenate(ts), np.vstack(ys), 4,
                     f"integration failed after t = {ts[-1][-1]:g} s: {type(exc).__name__}: {exc}")
-        Y = sol.y.T
+        # solve_ivp leaves y a list when it stops before its first output time
+        Y = np.asarray(sol.y, dtype=float).T if len(sol.t) else np.empty((0, y.shape[0]))
         finite = np.all(np.isfinite(Y), axis=1)
         keep = len(finite) if finite.all() else int(np.argmin(finite))
         ts.append(sol.t[:keep])

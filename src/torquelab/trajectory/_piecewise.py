@@ -106,6 +106,7 @@ class PiecewisePolynomial(Trajectory):
         self.coefficients = _readonly(c)
         self.duration = float(breaks[-1])
         self._label = label
+        self.label = label  # the constructor argument, kept so that spec() can rebuild the trajectory
         self._breaks = breaks.tolist()
         self._t0 = self._breaks[0]
         self._K = K

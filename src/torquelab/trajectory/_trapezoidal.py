@@ -210,3 +210,14 @@ class _Hold(PiecewisePolynomial):
 
     def evaluate(self, t: float):
         return self._hold_end
+
+    def spec(self) -> dict:
+        """The description of the equivalent :class:`~torquelab.trajectory.Setpoint` (what a hold is).
+
+        Returns
+        -------
+        dict
+        """
+        from ._reference import Setpoint
+
+        return Setpoint(self._hold_end[0]).spec()
