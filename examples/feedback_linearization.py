@@ -27,7 +27,7 @@ def main(out_dir: str | None = None) -> None:
     for build in (examples.working_example, examples.nonworking_example):
         system = build()
         lin = io_linearize(system)
-        print(lin.report())
+        print(lin.text)
         run = simulate(system, lin, x0=[1.0, 0.5], t_final=10.0)
         print(f"-> simulated from x0 = (1, 0.5): success={run.success}: {run.message}\n")
         if out_dir:

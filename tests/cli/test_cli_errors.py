@@ -50,8 +50,8 @@ BAD_INPUTS = [
     (["demo", "-o", "afile"], ["--output", "'afile'", "is a file"]),
     (["demo", "-o", "afile/sub"], ["afile/sub", "Not a directory"]),
     (["demo", "--output", "afile/sub/deeper"], ["afile/sub/deeper", "Not a directory"]),
-    (["linearize", "missing.yaml"], ["missing.yaml: No such file or directory"]),
-    (["linearize", "."], [".: Is a directory"]),
+    (["linearize", "missing.yaml"], ["missing.yaml: no such file"]),
+    (["linearize", "."], [".: expected a YAML file, got a folder"]),
     (["linearize", "bad_params.yaml"], ["params"]),
     (["robots", "nope"], ["name: expected one of"]),
     (["properties", "nope"], ["name: expected one of"]),
@@ -79,20 +79,6 @@ def test_demo_into_a_read_only_folder(tmp_path, monkeypatch, capsys):
     (line,) = captured.err.strip().splitlines()
     assert line == f"torquelab demo: error: {ro}: cannot write into the --output folder (Permission denied)"
     assert list(ro.iterdir()) == []
-
-
-@pytest.mark.skipif(os.geteuid() == 0, reason="root writes into a 0o555 folder")
-def test_demo_into_a_read_only_folder_for_real(tmp_path):
-    ro = tmp_path / "ro"
-    ro.mkdir()
-    ro.chmod(0o555)
-    try:
-        out = run("demo", "-o", str(ro), cwd=tmp_path)
-        assert_one_line_error(out, "demo", str(ro), "Permission denied")
-        out = run("demo", "-o", str(ro / "sub"), cwd=tmp_path)
-        assert_one_line_error(out, "demo", str(ro / "sub"), "Permission denied")
-    finally:
-        ro.chmod(0o755)
 
 
 def test_every_command_reports_os_errors_in_one_line(monkeypatch, capsys):

@@ -141,7 +141,7 @@ def test_lecture_examples_leave_the_same_escaping_internal_dynamics():
         assert sp.expand(lin.internal_dynamics.rhs[0] - (-1 - x2 - x2**2)) == 0
         assert lin.minimum_phase is False
         assert lin.internal_dynamics.finite_escape is True and lin.zero_dynamics.finite_escape is True
-        assert "escape" in lin.report()
+        assert "escape" in lin.text
         # where the report says it escapes, the simulation does, when y's linear solution first crosses zero
         x0 = [1.0, 0.5]
         run = simulate(lin.system, lin, x0=x0, t_final=10.0)

@@ -21,7 +21,7 @@ def poly_value(gains, z):
 def test_relative_degree_three_with_default_gains_reports_a_triple_pole():
     lin = io_linearize(ControlAffineSystem.from_strings(**CHAIN3))
     assert lin.output_poles() == ((-1, -1, -1),)
-    text = lin.report()
+    text = lin.text
     assert "poles -1, -1, -1" in text and "NOT" not in text.split("outer loop:")[1].split("full law")[0]
 
 
@@ -29,7 +29,7 @@ def test_relative_degree_three_with_default_gains_reports_a_triple_pole():
 def test_repeated_poles_are_exact_and_print_without_imaginary_round_off(poles):
     lin = io_linearize(examples.working_example(), poles=poles)
     assert lin.output_poles() == (tuple(sp.Integer(p) for p in poles),)
-    line = next(l for l in lin.report().splitlines() if "poles" in l)
+    line = next(l for l in lin.text.splitlines() if "poles" in l)
     assert line.endswith(f"poles {poles[0]}, {poles[1]}")
 
 
@@ -55,14 +55,14 @@ def test_irreducible_cubics_fall_back_to_numeric_roots_that_are_roots(gains):
     if pair:
         assert pair[0] == pair[1].conjugate()
     hurwitz = all(complex(z).real < 0 for z in roots)
-    assert ("NOT all in the left half-plane" in lin.report()) == (not hurwitz)
+    assert ("NOT all in the left half-plane" in lin.text) == (not hurwitz)
 
 
 def test_marginal_gains_are_reported_not_hurwitz():
     # s^3 + s^2 + s + 1 = (s + 1)(s^2 + 1): poles exactly on the imaginary axis
     lin = io_linearize(ControlAffineSystem.from_strings(**CHAIN3), gains=[1, 1, 1])
     assert lin.output_poles() == ((-1, -sp.I, sp.I),)
-    assert "NOT all in the left half-plane" in lin.report()
+    assert "NOT all in the left half-plane" in lin.text
 
 
 def test_huge_gains_give_a_clear_error_and_large_ones_exact_poles():

@@ -131,7 +131,7 @@ def run(args) -> int:
         options = {"gains": args.gains}
     try:
         result = io_linearize(system, **options)
-        text = result.report()
+        text = result.text
     except ValueError as exc:
         if args.gains and "gains" in str(exc):
             raise ValueError(f"--gains: {exc}") from None

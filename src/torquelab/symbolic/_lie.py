@@ -248,7 +248,8 @@ class RelativeDegree:
             return not is_zero(self.decoupling.det())
         return True
 
-    def report(self) -> str:
+    @property
+    def text(self) -> str:
         """The relative degree, decoupling term and singular set as text."""
         lines = []
         if len(self.degrees) == 1:
@@ -428,7 +429,8 @@ class InputStateLinearizability:
     output: sp.Expr | None
     reason: str
 
-    def report(self) -> str:
+    @property
+    def text(self) -> str:
         """The test as text."""
         lines = ["input-state linearizability (single input):"]
         for k, v in enumerate(self.distribution):

@@ -12,6 +12,8 @@ polynomial.
 
 from __future__ import annotations
 
+from functools import cached_property
+
 from collections.abc import Sequence
 from dataclasses import dataclass
 from itertools import combinations
@@ -197,7 +199,8 @@ class NormalForm:
     inverse: dict | None
     partial: bool
 
-    def report(self) -> str:
+    @property
+    def text(self) -> str:
         """The coordinates as text."""
         lines = [f"  {x} = {sp.sstr(e)}" for x, e in zip(self.xi, self.xi_functions)]
         lines += [f"  {e} (internal, an original state)" for e in self.eta]
@@ -327,10 +330,11 @@ class IOLinearization:
         """
         return tuple(_poles(a) for a in self.gains)
 
-    def report(self) -> str:
-        """A readable account of the whole analysis."""
+    @cached_property
+    def text(self) -> str:
+        """A readable account of the whole analysis (computed once)."""
         sysm = self.system
-        lines = [sysm.describe(), "", self.info.report(), ""]
+        lines = [sysm.text, "", self.info.text, ""]
         names = ", ".join(map(str, self.v))
         lines.append(f"input-output linearizing law (gives y^(r) = {names}):")
         for k, uk in enumerate(self.u):
@@ -350,16 +354,16 @@ class IOLinearization:
         for x, rhs in zip(sysm.states, self.closed_loop):
             lines.append(f"  {x}' = {sp.sstr(rhs)}")
         if self.normal_form is not None:
-            lines += ["normal-form coordinates:", self.normal_form.report()]
-        lines += ["internal dynamics under the law (with its outer loop):", self.internal_dynamics.report()]
-        lines += ["zero dynamics (output held at 0):", self.zero_dynamics.report()]
+            lines += ["normal-form coordinates:", self.normal_form.text]
+        lines += ["internal dynamics under the law (with its outer loop):", self.internal_dynamics.text]
+        lines += ["zero dynamics (output held at 0):", self.zero_dynamics.text]
         if self.zero_in_singular_set:
             lines.append("  warning: y = 0 lies in the singular set, where the law is not defined; the zero "
                          "dynamics shown are the limit of the closed loop there")
         verdict = {True: "minimum phase", False: "NOT minimum phase", None: "undecided"}[self.minimum_phase]
         lines.append(f"verdict: {verdict}: {self.minimum_phase_reason}")
         if sysm.m == 1:
-            lines += ["", input_state_linearizability(sysm).report()]
+            lines += ["", input_state_linearizability(sysm).text]
         return "\n".join(lines)
 
 

@@ -354,7 +354,8 @@ class ControlAffineSystem:
     def __repr__(self) -> str:
         return f"ControlAffineSystem({self.name!r}, n={self.n}, m={self.m}, p={self.p})"
 
-    def describe(self) -> str:
+    @property
+    def text(self) -> str:
         """The equations as text."""
         lines = [f"{self.name}: states {', '.join(map(str, self.states))}; inputs {', '.join(map(str, self.inputs))}"]
         xdot = self.vector_field()

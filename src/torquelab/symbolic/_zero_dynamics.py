@@ -107,7 +107,8 @@ class Dynamics:
         """The equations as text lines, ``z' = ...``."""
         return [f"{z}' = {sp.sstr(r)}" for z, r in zip(self.variables, self.rhs)]
 
-    def report(self) -> str:
+    @property
+    def text(self) -> str:
         """Equations, equilibria with their stability, finite escape."""
         if self.dimension == 0:
             return "  (none: the output and its derivatives are a full set of coordinates)"
