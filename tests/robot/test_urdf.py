@@ -46,9 +46,13 @@ def test_unknown_locked_joint_is_named(panda_path):
         tl.robot.from_urdf(panda_path, locked_joints=["finger"])
 
 
-def test_per_joint_friction_by_name(panda_path):
-    robot = tl.robot.from_urdf(panda_path, locked_joints=["panda_finger_joint1", "panda_finger_joint2"], joint_viscous={"panda_joint2": 0.5})
-    assert robot.damping[1, 1] == 0.5 and robot.damping.sum() == 0.5
+def test_per_joint_friction_by_name_replaces_the_urdf_value_of_that_joint(panda_path):
+    fingers = ["panda_finger_joint1", "panda_finger_joint2"]
+    robot = tl.robot.from_urdf(panda_path, locked_joints=fingers, joint_viscous={"panda_joint2": 0.5})
+    # joint 2 replaced, the others keep the file's damping="0.003"
+    np.testing.assert_array_equal(np.diag(robot.damping), [0.003, 0.5, 0.003, 0.003, 0.003, 0.003, 0.003])
+    bare = tl.robot.from_urdf(panda_path, locked_joints=fingers, joint_viscous={"panda_joint2": 0.5}, friction=False)
+    assert bare.damping[1, 1] == 0.5 and bare.damping.sum() == 0.5
     with pytest.raises(ValueError, match="joint_viscous: unknown joint"):
         tl.robot.from_urdf(panda_path, joint_viscous={"nope": 1.0})
 

@@ -5,8 +5,9 @@ planar2    Spong's planar elbow arm in a vertical plane (closed-form M, C, g)
 pendulum   a 1-DOF rod pendulum in a vertical plane, optionally with a motor
 puma560    Unimation Puma 560, Armstrong-Khatib-Burdick parameters as in
            Corke's Robotics Toolbox (standard DH), motors and gears included
-panda      Franka Emika Panda, 7 arm joints, fingers locked (example-robot-data)
-ur5        Universal Robots UR5 (example-robot-data)
+panda      Franka Emika Panda, 7 arm joints, fingers locked (example-robot-data),
+           with its URDF's torque and speed limits and joint damping
+ur5        Universal Robots UR5 (example-robot-data), with its URDF's limits
 =========  ===================================================================
 """
 
@@ -182,12 +183,26 @@ def example_robot_data_dir() -> str:
 
 
 @strict_kwargs
-def panda() -> Robot:
-    """Franka Emika Panda: 7 arm joints, the two finger joints locked closed (0 m)."""
+def panda(*, limits: bool = True, friction: bool = True) -> Robot:
+    """Franka Emika Panda: 7 arm joints, the two finger joints locked closed (0 m).
+
+    As its URDF says (example-robot-data's ``panda.urdf``): torque limits
+    87, 87, 87, 87, 12, 12, 12 N m, speed limits 2.175 (joints 1-4) and
+    2.61 rad/s (5-7), joint damping 0.003 N m s/rad, no Coulomb friction.
+
+    Parameters
+    ----------
+    limits : bool
+        Keep the URDF's effort and velocity limits (default); False: none.
+    friction : bool
+        Keep the URDF's joint damping (default); False: the bare rigid bodies.
+    """
     path = os.path.join(example_robot_data_dir(), "panda_description", "urdf", "panda.urdf")
     return from_urdf(
         path,
         locked_joints={"panda_finger_joint1": 0.0, "panda_finger_joint2": 0.0},
+        limits=limits,
+        friction=friction,
         tool_frame="panda_hand",
         name="panda",
         poses={
@@ -198,11 +213,25 @@ def panda() -> Robot:
 
 
 @strict_kwargs
-def ur5() -> Robot:
-    """Universal Robots UR5 (6 joints), tool frame ``tool0``."""
+def ur5(*, limits: bool = True, friction: bool = True) -> Robot:
+    """Universal Robots UR5 (6 joints), tool frame ``tool0``.
+
+    As its URDF says (example-robot-data's ``ur5_robot.urdf``): torque limits
+    150, 150, 150, 28, 28, 28 N m, speed limits 3.15 (joints 1-3) and 3.2
+    rad/s (4-6); its damping and friction are 0.
+
+    Parameters
+    ----------
+    limits : bool
+        Keep the URDF's effort and velocity limits (default); False: none.
+    friction : bool
+        Keep the URDF's joint damping and friction (default, zero for this file).
+    """
     path = os.path.join(example_robot_data_dir(), "ur_description", "urdf", "ur5_robot.urdf")
     return from_urdf(
         path,
+        limits=limits,
+        friction=friction,
         tool_frame="tool0",
         name="ur5",
         poses={"zero": np.zeros(6), "home": [0.0, -pi / 2, pi / 2, -pi / 2, -pi / 2, 0.0]},
