@@ -28,6 +28,20 @@ from ._spec import set_source
 __all__ = ["DHLink", "as_dh_links", "from_dh"]
 
 _INERTIA_TOL = 1e-12  # relative: eigenvalues above -tol*max|I| count as >= 0 (round-off)
+# Builders refuse robots with more joints than this: Pinocchio's scratch memory
+# grows about as n^2 to n^3 (about 0.5 GB per kernel at 200 joints, about 8 GB at
+# 1,000), and no serial manipulator comes near it.
+MAX_JOINTS = 200
+# The largest condition number of M(0) a builder accepts: beyond it, solving
+# M qdd = u keeps fewer than 4 of float64's 16 significant digits (cond * eps
+# > 1e-4), so forward dynamics would be noise (e.g. a 1e300 kg link next to a
+# 1 kg one). The built-in robots are below 1e5.
+MAX_MASS_MATRIX_CONDITION = 1e12
+# The largest entry of M(0) a builder accepts [kg m^2, or kg for a prismatic
+# joint]: eight orders above the largest industrial arms (~1e4), and far enough
+# below float64's 1.8e308 that M qdd, g(q) and the gains sized for them cannot
+# overflow (a 1e300 kg link asks for 1e300 N m per rad/s^2).
+MAX_MASS_MATRIX_ENTRY = 1e12
 
 
 @dataclass(frozen=True)
@@ -153,6 +167,33 @@ def as_dh_links(links: Any, name: str = "links") -> list[DHLink]:
     return [_as_link(row, k, name) for k, row in enumerate(links)]
 
 
+def check_mass_matrix(robot: Robot, argument: str) -> None:
+    """Refuse a freshly built robot whose M at the zero configuration is not usable.
+
+    ``M(0)`` must be finite with entries at most :data:`MAX_MASS_MATRIX_ENTRY`,
+    positive definite (a chain of massless links with no rotors has a
+    singular M: no torque gives a defined acceleration) and with a condition
+    number at most :data:`MAX_MASS_MATRIX_CONDITION`.
+    """
+    q0 = np.zeros(robot.n)
+    with np.errstate(all="ignore"):
+        M = robot.kernel().mass(q0)
+    if not np.all(np.abs(M) <= MAX_MASS_MATRIX_ENTRY):
+        raise ValueError(f"{argument}: the mass matrix M at the zero configuration is not finite or has entries "
+                         f"above {MAX_MASS_MATRIX_ENTRY:g} (diagonal {np.diag(M).tolist()}); expected masses and "
+                         "inertias of physical size")
+    eig = np.linalg.eigvalsh(M)
+    if not eig[0] > 0:
+        raise ValueError(f"{argument}: the mass matrix M at the zero configuration is singular or not positive "
+                         f"definite (smallest eigenvalue {eig[0]:.3g} kg m^2): every joint must move some mass "
+                         "or inertia (a massless link with no rotor gives a singular M)")
+    if eig[-1] > MAX_MASS_MATRIX_CONDITION * eig[0]:
+        raise ValueError(f"{argument}: the mass matrix M at the zero configuration has condition number "
+                         f"{eig[-1] / eig[0]:.3g} (eigenvalues {eig[0]:.3g} to {eig[-1]:.3g} kg m^2), above "
+                         f"{MAX_MASS_MATRIX_CONDITION:g}: forward dynamics would keep fewer than 4 significant digits; "
+                         "expected masses and inertias of comparable physical size")
+
+
 def _check_transform(value: Any, name: str) -> pin.SE3:
     T = check_matrix(value, name, (4, 4))
     R = T[:3, :3]
@@ -197,10 +238,22 @@ def from_dh(
     Returns
     -------
     Robot
+
+    Raises
+    ------
+    ValueError
+        For a bad row or option, more than 200 rows, or a mass matrix at the
+        zero configuration that is not finite or has entries above 1e12
+        (e.g. a 1e300 kg link), is not positive definite (e.g. every link
+        massless) or is so ill-conditioned (condition number above 1e12)
+        that forward dynamics would be meaningless.
     """
     if convention not in ("standard", "modified"):
         raise ValueError(f"convention: expected 'standard' or 'modified', got {convention!r}")
     rows = as_dh_links(links)
+    if len(rows) > MAX_JOINTS:
+        raise ValueError(f"links: expected at most {MAX_JOINTS} rows (joints), got {len(rows)}; "
+                         "torquelab models serial manipulators, and Pinocchio's scratch memory grows about as n^3")
     if not isinstance(name, str):
         raise ValueError(f"name: expected a str, got {type(name).__name__}")
     g = check_vector(gravity, "gravity", 3)
@@ -259,6 +312,7 @@ def from_dh(
         tool_frame="tool",
         poses=poses,
     )
+    check_mass_matrix(robot, "links")
     set_source(robot, {"dh": rows, "options": {
         "convention": convention, "gravity": g, "actuators": actuators, "joint_viscous": joint_viscous,
         "joint_coulomb": joint_coulomb, "base": base, "tool": tool, "name": name, "poses": poses}})

@@ -462,8 +462,20 @@ class Robot:
             Joint positions and velocities.
         u : array_like, shape (n,)
             Joint torques [N m].
+
+        Raises
+        ------
+        ValueError
+            If an argument is bad, or the acceleration overflows (e.g. u = 1e308).
         """
-        return self._k.forward(self._q(q), self._q(qd, "qd"), self._q(u, "u"))
+        q, qd, u = self._q(q), self._q(qd, "qd"), self._q(u, "u")
+        with np.errstate(all="ignore"):
+            qdd = self._k.forward(q, qd, u)
+        if not np.all(np.isfinite(qdd)):  # the kernel stays unchecked; this checked call says so
+            raise ValueError(f"u, qd: the acceleration overflows float64 (got {qdd.tolist()}) for |u| up to "
+                             f"{np.abs(u).max():.3g} N m and |qd| up to {np.abs(qd).max():.3g}; "
+                             "expected arguments of physical size")
+        return qdd
 
     @strict_kwargs
     def state_derivative(self, t: float, z, u) -> np.ndarray:
