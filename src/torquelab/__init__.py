@@ -17,4 +17,18 @@ from .sim import Result, simulate
 
 __version__ = "0.1.0"
 
-__all__ = ["Actuator", "DHLink", "Result", "Robot", "analysis", "control", "plot", "robots", "simulate", "trajectory", "__version__"]
+__all__ = ["Actuator", "DHLink", "Result", "Robot", "analysis", "control", "plot", "robots", "simulate", "symbolic",
+           "trajectory", "__version__"]
+
+
+def __getattr__(name: str):
+    # torquelab.symbolic imports SymPy (slow): only when first used
+    if name == "symbolic":
+        import importlib
+
+        return importlib.import_module(".symbolic", __name__)
+    raise AttributeError(f"module 'torquelab' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(__all__)

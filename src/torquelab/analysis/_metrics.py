@@ -83,12 +83,12 @@ def tracking_metrics(result, *, tolerance: float = 0.02) -> TrackingMetrics:
     -------
     TrackingMetrics
     """
-    for attr in ("t", "q", "qd", "u", "q_des", "settling_time"):
-        if not hasattr(result, attr):
-            raise ValueError(f"result: expected a torquelab Result, got {type(result).__name__}")
+    from ..sim import Result
+
+    if not isinstance(result, Result):
+        raise ValueError(f"result: expected a torquelab Result, got {type(result).__name__}")
     tolerance = check_finite_scalar(tolerance, "tolerance", positive=True)
     t, q, u, qd = result.t, result.q, result.u, result.qd
-    e = q - result.q_des
     target = result.q_des[-1]
     move = target - q[0]
     direction = np.sign(move)
@@ -103,9 +103,9 @@ def tracking_metrics(result, *, tolerance: float = 0.02) -> TrackingMetrics:
         effort = np.trapezoid(u**2, t, axis=0) if t.shape[0] > 1 else np.zeros(q.shape[1])
     abs_work = np.trapezoid(np.abs(u * qd), t, axis=0) if t.shape[0] > 1 else np.zeros(q.shape[1])
     return TrackingMetrics(
-        rms_error=np.sqrt(np.mean(e**2, axis=0)),
-        max_error=np.max(np.abs(e), axis=0),
-        final_error=e[-1].copy(),
+        rms_error=result.rms_error,  # the Result defines the error statistics, once
+        max_error=result.max_error,
+        final_error=result.final_error,
         settling_time=result.settling_time(tolerance),
         overshoot=overshoot,
         overshoot_ratio=ratio,

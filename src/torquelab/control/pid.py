@@ -31,7 +31,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .._validation import check_gain, strict_kwargs
+from .._validation import check_gain, check_int, strict_kwargs
 from ..trajectory import Reference
 from ._base import Controller
 
@@ -94,8 +94,8 @@ class PID(Controller):
     @strict_kwargs
     def __init__(self, kp, ki, kd, *, u_max=None, anti_windup: str = "back_calculation",
                  tracking_time=None, n: int | None = None) -> None:
-        if n is not None and (isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1):
-            raise ValueError(f"n: expected a positive int or None, got {n!r}")
+        if n is not None:
+            n = check_int(n, "n", minimum=1)
         given = {"kp": check_gain(kp, "kp"), "ki": check_gain(ki, "ki"), "kd": check_gain(kd, "kd")}
         if u_max is not None:
             given["u_max"] = check_gain(u_max, "u_max")

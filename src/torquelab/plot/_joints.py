@@ -59,7 +59,8 @@ def joint_angles(results, *, title: str | None = None, columns: int = 2):
         for label, res in results.items():
             ax.plot(res.t, res.q[:, i], label=label or None)
         ax.plot(first.t, first.q_des[:, i], "k--", linewidth=1.0, label="reference")
-        ax.set_ylabel(f"q{i + 1} [rad]")
+        ax.set_ylabel("q [rad]")
+        ax.set_title(first.joint_names[i], fontsize="medium")
         ax.grid(True, alpha=0.3)
         if i // cols == rows - 1 or i + cols >= n:
             ax.set_xlabel("t [s]")

@@ -21,7 +21,7 @@ from typing import Any
 import numpy as np
 import sympy as sp
 
-from .._validation import check_finite_scalar, check_vector, strict_kwargs
+from .._validation import check_finite_scalar, check_int, check_vector, strict_kwargs
 from ._limits import TIME_BUDGET, Budget
 from ._parse import as_expression
 from ._simplify import is_zero, simplify
@@ -64,9 +64,7 @@ def _field(v: Any, name: str, n: int) -> sp.Matrix:
 
 
 def _order(k: Any, name: str) -> int:
-    if isinstance(k, bool) or not isinstance(k, (int, np.integer)) or k < 0:
-        raise ValueError(f"{name}: expected an integer >= 0, got {k!r}")
-    return int(k)
+    return check_int(k, name, minimum=0)
 
 
 @strict_kwargs

@@ -20,7 +20,7 @@ import numpy as np
 import sympy as sp
 from scipy.integrate import DOP853, LSODA, RK45, Radau
 
-from .._validation import check_finite_scalar, check_vector, strict_kwargs
+from .._validation import check_finite_scalar, check_int, check_vector, strict_kwargs
 from ._linearize import IOLinearization
 from ._parse import as_expression, parse_expression
 from ._system import ControlAffineSystem
@@ -155,8 +155,7 @@ def simulate(
     x0 = check_vector(x0, "x0", system.n)
     t_final = check_finite_scalar(t_final, "t_final", positive=True)
     escape_bound = check_finite_scalar(escape_bound, "escape_bound", positive=True)
-    if isinstance(n_samples, bool) or not isinstance(n_samples, (int, np.integer)) or n_samples < 2:
-        raise ValueError(f"n_samples: expected an integer >= 2, got {n_samples!r}")
+    n_samples = check_int(n_samples, "n_samples", minimum=2)
     if method not in _METHODS:
         raise ValueError(f"method: expected one of {sorted(_METHODS)}, got {method!r}")
     values = system.param_values(require=True)
