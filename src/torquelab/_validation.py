@@ -77,7 +77,12 @@ def check_matrix(value: Any, name: str, shape: tuple[int, int], *, finite: bool 
 def _real_array(value: Any) -> np.ndarray:
     """A float64 copy of ``value``; TypeError for booleans, strings and complex numbers."""
     raw = np.asarray(value)
-    if raw.dtype.kind not in "fiuO":
+    if raw.dtype.kind == "O":
+        # an object array converts "1" and None to numbers: only real numbers may come through
+        for item in raw.flat:
+            if isinstance(item, (bool, np.bool_)) or not isinstance(item, (int, float, np.integer, np.floating)):
+                raise TypeError(f"an entry of type {type(item).__name__}")
+    elif raw.dtype.kind not in "fiu":
         raise TypeError(f"dtype {raw.dtype}")
     return np.array(raw, dtype=np.float64)
 

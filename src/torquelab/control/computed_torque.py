@@ -94,7 +94,13 @@ class ComputedTorque(Controller):
         n = _check_model(model)
         omega = check_gain(omega, "omega", n)
         zeta = check_gain(zeta, "zeta", n)
-        return cls(model, omega**2, 2.0 * zeta * omega)
+        with np.errstate(over="ignore"):
+            kp, kd = omega**2, 2.0 * zeta * omega
+        for name, value, gain in (("omega", omega, kp), ("zeta", zeta, kd)):
+            if not np.all(np.isfinite(gain)):
+                raise ValueError(f"{name}: the gains K0 = omega^2, K1 = 2 zeta omega overflow for {name} = "
+                                 f"{value.tolist()}; expected a smaller {name}")
+        return cls(model, kp, kd)
 
     @property
     def omega(self) -> np.ndarray:
