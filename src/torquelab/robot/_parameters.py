@@ -21,7 +21,9 @@ import dataclasses
 import numpy as np
 import pinocchio as pin
 
-__all__ = ["parameter_names", "parameters", "with_parameters", "rigid_model"]
+from .._validation import check_vector, strict_kwargs
+
+__all__ = ["RobotParameters", "parameter_names", "parameters", "with_parameters", "rigid_model"]
 
 LINK_FIELDS = ("m", "mcx", "mcy", "mcz", "Ixx", "Ixy", "Iyy", "Ixz", "Iyz", "Izz")
 _PSD_TOL = 1e-9  # relative round-off allowed on the inertia about the centre of mass
@@ -109,3 +111,71 @@ def _motor_with(motor, reflected_inertia: float, reflected_damping: float):
     else:  # less damping than the back-emf gives: a motor with a smaller back-emf constant
         B_m, K_b = 0.0, reflected_damping * motor.R / (r2 * motor.K_m)
     return dataclasses.replace(motor, J_m=max(reflected_inertia, 0.0) / r2, B_m=B_m, K_b=K_b)
+
+
+class RobotParameters:
+    """The parameter part of :class:`~torquelab.Robot` (not used on its own)."""
+
+    @property
+    def parameter_names(self) -> tuple[str, ...]:
+        """Names of the entries of :attr:`parameters`, length 13 n."""
+        return parameter_names(self.joint_names)
+
+    @property
+    def parameters(self) -> np.ndarray:
+        """The parameter vector theta, shape (13 n,), with ``regressor(q, qd, qdd) @ theta == inverse_dynamics``.
+
+        Per link (Pinocchio's dynamic parameters about the joint frame origin):
+        m, m c (3), I_xx, I_xy, I_yy, I_xz, I_yz, I_zz; then the rotor
+        inertias (the armature, n), the viscous damping B (n) and the Coulomb
+        magnitudes F_c (n). See :attr:`parameter_names`.
+        """
+        return parameters(self._model, self._b, self._fc)
+
+    @strict_kwargs
+    def regressor(self, q, qd, qdd) -> np.ndarray:
+        """Y(q, qd, qdd), shape (n, 13 n): the dynamics are linear in the parameters.
+
+        Parameters
+        ----------
+        q, qd, qdd : array_like, shape (n,)
+            Joint positions, velocities and accelerations.
+
+        Returns
+        -------
+        ndarray, shape (n, 13 n)
+            With ``Y @ robot.parameters == robot.inverse_dynamics(q, qd, qdd)``.
+        """
+        return self._k.regressor(self._q(q), self._q(qd, "qd"), self._q(qdd, "qdd"))
+
+    @strict_kwargs
+    def with_parameters(self, theta) -> "Robot":
+        """A copy of this robot with the parameter vector ``theta`` (model mismatch, payloads).
+
+        The actuators follow the parameters, so the robot never describes two
+        different motors: a joint's new armature goes to its motor's rotor
+        (``J_m = (armature - J_joint) / r^2``; the joint-side part is kept
+        while it fits), its new damping to the motor's viscous friction
+        ``B_m`` (the joint-side viscous friction is kept while it fits), and
+        below the back-emf damping the motor's ``K_b`` is lowered. The voltage
+        map ``r K_m / R`` and the limits are unchanged.
+
+        Parameters
+        ----------
+        theta : array_like, shape (13 n,)
+            As :attr:`parameters`. Masses, rotor inertias, damping and Coulomb
+            friction must be >= 0 and each link's inertia about its centre of
+            mass positive semi-definite.
+
+        Returns
+        -------
+        Robot
+        """
+        theta = check_vector(theta, "theta", 13 * self.n)
+        from ._spec import modified_origin
+
+        model, changes = with_parameters(self, theta)
+        new = self._replace(model=model, **changes)
+        object.__setattr__(new, "_origin", modified_origin(self._origin, new))
+        return new
+

@@ -24,10 +24,12 @@ import numpy as np
 import pinocchio as pin
 
 from .._validation import check_finite_scalar, check_positive, check_vector, strict_kwargs
-from . import _parameters as _params
 from . import _spec
 from ._actuator import Actuator
-from ._kernel import Kernel, reference_frame
+from ._kernel import Kernel
+from ._kinematics import RobotKinematics
+from ._parameters import RobotParameters
+from ._poses import Poses
 
 __all__ = ["Robot", "check_robot"]
 
@@ -68,33 +70,6 @@ def _limits(value: Any, name: str, n: int) -> np.ndarray:
     return arr
 
 
-class Poses(Mapping):
-    """A robot's named configurations: a read-only mapping of name to array (n,).
-
-    Looking up a name it does not have raises a ``KeyError`` that lists the
-    names it has.
-    """
-
-    def __init__(self, robot_name: str, poses: dict[str, np.ndarray]) -> None:
-        self._robot = robot_name
-        self._poses = poses
-
-    def __getitem__(self, key: str) -> np.ndarray:
-        try:
-            return self._poses[key]
-        except (KeyError, TypeError):
-            raise KeyError(f"poses: robot {self._robot!r} has no pose {key!r}; its poses are {sorted(self._poses)}") from None
-
-    def __iter__(self):
-        return iter(self._poses)
-
-    def __len__(self) -> int:
-        return len(self._poses)
-
-    def __repr__(self) -> str:
-        return f"Poses({sorted(self._poses)})"
-
-
 def _rebuild(state: dict[str, Any]) -> "Robot":
     """Unpickle a Robot through its constructor (so it is checked and consistent)."""
     origin = state.pop("origin")
@@ -103,7 +78,7 @@ def _rebuild(state: dict[str, Any]) -> "Robot":
     return robot
 
 
-class Robot:
+class Robot(RobotKinematics, RobotParameters):
     """An immutable serial manipulator model.
 
     Build one with :meth:`from_dh`, :meth:`from_urdf` or
@@ -500,68 +475,6 @@ class Robot:
         q, qd = z[: self.n], z[self.n :]
         return np.concatenate([qd, self._k.forward(q, qd, u)])
 
-    # --------------------------------------------------------------- parameters
-    @property
-    def parameter_names(self) -> tuple[str, ...]:
-        """Names of the entries of :attr:`parameters`, length 13 n."""
-        return _params.parameter_names(self.joint_names)
-
-    @property
-    def parameters(self) -> np.ndarray:
-        """The parameter vector theta, shape (13 n,), with ``regressor(q, qd, qdd) @ theta == inverse_dynamics``.
-
-        Per link (Pinocchio's dynamic parameters about the joint frame origin):
-        m, m c (3), I_xx, I_xy, I_yy, I_xz, I_yz, I_zz; then the rotor
-        inertias (the armature, n), the viscous damping B (n) and the Coulomb
-        magnitudes F_c (n). See :attr:`parameter_names`.
-        """
-        return _params.parameters(self._model, self._b, self._fc)
-
-    @strict_kwargs
-    def regressor(self, q, qd, qdd) -> np.ndarray:
-        """Y(q, qd, qdd), shape (n, 13 n): the dynamics are linear in the parameters.
-
-        Parameters
-        ----------
-        q, qd, qdd : array_like, shape (n,)
-            Joint positions, velocities and accelerations.
-
-        Returns
-        -------
-        ndarray, shape (n, 13 n)
-            With ``Y @ robot.parameters == robot.inverse_dynamics(q, qd, qdd)``.
-        """
-        return self._k.regressor(self._q(q), self._q(qd, "qd"), self._q(qdd, "qdd"))
-
-    @strict_kwargs
-    def with_parameters(self, theta) -> "Robot":
-        """A copy of this robot with the parameter vector ``theta`` (model mismatch, payloads).
-
-        The actuators follow the parameters, so the robot never describes two
-        different motors: a joint's new armature goes to its motor's rotor
-        (``J_m = (armature - J_joint) / r^2``; the joint-side part is kept
-        while it fits), its new damping to the motor's viscous friction
-        ``B_m`` (the joint-side viscous friction is kept while it fits), and
-        below the back-emf damping the motor's ``K_b`` is lowered. The voltage
-        map ``r K_m / R`` and the limits are unchanged.
-
-        Parameters
-        ----------
-        theta : array_like, shape (13 n,)
-            As :attr:`parameters`. Masses, rotor inertias, damping and Coulomb
-            friction must be >= 0 and each link's inertia about its centre of
-            mass positive semi-definite.
-
-        Returns
-        -------
-        Robot
-        """
-        theta = check_vector(theta, "theta", 13 * self.n)
-        model, changes = _params.with_parameters(self, theta)
-        new = self._replace(model=model, **changes)
-        object.__setattr__(new, "_origin", _spec.modified_origin(self._origin, new))
-        return new
-
     # --------------------------------------------------------------- energy
     @strict_kwargs
     def kinetic_energy(self, q, qd) -> float:
@@ -631,73 +544,6 @@ class Robot:
         new = self._replace(actuators=actuators)
         object.__setattr__(new, "_origin", _spec.modified_origin(self._origin, new))
         return new
-
-    # --------------------------------------------------------------- kinematics
-    @strict_kwargs
-    def frame_pose(self, q, frame: str | None = None) -> np.ndarray:
-        """Homogeneous transform of ``frame`` in the world frame.
-
-        Parameters
-        ----------
-        q : array_like, shape (n,)
-        frame : str, optional
-            One of :attr:`frame_names`; default the tool frame.
-
-        Returns
-        -------
-        ndarray, shape (4, 4)
-        """
-        fid = self._frame_id(frame)
-        return self._k.frame_pose(self._q(q), fid)
-
-    @strict_kwargs
-    def jacobian(self, q, frame: str | None = None, *, kind: str = "local_world_aligned") -> np.ndarray:
-        """Geometric Jacobian of ``frame``: [v; omega] = J(q) qd.
-
-        Parameters
-        ----------
-        q : array_like, shape (n,)
-        frame : str, optional
-            Default the tool frame.
-        kind : {"local_world_aligned", "world", "local"}
-            Where the twist is expressed: at the frame origin with world axes
-            (default), at the world origin (spatial), or in the frame's own axes.
-
-        Returns
-        -------
-        ndarray, shape (6, n)
-            Linear rows first [m/s per joint rate], then angular [rad/s].
-        """
-        fid = self._frame_id(frame)
-        reference_frame(kind)
-        return self._k.frame_jacobian(self._q(q), fid, kind)
-
-    @strict_kwargs
-    def jacobian_dot_qd(self, q, qd, frame: str | None = None, *, kind: str = "local_world_aligned") -> np.ndarray:
-        """Jdot(q, qd) qd of ``frame``: d/dt (J(q) qd) along qd with qdd = 0.
-
-        So ``d/dt (J qd) = J qdd + Jdot qd`` holds with the Jacobian of the same
-        ``kind``. For ``"local_world_aligned"`` the linear part is the classical
-        acceleration of the frame origin (centripetal terms included); for
-        ``"world"`` and ``"local"`` it is the spatial acceleration expressed in
-        the world or the frame's axes.
-
-        Parameters
-        ----------
-        q, qd : array_like, shape (n,)
-        frame : str, optional
-            Default the tool frame.
-        kind : {"local_world_aligned", "world", "local"}
-            As in :meth:`jacobian`.
-
-        Returns
-        -------
-        ndarray, shape (6,)
-            Linear [m/s^2] then angular [rad/s^2].
-        """
-        fid = self._frame_id(frame)
-        reference_frame(kind)
-        return self._k.frame_acceleration(self._q(q), self._q(qd, "qd"), fid, kind)
 
     # --------------------------------------------------------------- description
     def spec(self) -> dict[str, Any] | None:
