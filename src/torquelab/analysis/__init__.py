@@ -7,23 +7,28 @@ steady-state offsets and tracking metrics. Computing only; plotting lives in
 - :func:`pd_equilibrium`: where PD settles under gravity, ``Kp e = -g(q)``.
 - :func:`pd_lyapunov`, :func:`computed_torque_lyapunov`: V(t) along a Result.
 - :func:`tracking_metrics`: RMS / max error, settling, overshoot, effort.
+- :func:`sampling_stability`: is a PD-type law stable at a control period?
+  Per joint, exactly under zero-order hold (``kd T / M_ii < 2``, ``kp T / kd < 2``).
 """
 
 from ._equilibrium import PDEquilibrium, pd_equilibrium
 from ._lyapunov import LyapunovTrace, computed_torque_lyapunov, error_system_matrix, pd_lyapunov
 from ._metrics import TrackingMetrics, tracking_metrics
 from ._properties import PropertiesReport, PropertyCheck, check_properties
+from ._sampling import SamplingStability, sampling_stability
 
 __all__ = [
     "LyapunovTrace",
     "PDEquilibrium",
     "PropertiesReport",
     "PropertyCheck",
+    "SamplingStability",
     "TrackingMetrics",
     "check_properties",
     "computed_torque_lyapunov",
     "error_system_matrix",
     "pd_equilibrium",
     "pd_lyapunov",
+    "sampling_stability",
     "tracking_metrics",
 ]
