@@ -187,6 +187,8 @@ def _sampled(setup: Setup, K: int, q0, qd0, T: float, substeps: int, max_speed: 
         last, success, status, message, steps, q, v, z = _sampled_loop(
             K, T, h, substeps, speed2, max_speed, n_z, discrete, command, record, period, fd, q, v, z,
             success, status, message, last, steps)
+    if status == 1:
+        message += _likely_cause(setup, T, q0)
     return period.result(last + 1, success=success, message=message, status=status, mode="sampled",
                          control_period=T, substeps=substeps, nfev=4 * substeps * steps, spec=spec)
 
@@ -219,6 +221,17 @@ def _sampled_loop(K, T, h, substeps, speed2, max_speed, n_z, discrete, command, 
             message = f"blow-up between t = {t:g} s and t = {t + T:g} s: {what}"
             break
     return last, success, status, message, steps, q, v, z
+
+
+def _likely_cause(setup: Setup, T: float, q0: np.ndarray) -> str:
+    """"; likely cause: ..." from the sampling-stability check of a PD-type law at q0, else ""."""
+    from ..analysis import sampling_stability  # here: torquelab.analysis imports the control laws
+
+    try:
+        report = sampling_stability(setup.controller, T, plant=setup.plant, q=q0)
+    except ValueError:  # not a PD-type law (or a law the check cannot read): nothing to add
+        return ""
+    return f"; likely cause: {'; '.join(report.reasons)}" if report.reasons else ""
 
 
 class _OutOfBudget(Exception):
