@@ -14,13 +14,34 @@ own classes: nothing named in a description is imported or executed.
 
 from __future__ import annotations
 
+import dataclasses
 import inspect
+import os
 from collections.abc import Callable, Mapping
 from typing import Any
 
 import numpy as np
 
-__all__ = ["describe", "build"]
+__all__ = ["describe", "build", "jsonable"]
+
+
+def jsonable(value: Any) -> Any:
+    """``value`` as plain JSON types (arrays as lists, dataclasses as dicts)."""
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, (np.floating, np.integer, np.bool_)):
+        return value.item()
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        return {f.name: jsonable(getattr(value, f.name)) for f in dataclasses.fields(value)}
+    if isinstance(value, Mapping):
+        return {str(k): jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [jsonable(v) for v in value]
+    if isinstance(value, os.PathLike):
+        return os.fspath(value)
+    if value is None or isinstance(value, (bool, int, float, str)):
+        return value
+    raise TypeError(f"cannot describe a {type(value).__name__} in a spec")
 
 
 class NotDescribable(Exception):
@@ -29,7 +50,6 @@ class NotDescribable(Exception):
 
 def _encode(value: Any, describe_object: Callable[[Any], dict[str, Any]]) -> Any:
     from .robot import Actuator, Robot
-    from .robot._spec import jsonable
 
     if isinstance(value, Robot):
         spec = value.spec()

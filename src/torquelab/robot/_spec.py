@@ -17,33 +17,12 @@ calls the same builders a user would; nothing in a spec is executed.
 
 from __future__ import annotations
 
-import dataclasses
-import os
 from collections.abc import Mapping
 from typing import Any
 
-import numpy as np
+from .._spec import jsonable
 
 __all__ = ["jsonable", "set_source", "modified_origin", "robot_from_spec"]
-
-
-def jsonable(value: Any) -> Any:
-    """``value`` as plain JSON types (arrays as lists, dataclasses as dicts)."""
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    if isinstance(value, (np.floating, np.integer, np.bool_)):
-        return value.item()
-    if dataclasses.is_dataclass(value) and not isinstance(value, type):
-        return {f.name: jsonable(getattr(value, f.name)) for f in dataclasses.fields(value)}
-    if isinstance(value, Mapping):
-        return {str(k): jsonable(v) for k, v in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [jsonable(v) for v in value]
-    if isinstance(value, os.PathLike):
-        return os.fspath(value)
-    if value is None or isinstance(value, (bool, int, float, str)):
-        return value
-    raise TypeError(f"cannot describe a {type(value).__name__} in a spec")
 
 
 def set_source(robot, source: dict[str, Any]) -> None:

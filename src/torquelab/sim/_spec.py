@@ -24,7 +24,7 @@ FORMAT = "torquelab.run/1"
 
 def run_spec(plant, controller, reference, options: dict[str, Any]) -> dict[str, Any] | None:
     """The spec of a run, or None when a part of it cannot be described."""
-    from ..robot._spec import jsonable
+    from .._spec import jsonable
 
     robot = plant.spec()
     describe = getattr(controller, "spec", None)

@@ -21,7 +21,7 @@ that names the argument, what was expected and what came.
 from ._periodic import Sinusoid, sinusoid
 from ._piecewise import PiecewisePolynomial
 from ._polynomial import cubic, minimum_jerk, quintic
-from ._reference import REFERENCE_FIELDS, Reference, Setpoint, Trajectory, reference_fields
+from ._reference import Reference, Setpoint, Trajectory, reference_fields
 from ._trapezoidal import trapezoidal, trapezoidal_min_duration
 from ._via import via_points
 
