@@ -49,8 +49,9 @@ def test_non_finite_torque_is_reported_with_its_time():
 
 def test_stiff_gains_on_a_light_wrist_blow_up_at_1khz():
     """The sampled loop is really discrete: PD with kd / M_77 * T > 2 on the
-    panda's last joint is unstable, and the run says so instead of running on."""
-    robot = tl.robots.load("panda")
+    panda's last joint is unstable, and the run says so instead of running on. (Without the
+    URDF's effort limits: clipped at 12 N m the loop only rings in a bounded limit cycle.)"""
+    robot = tl.robots.load("panda", limits=False)
     q = robot.poses["ready"]
     res = tl.simulate(robot, tl.control.PD(100.0, 20.0), tl.trajectory.Setpoint(q), t_final=1.0, q0=q + 0.01)
     assert not res.success and "blow-up" in res.message
