@@ -180,3 +180,13 @@ def test_fast_computed_torque_move_saturates_panda_joint1_at_its_effort_limit():
     bare = tl.robots.load("panda", limits=False)
     free = tl.simulate(bare, law, ref, t_final=0.4, q0=q0)
     assert not free.saturated.any() and np.abs(free.u[:, 0]).max() > 87.0
+
+
+def test_builtin_options_round_trip_through_the_spec_and_pickle():
+    import pickle
+
+    bare = tl.robots.load("panda", limits=False, friction=False)
+    for again in (tl.Robot.from_spec(bare.spec()), pickle.loads(pickle.dumps(bare))):
+        assert np.all(np.isinf(again.torque_limits)) and not np.any(again.damping)
+    full = pickle.loads(pickle.dumps(tl.robots.load("panda")))
+    np.testing.assert_array_equal(full.torque_limits, [87, 87, 87, 87, 12, 12, 12])
