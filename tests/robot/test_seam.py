@@ -227,3 +227,14 @@ def test_actuator_reports_which_limit_binds():
     b = tl.Actuator(J_m=1e-4, B_m=0, K_m=0.1, K_b=0.1, R=1.0, r=10.0, V_max=24.0, i_max=5.0)
     assert b.binding_limit() == (5.0, "current")  # |r| K_m i_max = 5 < r K_m / R V_max = 24
     assert tl.Actuator(J_m=0, B_m=0, K_m=1, K_b=1, R=1, r=1).binding_limit() == (np.inf, "none")
+
+
+def test_dh_inertia_by_name_or_tensor_never_six_bare_numbers():
+    """Issue 7: DHLink took six numbers in Corke's order while parameters use Pinocchio's: one way only."""
+    tensor = np.array([[0.3, 0.01, 0.02], [0.01, 0.4, 0.03], [0.02, 0.03, 0.5]])
+    named = tl.DHLink(mass=1.0, inertia={"Ixx": 0.3, "Iyy": 0.4, "Izz": 0.5, "Ixy": 0.01, "Ixz": 0.02, "Iyz": 0.03})
+    np.testing.assert_array_equal(named.inertia, tl.DHLink(mass=1.0, inertia=tensor).inertia)
+    with pytest.raises(ValueError, match="inertia: six numbers are ambiguous"):
+        tl.DHLink(mass=1.0, inertia=[0.3, 0.4, 0.5, 0.0, 0.0, 0.0])
+    with pytest.raises(ValueError, match=r"inertia: unknown entries \['Iyx'\]"):
+        tl.DHLink(mass=1.0, inertia={"Iyx": 0.1})

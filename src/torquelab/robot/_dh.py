@@ -27,6 +27,7 @@ from ._spec import set_source
 
 __all__ = ["DHLink", "as_dh_links", "from_dh"]
 
+_INERTIA_FIELDS = ("Ixx", "Iyy", "Izz", "Ixy", "Ixz", "Iyz")
 _INERTIA_TOL = 1e-12  # relative: eigenvalues above -tol*max|I| count as >= 0 (round-off)
 # Builders refuse robots with more joints than this: Pinocchio's scratch memory
 # grows about as n^2 to n^3 (about 0.5 GB per kernel at 200 joints, about 8 GB at
@@ -64,10 +65,12 @@ class DHLink:
         [kg], >= 0.
     com : array_like, shape (3,)
         Centre of mass in the link frame [m].
-    inertia : array_like, shape (3, 3) or (6,)
-        Inertia tensor about the centre of mass, in the link frame [kg m^2];
-        six numbers mean ``Ixx, Iyy, Izz, Ixy, Iyz, Ixz`` (Corke's order).
-        Must be symmetric positive semi-definite.
+    inertia : array_like, shape (3, 3), or mapping
+        Inertia tensor about the centre of mass, in the link frame [kg m^2]:
+        a symmetric positive semi-definite 3x3 matrix, or its entries by name,
+        ``{"Ixx": ..., "Iyy": ..., "Izz": ..., "Ixy": ..., "Ixz": ..., "Iyz": ...}``
+        (missing entries are 0). Six bare numbers are refused: tables disagree
+        on their order.
     q_limits : (float, float), optional
         Joint limits; default unlimited.
     """
@@ -91,10 +94,19 @@ class DHLink:
         com = check_vector(self.com, "com", 3)
         com.setflags(write=False)
         object.__setattr__(self, "com", com)
-        inertia = np.asarray(self.inertia, dtype=float) if np.ndim(self.inertia) else self.inertia
-        if np.shape(inertia) == (6,):
-            ixx, iyy, izz, ixy, iyz, ixz = inertia
-            inertia = [[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]]
+        inertia = self.inertia
+        if isinstance(inertia, Mapping):
+            unknown = sorted(set(inertia) - set(_INERTIA_FIELDS))
+            if unknown:
+                raise ValueError(f"inertia: unknown entries {unknown}; expected some of {list(_INERTIA_FIELDS)}")
+            i = {k: check_finite_scalar(inertia.get(k, 0.0), f"inertia[{k!r}]") for k in _INERTIA_FIELDS}
+            inertia = [[i["Ixx"], i["Ixy"], i["Ixz"]], [i["Ixy"], i["Iyy"], i["Iyz"]], [i["Ixz"], i["Iyz"], i["Izz"]]]
+        elif np.shape(inertia) == (6,):
+            raise ValueError(
+                "inertia: six numbers are ambiguous (Corke's tables list Ixx, Iyy, Izz, Ixy, Iyz, Ixz; the "
+                "parameter vector Ixx, Ixy, Iyy, Ixz, Iyz, Izz): give a 3x3 tensor or a mapping such as "
+                "{'Ixx': ..., 'Iyy': ..., 'Izz': ..., 'Ixy': 0, 'Ixz': 0, 'Iyz': 0}"
+            )
         inertia = check_matrix(inertia, "inertia", (3, 3))
         if not np.allclose(inertia, inertia.T, rtol=0, atol=1e-12 * max(1.0, np.abs(inertia).max())):
             raise ValueError(f"inertia: expected a symmetric 3x3 tensor, got {inertia.tolist()}")

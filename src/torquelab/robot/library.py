@@ -155,7 +155,8 @@ def puma560(*, actuators: bool = True) -> Robot:
     """
     deg = pi / 180
     links = [
-        DHLink(d=d, a=a, alpha=alpha, mass=m, com=com, inertia=inertia, q_limits=(lo * deg, hi * deg))
+        DHLink(d=d, a=a, alpha=alpha, mass=m, com=com, inertia=dict(zip(("Ixx", "Iyy", "Izz", "Ixy", "Iyz", "Ixz"), inertia)),
+               q_limits=(lo * deg, hi * deg))
         for d, a, alpha, m, com, inertia, (lo, hi) in _PUMA_LINKS
     ]
     motors = None
