@@ -42,9 +42,10 @@ def reference(robot):
     return Sine()
 
 
-def bare_loop(model, damping, q0, law_name, ref):
-    """The same run written directly against Pinocchio (with the robot's joint damping B)."""
+def bare_loop(model, damping, limits, q0, law_name, ref):
+    """The same run written directly against Pinocchio (with the robot's joint damping B and torque limits)."""
     data = model.createData()
+    limited = bool(np.isfinite(limits).any())
     b = damping
     damped = bool(np.any(b))
     n = model.nv
@@ -60,6 +61,8 @@ def bare_loop(model, damping, q0, law_name, ref):
         else:
             a = ad_ - k0 * (q - qd_) - k1 * (v - vd_)
             u = pin.rnea(model, data, q, v, a) + b * v if damped else pin.rnea(model, data, q, v, a)
+        if limited:
+            u = np.minimum(np.maximum(u, -limits), limits)
         q_log[k], v_log[k], u_log[k] = q, v, u
         if k == K - 1:
             break
@@ -107,7 +110,7 @@ def main() -> None:
         res = tl.simulate(robot, law, ref, t_final=T_FINAL, q0=q0, control_period=T)
         best_sim = min(best_sim, time.perf_counter() - t0)
         t0 = time.perf_counter()
-        q_log, _, _ = bare_loop(model, np.diag(robot.damping), q0, args.law, ref)
+        q_log, _, _ = bare_loop(model, np.diag(robot.damping), robot.torque_limits, q0, args.law, ref)
         best_bare = min(best_bare, time.perf_counter() - t0)
     assert res.success, res.message
     same = np.abs(res.q - q_log).max()

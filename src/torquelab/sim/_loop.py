@@ -103,47 +103,71 @@ class ControlPeriod:
         self._lo, self._hi = -setup.u_lim, setup.u_lim
         self._limited = setup.limited
         self._gain = setup.gain
+        self.command = self._make_command()
+        self.record = self._make_record()
 
-    def command(self, t: float, q: np.ndarray, v: np.ndarray, z: np.ndarray):
-        """Reference and law at (t, q, v, z): ``(ref, u_commanded, u_applied, z_out)``.
+    def _make_command(self):
+        """``command`` as a closure over its constants (it runs once per sample: no attribute lookups)."""
+        law, reference, controller = self._law, self._reference, self.s.controller
+        (n,), (n_z,) = self._shapes
+        shape_u, shape_z = self._shapes
+        zero_u = self._zero_u
+        lo, hi, limited, gain = self._lo, self._hi, self._limited, self._gain
+        ndarray, f64 = np.ndarray, np.dtype(np.float64)
+        minimum, maximum, asarray = np.minimum, np.maximum, np.asarray
 
-        ``u_commanded`` is joint torque (a voltage law's volts mapped through
-        the plant's actuators); ``u_applied`` is it clipped to the plant's
-        limits; ``z_out`` is ``z_dot`` or the next state. The state is handed
-        to the law read-only. Raises :class:`LawFailure` for a non-finite
-        output and ``ValueError`` for a malformed one.
-        """
-        q.flags.writeable = v.flags.writeable = z.flags.writeable = False
-        ref = self._reference(t)
-        out = self._law(t, q, v, ref, z)
-        try:
-            u_cmd, z_out = out
-            if u_cmd.__class__ is not np.ndarray or u_cmd.dtype != np.float64:
-                u_cmd = np.asarray(u_cmd, dtype=float)
-            if z_out.__class__ is not np.ndarray or z_out.dtype != np.float64:
-                z_out = np.asarray(z_out, dtype=float)
-            ok = u_cmd.shape == self._shapes[0] and z_out.shape == self._shapes[1]
-        except (TypeError, ValueError):
-            ok = False
-        if not ok:
-            problems = output_problems(out, *(s[0] for s in self._shapes))
-            raise ValueError(f"controller: at t = {t:g} s {type(self.s.controller).__name__}.controller(...) "
-                             f"returned a bad output: {'; '.join(problems) or 'not a (u, z_dot) pair of arrays'}")
-        # x @ 0 is 0 exactly when x is finite (inf * 0 and nan * 0 are nan), with no overflow
-        if not (u_cmd @ self._zero_u == 0.0 and z_out @ self._zero_z == 0.0):
-            problems = output_problems((u_cmd, z_out), *(s[0] for s in self._shapes))
-            raise LawFailure(t, "; ".join(problems))
-        if self._gain is not None:
-            u_cmd = self._gain * u_cmd
-        u = np.clip(u_cmd, self._lo, self._hi) if self._limited else u_cmd
-        return ref, u_cmd, u, z_out
+        def command(t: float, q: np.ndarray, v: np.ndarray, z: np.ndarray):
+            """Reference and law at (t, q, v, z): ``(ref, u_commanded, u_applied, z_out)``.
 
-    def record(self, k: int, t: float, q, v, z, ref, u_cmd, u) -> None:
-        """Log sample ``k``."""
-        self.t[k] = t
-        self.q[k], self.qd[k], self.z[k], self.u_cmd[k], self.u[k] = q, v, z, u_cmd, u
-        for name, log in self._ref_logs:
-            log[k] = getattr(ref, name)
+            ``u_commanded`` is joint torque (a voltage law's volts mapped through
+            the plant's actuators); ``u_applied`` is it clipped to the plant's
+            limits; ``z_out`` is ``z_dot`` or the next state. The state is handed
+            to the law read-only. Raises :class:`LawFailure` for a non-finite
+            output and ``ValueError`` for a malformed one.
+            """
+            q.flags.writeable = v.flags.writeable = z.flags.writeable = False
+            ref = reference(t)
+            out = law(t, q, v, ref, z)
+            try:
+                u_cmd, z_out = out
+                if u_cmd.__class__ is not ndarray or u_cmd.dtype is not f64:
+                    u_cmd = asarray(u_cmd, dtype=float)
+                if z_out.__class__ is not ndarray or z_out.dtype is not f64:
+                    z_out = asarray(z_out, dtype=float)
+                ok = u_cmd.shape == shape_u and z_out.shape == shape_z
+            except (TypeError, ValueError, AttributeError):
+                ok = False
+            if not ok:
+                problems = output_problems(out, n, n_z)
+                raise ValueError(f"controller: at t = {t:g} s {type(controller).__name__}.controller(...) "
+                                 f"returned a bad output: {'; '.join(problems) or 'not a (u, z_dot) pair of arrays'}")
+            # x @ 0 is 0 exactly when x is finite (inf * 0 and nan * 0 are nan), with no overflow
+            if not (u_cmd @ zero_u == 0.0 and (not n_z or z_out @ (z_out * 0.0) == 0.0)):
+                raise LawFailure(t, "; ".join(output_problems((u_cmd, z_out), n, n_z)))
+            if gain is not None:
+                u_cmd = gain * u_cmd
+            u = minimum(maximum(u_cmd, lo), hi) if limited else u_cmd
+            return ref, u_cmd, u, z_out
+
+        return command
+
+    def _make_record(self):
+        """``record`` as a closure over the log arrays."""
+        t_log, q_log, qd_log, z_log, uc_log, u_log = self.t, self.q, self.qd, self.z, self.u_cmd, self.u
+        ref_logs = self._ref_logs
+
+        def record(k: int, t: float, q, v, z, ref, u_cmd, u) -> None:
+            """Log sample ``k``."""
+            t_log[k] = t
+            q_log[k] = q
+            qd_log[k] = v
+            z_log[k] = z
+            uc_log[k] = u_cmd
+            u_log[k] = u
+            for name, log in ref_logs:
+                log[k] = getattr(ref, name)
+
+        return record
 
     def record_failure(self, k: int, t: float, q, v, z) -> None:
         """Log sample ``k`` where the law failed: the state, and NaN for what it did not give."""

@@ -347,6 +347,13 @@ def _continuous(setup: Setup, t_final, q0, qd0, method, rtol, atol, dt_out, max_
                                                      max_evaluations, max_speed, calls)
     K = len(t_log)
     period = ControlPeriod(setup, K)
+    with np.errstate(invalid="ignore"):  # the finiteness test flags inf as "invalid"; the Result reports it
+        K, status, message = _log_continuous(period, t_log, Y, n, K, status, message)
+    return period.result(K, success=status == 0, message=message, status=status, mode="continuous",
+                         control_period=None, substeps=None, nfev=calls[0], spec=spec)
+
+
+def _log_continuous(period, t_log, Y, n, K, status, message):
     for k, t in enumerate(t_log):
         q, v, z = Y[k, :n].copy(), Y[k, n : 2 * n].copy(), Y[k, 2 * n :].copy()
         try:
@@ -357,5 +364,4 @@ def _continuous(setup: Setup, t_final, q0, qd0, method, rtol, atol, dt_out, max_
             message = f"controller returned a non-finite output at t = {t:g} s ({failure.text})"
             break
         period.record(k, t, q, v, z, ref, u_cmd, u)
-    return period.result(K, success=status == 0, message=message, status=status, mode="continuous",
-                         control_period=None, substeps=None, nfev=calls[0], spec=spec)
+    return K, status, message
