@@ -317,3 +317,15 @@ def test_a_users_own_law_has_no_spec_and_says_so(planar2):
 def test_a_spec_never_names_code_to_run(spec, match):
     with pytest.raises(ValueError, match=match):
         tl.sim.from_spec(spec)
+
+
+def test_a_loop_held_only_by_the_limits_is_called_unstable():
+    """Issue 14 case with the URDF's 12 N m limit: no blow-up, but the message says why joint 7 rings."""
+    robot = tl.robots.load("panda")
+    q = robot.poses["ready"]
+    res = tl.simulate(robot, tl.control.PDGravity(robot, 200.0, 20.0), Setpoint(q), t_final=0.3, q0=q + 0.1)
+    assert res.success and res.saturation_fraction[6] > 0.25
+    assert "the limits hold a loop that is unstable at this control period" in res.message
+    assert "joint 7 (panda_joint7): kd T / M_77" in res.message
+    calm = tl.simulate(robot, tl.control.PDGravity(robot, 200.0, 2.0), Setpoint(q), t_final=0.3, q0=q + 0.1)
+    assert "unstable" not in calm.message

@@ -40,6 +40,7 @@ __all__ = ["simulate"]
 _METHODS = ("RK45", "RK23", "DOP853", "Radau", "BDF", "LSODA")
 _CHUNKS = 20  # output segments integrated one after another, so a failure keeps what came before
 _MAX_LOG_BYTES = 4 * 2**30  # a run's log may take at most this much memory (4 GiB)
+_LONG_SATURATION = 0.25  # a joint at its limit this fraction of a run: check whether the sampled loop is unstable
 _CONTINUOUS_ONLY = ("method", "rtol", "atol", "output_period", "max_evaluations")
 
 
@@ -189,8 +190,15 @@ def _sampled(setup: Setup, K: int, q0, qd0, T: float, substeps: int, max_speed: 
             success, status, message, last, steps)
     if status == 1:
         message += _likely_cause(setup, T, q0)
-    return period.result(last + 1, success=success, message=message, status=status, mode="sampled",
-                         control_period=T, substeps=substeps, nfev=4 * substeps * steps, spec=spec)
+    res = period.result(last + 1, success=success, message=message, status=status, mode="sampled",
+                        control_period=T, substeps=substeps, nfev=4 * substeps * steps, spec=spec)
+    if res.success and res.saturation_fraction.max(initial=0.0) >= _LONG_SATURATION:
+        # an unstable sampled loop can ring at the limits instead of blowing up: say so
+        cause = _likely_cause(setup, T, q0)
+        if cause:
+            object.__setattr__(res, "message", res.message + "; the limits hold a loop that is unstable at this "
+                               "control period" + cause)
+    return res
 
 
 def _sampled_loop(K, T, h, substeps, speed2, max_speed, n_z, discrete, command, record, period, fd, q, v, z,
