@@ -76,6 +76,9 @@ class Kernel:
         C qd + B qd + f_c(qd) + g: ``inverse`` at qdd = 0 [N m].
     regressor(q, qd, qdd) -> (n, 13 n)
         Y with ``Y @ robot.parameters == inverse(q, qd, qdd)``.
+    reference_regressor(q, qd, v, a) -> (n, 13 n)
+        Y with ``Y @ robot.parameters == M a + C(q, qd) v + B v + F_c sign(qd) + g``
+        (the passivity-based laws' regressor; ``v = qd, a = qdd`` is ``regressor``).
     rigid_regressor(q, qd, qdd) -> (n, 10 n)
         Pinocchio's rigid-body regressor alone (the first 10 n columns).
     potential(q) -> float
@@ -141,6 +144,39 @@ class Kernel:
         flat = Y.reshape(-1)  # a view: the diagonals of the last three blocks by flat index
         flat[self._diag] = qdd
         flat[self._diag + n] = qd
+        flat[self._diag + 2 * n] = np.sign(qd)
+        return Y
+
+    def reference_regressor(self, q: np.ndarray, qd: np.ndarray, v: np.ndarray, a: np.ndarray) -> np.ndarray:
+        """Y(q, qd, v, a), shape (n, 13 n): ``Y theta = M a + C(q, qd) v + B v + F_c sign(qd) + g``.
+
+        The Christoffel symbols c_ijk are symmetric in j, k, so C(q, x) y is a
+        symmetric bilinear form N(x, y) with N(x, x) = C(q, x) x. With
+        ``R(x, a) = M a + N(x, x) + g`` (Pinocchio's regressor at (q, x, a)),
+        ``N((qd+v)/2, (qd+v)/2) - N((qd-v)/2, (qd-v)/2) = N(qd, v)``, so
+
+            R((qd + v)/2, a) - R((qd - v)/2, 0) + R(0, 0) = M a + C(q, qd) v + g
+
+        exactly: three rigid-body regressor calls.
+
+        Parameters
+        ----------
+        q, qd : ndarray, shape (n,)
+            Joint positions and velocities (qd sets C and the sign of the Coulomb friction).
+        v, a : ndarray, shape (n,)
+            The velocity C and B multiply and the acceleration M multiplies.
+        """
+        n = self.n
+        reg, zero = self.rigid_regressor, self._zero
+        Y = np.zeros((n, 13 * n))
+        half_sum, half_diff = 0.5 * (qd + v), 0.5 * (qd - v)
+        rigid = Y[:, : 10 * n]
+        rigid += np.reshape(reg(q, half_sum, a), (n, 10 * n))
+        rigid -= np.reshape(reg(q, half_diff, zero), (n, 10 * n))
+        rigid += np.reshape(reg(q, zero, zero), (n, 10 * n))
+        flat = Y.reshape(-1)
+        flat[self._diag] = a
+        flat[self._diag + n] = v
         flat[self._diag + 2 * n] = np.sign(qd)
         return Y
 

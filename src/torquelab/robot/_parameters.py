@@ -11,7 +11,9 @@ magnitudes F_ck (n): 13 n numbers in all, so that
 
     Y = [Y_rigid(q, qd, qdd) | diag(qdd) | diag(qd) | diag(sign qd)]
 
-reproduces the full ``inverse_dynamics`` exactly.
+reproduces the full ``inverse_dynamics`` exactly. The four-argument form
+``Y(q, qd, v, a)`` gives ``M a + C(q, qd) v + B v + F_c sign(qd) + g`` (see
+``Kernel.reference_regressor``), what the passivity-based laws need.
 """
 
 from __future__ import annotations
@@ -21,12 +23,12 @@ import dataclasses
 import numpy as np
 import pinocchio as pin
 
-from .._validation import check_vector, strict_kwargs
+from .._validation import check_finite_scalar, check_int, check_vector, strict_kwargs
+from ._uncertain import check_body, is_lumped
 
 __all__ = ["RobotParameters", "parameter_names", "parameters", "with_parameters", "rigid_model"]
 
 LINK_FIELDS = ("m", "mcx", "mcy", "mcz", "Ixx", "Ixy", "Iyy", "Ixz", "Iyz", "Izz")
-_PSD_TOL = 1e-9  # relative round-off allowed on the inertia about the centre of mass
 
 
 def parameter_names(joint_names) -> tuple[str, ...]:
@@ -55,19 +57,16 @@ def _inertia_from_parameters(p: np.ndarray, name: str) -> pin.Inertia:
 def rigid_model(model: pin.Model, rigid: np.ndarray, joint_names, label: str = "theta") -> pin.Model:
     """A copy of ``model`` with the 10 n rigid-body parameters ``rigid`` (checked)."""
     names = parameter_names(joint_names)
+    # links whose own data already break the triangle inequality (lumped data, e.g. Corke's
+    # Puma 560 links 1 and 3) keep that freedom: checked for positive semi-definiteness only
+    lumped = {k for k in range(len(joint_names)) if is_lumped(model.inertias[k + 1])}
     model = pin.Model(model)
     for k in range(len(joint_names)):
         p = rigid[10 * k : 10 * k + 10]
         if p[0] < 0:
             raise ValueError(f"{label}[{10 * k}] ({names[10 * k]}): expected a mass >= 0, got {p[0]}")
         inertia = _inertia_from_parameters(p, f"{label}[{10 * k}:{10 * k + 10}]")
-        I_c = np.asarray(inertia.inertia)
-        eig = np.linalg.eigvalsh(0.5 * (I_c + I_c.T))
-        if eig.min() < -_PSD_TOL * max(1.0, np.abs(eig).max()):
-            raise ValueError(
-                f"{label}[{10 * k}:{10 * k + 10}] (link {joint_names[k]!r}): the inertia about the centre "
-                f"of mass is not positive semi-definite (eigenvalues {eig.tolist()})"
-            )
+        check_body(p, f"{label}[{10 * k + 4}:{10 * k + 10}]", joint_names[k], triangle=k not in lumped)
         model.inertias[k + 1] = inertia
     return model
 
@@ -133,20 +132,141 @@ class RobotParameters:
         return parameters(self._model, self._b, self._fc)
 
     @strict_kwargs
-    def regressor(self, q, qd, qdd) -> np.ndarray:
-        """Y(q, qd, qdd), shape (n, 13 n): the dynamics are linear in the parameters.
+    def regressor(self, q, qd, v, a=None) -> np.ndarray:
+        """Y, shape (n, 13 n): the dynamics are linear in the parameters.
+
+        Two forms:
+
+        - ``regressor(q, qd, qdd)``: ``Y @ theta == inverse_dynamics(q, qd, qdd)``
+          (the third argument is the acceleration);
+        - ``regressor(q, qd, v, a)``:
+          ``Y @ theta == M(q) a + C(q, qd) v + B v + F_c sign(qd) + g(q)``,
+          the form the passivity-based laws use (C multiplies v, not qd).
+          ``regressor(q, qd, qd, qdd)`` equals ``regressor(q, qd, qdd)``.
 
         Parameters
         ----------
-        q, qd, qdd : array_like, shape (n,)
-            Joint positions, velocities and accelerations.
+        q, qd : array_like, shape (n,)
+            Joint positions [rad] and velocities [rad/s].
+        v : array_like, shape (n,)
+            With ``a``: the velocity C(q, qd) and B multiply [rad/s]. Without
+            ``a``: the joint accelerations qdd [rad/s^2].
+        a : array_like, shape (n,), optional
+            The acceleration M multiplies [rad/s^2].
 
         Returns
         -------
         ndarray, shape (n, 13 n)
-            With ``Y @ robot.parameters == robot.inverse_dynamics(q, qd, qdd)``.
+            With ``Y @ robot.parameters`` the torque above [N m].
         """
-        return self._k.regressor(self._q(q), self._q(qd, "qd"), self._q(qdd, "qdd"))
+        q, qd = self._q(q), self._q(qd, "qd")
+        if a is None:
+            return self._k.regressor(q, qd, self._q(v, "qdd"))
+        return self._k.reference_regressor(q, qd, self._q(v, "v"), self._q(a, "a"))
+
+    @strict_kwargs
+    def base_parameters(self, *, seed=0):
+        """The base (identifiable) parameters: a minimal set of combinations of theta.
+
+        ``Y @ theta == Y[:, b.independent] @ (b.P @ theta)`` for every motion,
+        with ``Y[:, b.independent]`` of full column rank for a generic
+        trajectory. Found from the regressor at random states (Gautier and
+        Khalil's numerical method); the combinations depend on the
+        kinematics only, so a robot and its ``with_parameters``,
+        ``with_payload`` and ``perturbed`` copies share them.
+
+        Parameters
+        ----------
+        seed : int
+            For the random states, >= 0.
+
+        Returns
+        -------
+        BaseParameters
+            ``names``, ``independent``, ``P``; ``values(theta)`` and ``regressor(Y)``.
+        """
+        from ._base_parameters import base_parameters
+
+        seed = check_int(seed, "seed", minimum=0)
+        return base_parameters(self._k, self.n, self._lower, self._upper, self.parameter_names, seed)
+
+    def _modified(self, model, changes=None) -> "Robot":
+        from ._spec import modified_origin
+
+        new = self._replace(model=model, **(changes or {}))
+        object.__setattr__(new, "_origin", modified_origin(self._origin, new))
+        return new
+
+    @strict_kwargs
+    def with_payload(self, mass, *, com=(0.0, 0.0, 0.0), inertia=None, frame=None) -> "Robot":
+        """This robot carrying a rigid object fixed to a frame (default: the tool frame).
+
+        The object's spatial inertia, given in ``frame``, is moved into the
+        frame's parent joint through the frame's placement and added to that
+        link: ``m`` to the mass, the first moment and the inertia about the
+        joint origin by the parallel-axis theorem. Kinematics, actuators and
+        friction are unchanged.
+
+        Parameters
+        ----------
+        mass : float
+            Mass [kg], >= 0.
+        com : array_like, shape (3,)
+            Its centre of mass in ``frame`` [m]. Default the frame's origin.
+        inertia : array_like, shape (3, 3) or (3,), optional
+            Its inertia about its centre of mass, in ``frame``'s axes
+            [kg m^2] (a vector: principal moments along those axes);
+            positive semi-definite and satisfying the triangle inequality.
+            Default 0 (a point mass).
+        frame : str, optional
+            One of :attr:`frame_names` on a moving link; default :attr:`tool_frame`.
+
+        Returns
+        -------
+        Robot
+            Its :meth:`spec` rebuilds it.
+        """
+        from ._uncertain import payload_model
+
+        return self._modified(payload_model(self, mass, com, inertia, frame))
+
+    @strict_kwargs
+    def perturbed(self, relative=0.2, *, seed, which="inertial") -> "Robot":
+        """A copy with random, physically consistent parameter errors (a wrong model).
+
+        Each link's mass, each coordinate of its centre of mass, and each of
+        the second moments of its mass distribution about the centre of mass
+        along the principal axes (``s_i = (I_j + I_k - I_i) / 2``) is
+        multiplied by its own ``1 + U(-relative, relative)``; the principal
+        axes are kept. So masses stay positive and the principal moments
+        ``I_i = s_j + s_k`` satisfy the triangle inequality; a moment's
+        relative error is at most ``relative``. With ``which="all"`` the
+        armature, damping and Coulomb friction are scaled the same way (the
+        actuators follow, as in :meth:`with_parameters`).
+
+        Parameters
+        ----------
+        relative : float
+            The largest relative error, in [0, 1).
+        seed : int
+            For ``numpy.random.default_rng``, >= 0: same seed, same model.
+        which : {"inertial", "all"}
+            The rigid-body parameters only, or friction and armature too.
+
+        Returns
+        -------
+        Robot
+            Its :meth:`spec` rebuilds it.
+        """
+        from ._uncertain import perturbed_parameters
+
+        relative = check_finite_scalar(relative, "relative", nonnegative=True)
+        if relative >= 1.0:
+            raise ValueError(f"relative: expected a relative error in [0, 1) (masses stay positive), got {relative!r}")
+        seed = check_int(seed, "seed", minimum=0)
+        if not isinstance(which, str) or which not in ("inertial", "all"):
+            raise ValueError(f"which: expected 'inertial' or 'all', got {which!r}")
+        return self.with_parameters(perturbed_parameters(self, relative, seed, which))
 
     @strict_kwargs
     def with_parameters(self, theta) -> "Robot":
@@ -165,17 +285,14 @@ class RobotParameters:
         theta : array_like, shape (13 n,)
             As :attr:`parameters`. Masses, rotor inertias, damping and Coulomb
             friction must be >= 0 and each link's inertia about its centre of
-            mass positive semi-definite.
+            mass positive semi-definite with principal moments that satisfy
+            the triangle inequality (``I_3 <= I_1 + I_2``): a ``ValueError``
+            names the entries and the link otherwise.
 
         Returns
         -------
         Robot
         """
         theta = check_vector(theta, "theta", 13 * self.n)
-        from ._spec import modified_origin
-
         model, changes = with_parameters(self, theta)
-        new = self._replace(model=model, **changes)
-        object.__setattr__(new, "_origin", modified_origin(self._origin, new))
-        return new
-
+        return self._modified(model, changes)
