@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-__all__ = ["describe", "build", "jsonable"]
+__all__ = ["describe", "describe_or_none", "build", "jsonable"]
 
 
 def jsonable(value: Any) -> Any:
@@ -83,6 +83,14 @@ def describe(obj: Any, allowed: Mapping[str, type]) -> dict[str, Any]:
             raise NotDescribable(f"{cls.__name__} keeps no attribute {p.name!r} for its argument of that name")
         params[p.name] = _encode(getattr(obj, p.name), lambda o: describe(o, allowed))
     return {"class": cls.__name__, "parameters": params}
+
+
+def describe_or_none(obj: Any, allowed: Mapping[str, type]) -> dict[str, Any] | None:
+    """:func:`describe`, or None where the object cannot be described (what ``spec()`` methods return)."""
+    try:
+        return describe(obj, allowed)
+    except NotDescribable:
+        return None
 
 
 def _decode(value: Any, allowed: Mapping[str, type], where: str) -> Any:

@@ -128,10 +128,7 @@ class Controller:
         """
         from . import available
 
-        try:
-            return _spec.describe(self, available())
-        except _spec.NotDescribable:
-            return None
+        return _spec.describe_or_none(self, available())
 
     @staticmethod
     def from_spec(spec: Any) -> "Controller":

@@ -84,10 +84,7 @@ class Trajectory:
         """
         from .. import _spec
 
-        try:
-            return _spec.describe(self, builtin_references())
-        except _spec.NotDescribable:
-            return None
+        return _spec.describe_or_none(self, builtin_references())
 
     @staticmethod
     def from_spec(spec) -> "Trajectory":
