@@ -12,6 +12,10 @@ its ``duration``, at rest.
 - :func:`sinusoid`: a periodic reference per joint.
 - :class:`PiecewisePolynomial`: what all but the sinusoid return.
 
+Task-space references (``kind = "task"``: ``ref(t)`` gives ``.pose`` (4, 4),
+``.velocity`` (6) and ``.acceleration`` (6), world axes): :func:`circle`,
+:func:`line` (straight line and slerp), :func:`pose_waypoints`.
+
 No builder returns a reference whose values can be inf or NaN: inputs for
 which q, qd or qdd would overflow float64 (a duration of 1e-300 s or 1e300 s,
 limits 1e-300, a frequency of 1e300 Hz) are refused with a ``ValueError``
@@ -22,6 +26,7 @@ from ._periodic import Sinusoid, sinusoid
 from ._piecewise import PiecewisePolynomial
 from ._polynomial import cubic, minimum_jerk, quintic
 from ._reference import Reference, Setpoint, Trajectory, reference_fields
+from ._task import Circle, Line, PoseWaypoints, TaskReference, TaskTrajectory, circle, line, pose_waypoints
 from ._trapezoidal import trapezoidal, trapezoidal_min_duration
 from ._via import via_points
 
@@ -39,4 +44,12 @@ __all__ = [
     "trapezoidal_min_duration",
     "via_points",
     "sinusoid",
+    "TaskReference",
+    "TaskTrajectory",
+    "Circle",
+    "Line",
+    "PoseWaypoints",
+    "circle",
+    "line",
+    "pose_waypoints",
 ]

@@ -171,5 +171,7 @@ def builtin_references() -> dict[str, type]:
     """torquelab's own reference classes, by name: the ones a spec may name."""
     from ._periodic import Sinusoid
     from ._piecewise import PiecewisePolynomial
+    from ._task import Circle, Line, PoseWaypoints
 
-    return {"Setpoint": Setpoint, "PiecewisePolynomial": PiecewisePolynomial, "Sinusoid": Sinusoid}
+    return {"Setpoint": Setpoint, "PiecewisePolynomial": PiecewisePolynomial, "Sinusoid": Sinusoid,
+            "Circle": Circle, "Line": Line, "PoseWaypoints": PoseWaypoints}
