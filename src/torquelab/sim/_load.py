@@ -122,6 +122,9 @@ def load_result(cls, path: Any, fmt: str, arrays: tuple[str, ...], max_header: i
                     raise _Bad(f"header field {key!r} must hold {n} numbers")
                 return np.array([np.inf if x is None else x for x in value], dtype=float)
 
+            names = header.get("state_names", [])  # absent in files written before state names
+            if not isinstance(names, list) or not all(isinstance(x, str) for x in names) or len(names) not in (0, n_z):
+                raise _Bad(f"header field 'state_names' must be a list of {n_z} str")
             spec = header.get("spec")
             if spec is not None and not isinstance(spec, dict):
                 raise _Bad("header field 'spec' must be an object or null")
@@ -135,7 +138,7 @@ def load_result(cls, path: Any, fmt: str, arrays: tuple[str, ...], max_header: i
                 input=_expect(header, "input", str), reference_kind=kind,
                 joint_names=tuple(joint_names), voltage_gain=floats("voltage_gain", "allow"),
                 torque_limits=floats("torque_limits"), limit_kinds=tuple(limit_kinds),
-                velocity_limits=floats("velocity_limits"), spec=spec,
+                velocity_limits=floats("velocity_limits"), state_names=tuple(names), spec=spec,
             )
     except _Bad as exc:
         raise ValueError(f"path: {path!r} is not a valid torquelab result file ({exc})") from None

@@ -68,6 +68,7 @@ class Setup:
         self.output, self.kind, self.update = output, kind, update
         self.fields = reference_fields(kind, n)
         self.z0 = check_vector(controller.initial_state(), "controller.initial_state()", n_z)
+        self.state_names = state_names(controller, n_z)
         self.u_lim = plant.torque_limits
         self.limited = bool(np.any(np.isfinite(self.u_lim)))
         self.gain = plant.voltage_gain if output == "voltage" else None
@@ -113,6 +114,7 @@ class ControlPeriod:
         shape_u, shape_z = self._shapes
         zero_u = self._zero_u
         lo, hi, limited, gain = self._lo, self._hi, self._limited, self._gain
+        names = self.s.state_names
         ndarray, f64 = np.ndarray, np.dtype(np.float64)
         minimum, maximum, asarray = np.minimum, np.maximum, np.asarray
 
@@ -143,7 +145,8 @@ class ControlPeriod:
                                  f"returned a bad output: {'; '.join(problems) or 'not a (u, z_dot) pair of arrays'}")
             # x @ 0 is 0 exactly when x is finite (inf * 0 and nan * 0 are nan), with no overflow
             if not (u_cmd @ zero_u == 0.0 and (not n_z or z_out @ (z_out * 0.0) == 0.0)):
-                raise LawFailure(t, "; ".join(output_problems((u_cmd, z_out), n, n_z)))
+                raise LawFailure(t, "; ".join(output_problems((u_cmd, z_out), n, n_z))
+                                 + nonfinite_states(names, z_out, z))
             if gain is not None:
                 u_cmd = gain * u_cmd
             u = minimum(maximum(u_cmd, lo), hi) if limited else u_cmd
@@ -200,7 +203,8 @@ class ControlPeriod:
             reference={name: log[s] for name, log in self._ref_logs}, success=success, message=message,
             status=status, input=self.s.output, reference_kind=self.s.kind, joint_names=plant.joint_names,
             voltage_gain=plant.voltage_gain, torque_limits=plant.torque_limits,
-            limit_kinds=plant.torque_limit_kinds, velocity_limits=plant.velocity_limits, **typed,
+            limit_kinds=plant.torque_limit_kinds, velocity_limits=plant.velocity_limits,
+            state_names=self.s.state_names, **typed,
         )
         notes = []
         for i, frac in enumerate(res.saturation_fraction):
@@ -234,13 +238,37 @@ def rk4_hold(forward, q: np.ndarray, v: np.ndarray, u: np.ndarray, h: float, ste
     return q, v
 
 
-def blow_up(q: np.ndarray, v: np.ndarray, z: np.ndarray, max_speed: float) -> str | None:
+def blow_up(q: np.ndarray, v: np.ndarray, z: np.ndarray, max_speed: float,
+            names: tuple[str, ...] = ()) -> str | None:
     """What is wrong with a state after a step, or None (the cheap test passed or all is well)."""
     speed = np.abs(v).max()
     if speed <= max_speed and np.isfinite(q).all() and np.isfinite(z).all():
         return None
     if np.isfinite(speed) and np.isfinite(q).all():
-        return f"joint speed {speed:.3g} exceeded max_speed = {max_speed:g}"
+        if np.isfinite(z).all():
+            return f"joint speed {speed:.3g} exceeded max_speed = {max_speed:g}"
+        return "the controller state became non-finite" + nonfinite_states(names, z)
     return "the state became non-finite"
+
+
+def state_names(controller: Any, n_z: int) -> tuple[str, ...]:
+    """The law's names for its state entries (its ``state_names``), or z0, z1, ... (checked)."""
+    names = getattr(controller, "state_names", None)
+    if names is None:
+        return tuple(f"z{i}" for i in range(n_z))
+    if isinstance(names, str) or not all(isinstance(x, str) for x in names) or len(names) != n_z \
+            or len(set(names)) != n_z:
+        raise ValueError(f"controller.state_names: expected {n_z} distinct str (one per state), got {names!r:.80}")
+    return tuple(names)
+
+
+def nonfinite_states(names: tuple[str, ...], *states: np.ndarray) -> str:
+    """" (controller state not finite: name, ...)" for the first of ``states`` with a non-finite entry, else ""."""
+    for z in states:
+        bad = np.nonzero(~np.isfinite(z))[0]
+        if bad.size:
+            listed = ", ".join(names[i] for i in bad[:5]) + (f" and {bad.size - 5} more" if bad.size > 5 else "")
+            return f" (controller state not finite: {listed})"
+    return ""
 
 

@@ -90,6 +90,10 @@ class Result:
     velocity_limits : ndarray, shape (n,)
         The plant's joint speed limits (inf where none); see
         :attr:`velocity_exceeded`.
+    state_names : tuple of str
+        A name per column of ``z``: the law's ``state_names`` (e.g.
+        ``"theta_hat[m_joint2]"`` for an adaptive estimate), else
+        ``"z0", "z1", ...``; the ``z`` columns of :meth:`to_pandas`.
     spec : dict or None
         The run's specification (robot, controller, reference, options) in
         JSON form, from which :meth:`rerun` and ``torquelab.sim.from_spec``
@@ -118,6 +122,7 @@ class Result:
     torque_limits: np.ndarray | None = None
     limit_kinds: tuple[str, ...] = ()
     velocity_limits: np.ndarray | None = None
+    state_names: tuple[str, ...] = ()
     spec: dict[str, Any] | None = field(default=None, repr=False)
 
     def __post_init__(self) -> None:
@@ -135,6 +140,10 @@ class Result:
         set_(self, "torque_limits", _readonly(np.full(n, np.inf) if self.torque_limits is None else self.torque_limits))
         set_(self, "velocity_limits", _readonly(np.full(n, np.inf) if self.velocity_limits is None else self.velocity_limits))
         set_(self, "limit_kinds", tuple(self.limit_kinds) or ("none",) * n)
+        n_z = self.z.shape[1] if self.z.ndim == 2 else 0
+        set_(self, "state_names", tuple(str(x) for x in self.state_names) or tuple(f"z{i}" for i in range(n_z)))
+        if len(self.state_names) != n_z:
+            raise ValueError(f"state_names: expected {n_z} names (one per column of z), got {len(self.state_names)}")
         if self.voltage_gain is not None:
             set_(self, "voltage_gain", _readonly(self.voltage_gain))
         for name in ("t",):
@@ -238,6 +247,24 @@ class Result:
                 out[i] = self.t[outside[-1] + 1]
         return out
 
+    # ----------------------------------------------------------- controller state
+    @property
+    def theta_hat_names(self) -> tuple[str, ...]:
+        """Names of the parameters an adaptive law estimated (``theta_hat[<name>]`` states), in order."""
+        return tuple(x[len("theta_hat["):-1] for x in self.state_names if x.startswith("theta_hat[") and x.endswith("]"))
+
+    @property
+    def theta_hat(self) -> np.ndarray:
+        """The adaptive law's parameter estimate over time, shape (T, p): its ``theta_hat[...]`` states.
+
+        Columns named by :attr:`theta_hat_names`. Raises ``ValueError`` when
+        the law estimated nothing.
+        """
+        cols = [i for i, x in enumerate(self.state_names) if x.startswith("theta_hat[") and x.endswith("]")]
+        if not cols:
+            raise ValueError("theta_hat: this run's controller has no parameter estimate (no theta_hat[...] states)")
+        return self.z[:, cols]
+
     # ----------------------------------------------------------- limits
     @property
     def saturated(self) -> np.ndarray:
@@ -313,6 +340,7 @@ class Result:
             "torque_limits": [None if math.isinf(x) else x for x in self.torque_limits.tolist()],
             "velocity_limits": [None if math.isinf(x) else x for x in self.velocity_limits.tolist()],
             "reference_fields": sorted(self.reference), "spec": self.spec,
+            "state_names": list(self.state_names),
             "shape": [len(self.t), self.n, self.z.shape[1]],
         }
 
@@ -358,7 +386,8 @@ class Result:
 
         Columns are ``<quantity>_<joint name>`` for q, qd, u, u_commanded,
         e (joint references: q_des, qd_des, qdd_des too), V and V_commanded
-        (plants with actuators), then z0, z1, ... for the controller state.
+        (plants with actuators), then the controller state, one column per
+        entry of :attr:`state_names` (``z0, z1, ...`` unless the law names them).
 
         Returns
         -------
@@ -375,8 +404,8 @@ class Result:
         for label, arr in blocks:
             for i, joint in enumerate(self.joint_names):
                 columns[f"{label}_{joint}"] = arr[:, i]
-        for i in range(self.z.shape[1]):
-            columns[f"z{i}"] = self.z[:, i]
+        for i, name in enumerate(self.state_names):
+            columns[name] = self.z[:, i]
         return pd.DataFrame(columns, index=pd.Index(self.t, name="t"))
 
     def __repr__(self) -> str:

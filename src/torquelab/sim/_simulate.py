@@ -223,7 +223,7 @@ def _sampled_loop(K, T, h, substeps, speed2, max_speed, n_z, discrete, command, 
         # hence q finite, since RK4 only adds finite multiples of v to q)
         if v @ v <= speed2 and (not n_z or math.isfinite(z @ z)):
             continue
-        what = blow_up(q, v, z, max_speed)
+        what = blow_up(q, v, z, max_speed, period.s.state_names)
         if what is not None:
             success, status, last = False, 1, k
             message = f"blow-up between t = {t:g} s and t = {t + T:g} s: {what}"
