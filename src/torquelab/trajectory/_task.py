@@ -43,7 +43,7 @@ _VALUE_LIMIT = 1e150  # m, m/s, m/s^2: larger values leave no room for float64 a
 class TaskReference:
     """Desired end-effector motion at one instant.
 
-    Attributes
+    Parameters
     ----------
     pose : ndarray, shape (4, 4)
         Desired pose in the world (rotation R and position p [m]).
@@ -66,7 +66,11 @@ class TaskTrajectory:
     """
 
     kind: str = "task"
-    duration: float
+    duration: float = math.inf
+
+    def __init__(self) -> None:
+        # a user's own task reference sets duration and implements evaluate()
+        self.duration = math.inf
 
     def spec(self) -> dict | None:
         """A JSON description that rebuilds this reference, or None when none can.
@@ -78,10 +82,7 @@ class TaskTrajectory:
         from .. import _spec
         from ._reference import builtin_references
 
-        try:
-            return _spec.describe(self, builtin_references())
-        except _spec.NotDescribable:
-            return None
+        return _spec.describe_or_none(self, builtin_references())
 
     @staticmethod
     def from_spec(spec) -> "TaskTrajectory":
