@@ -5,7 +5,10 @@ steady-state offsets and tracking metrics. Computing only; plotting lives in
 - :func:`check_properties`: skew symmetry of Mdot - 2C, passivity (energy
   balance), linearity in the parameters, inertia bounds, over random states.
 - :func:`pd_equilibrium`: where PD settles under gravity, ``Kp e = -g(q)``.
-- :func:`pd_lyapunov`, :func:`computed_torque_lyapunov`: V(t) along a Result.
+- :func:`pd_lyapunov`, :func:`computed_torque_lyapunov`: V(t) along a Result;
+  :func:`slotine_li_lyapunov`, :func:`adaptive_inverse_dynamics_lyapunov`,
+  :func:`robust_inverse_dynamics_lyapunov`, :func:`passivity_robust_lyapunov`
+  for the laws of uncertain models.
 - :func:`tracking_metrics`: RMS / max error, settling, overshoot, effort.
 - :func:`sampling_stability`: is a PD-type law stable at a control period?
   Per joint, exactly under zero-order hold (``kd T / M_ii < 2``, ``kp T / kd < 2``).
@@ -13,6 +16,8 @@ steady-state offsets and tracking metrics. Computing only; plotting lives in
 
 from ._equilibrium import PDEquilibrium, pd_equilibrium
 from ._lyapunov import LyapunovTrace, computed_torque_lyapunov, error_system_matrix, pd_lyapunov
+from ._lyapunov_adaptive import (adaptive_inverse_dynamics_lyapunov, passivity_robust_lyapunov,
+                                 robust_inverse_dynamics_lyapunov, slotine_li_lyapunov)
 from ._metrics import TrackingMetrics, tracking_metrics
 from ._properties import PropertiesReport, PropertyCheck, check_properties
 from ._sampling import SamplingStability, sampling_stability
@@ -24,11 +29,15 @@ __all__ = [
     "PropertyCheck",
     "SamplingStability",
     "TrackingMetrics",
+    "adaptive_inverse_dynamics_lyapunov",
     "check_properties",
     "computed_torque_lyapunov",
     "error_system_matrix",
     "pd_equilibrium",
+    "passivity_robust_lyapunov",
     "pd_lyapunov",
+    "robust_inverse_dynamics_lyapunov",
     "sampling_stability",
+    "slotine_li_lyapunov",
     "tracking_metrics",
 ]

@@ -6,20 +6,29 @@ without any other registration.
 """
 
 from ._base import Controller, ControllerCheckError, check_controller, check_protocol, output_problems, sized
+from .adaptive import AdaptiveInverseDynamics, SlotineLi
 from .computed_torque import ComputedTorque
 from .open_loop import ConstantTorque
 from .pd import PD, PDGravity
 from .pid import PID
+from .robust import PassivityBasedRobust, RobustInverseDynamics
+from .task_space import OperationalSpace, TaskSpaceInverseDynamics
 from .voltage import VoltageDrive
 
 __all__ = [
+    "AdaptiveInverseDynamics",
     "ComputedTorque",
     "ConstantTorque",
     "Controller",
     "ControllerCheckError",
     "PD",
     "PDGravity",
+    "OperationalSpace",
     "PID",
+    "PassivityBasedRobust",
+    "RobustInverseDynamics",
+    "SlotineLi",
+    "TaskSpaceInverseDynamics",
     "VoltageDrive",
     "available",
     "check_controller",

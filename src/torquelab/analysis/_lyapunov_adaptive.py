@@ -1,0 +1,158 @@
+"""Lyapunov functions of the robust, adaptive and passivity-based laws along a run (SHV 8.4-8.5).
+
+Each takes the Result, the law that ran (its gains and, for the adaptive
+laws, the estimate's name) and, where V needs the truth, the plant; the
+derivations are in the laws' modules (``torquelab.control.robust``,
+``torquelab.control.adaptive``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .._validation import strict_kwargs
+from ..robot import check_robot
+from ._lyapunov import LyapunovTrace, _check_result
+
+__all__ = ["slotine_li_lyapunov", "adaptive_inverse_dynamics_lyapunov", "robust_inverse_dynamics_lyapunov",
+           "passivity_robust_lyapunov"]
+
+
+def _law(law, cls_name: str, attrs):
+    if type(law).__name__ != cls_name or not all(hasattr(law, a) for a in attrs):
+        raise ValueError(f"law: expected a torquelab.control.{cls_name}, got {type(law).__name__}")
+    return law
+
+
+def _kinetic_r(result, law, plant):
+    """(e, edot, r, 1/2 r'M(q)r) with r = edot + Lambda e and the plant's M."""
+    kernel = plant.kernel()
+    e, ed = result.q - result.q_des, result.qd - result.qd_des
+    r = ed + e @ law.lam.T
+    kin = np.array([0.5 * r[k] @ kernel.mass(result.q[k]) @ r[k] for k in range(len(result.t))])
+    return e, ed, r, kin
+
+
+def _position_term(e, law) -> np.ndarray:
+    LK = law.lam @ law.kd
+    if not np.allclose(LK, LK.T, rtol=1e-12, atol=1e-12 * np.abs(LK).max()):
+        raise ValueError("law: Lambda K is not symmetric (Lambda and K do not commute), so e' Lambda K e is no "
+                         "Lyapunov term; use diagonal gains or commuting matrices")
+    return np.einsum("ki,ij,kj->k", e, LK, e)
+
+
+def _parameter_error(result, plant, n_theta: int) -> np.ndarray:
+    theta = plant.parameters
+    if theta.shape[0] != n_theta:
+        raise ValueError(f"plant: expected a robot with {n_theta // 13} joints, got {plant.n}")
+    return result.theta_hat[:, :n_theta] - theta
+
+
+@strict_kwargs
+def slotine_li_lyapunov(result, law, plant) -> LyapunovTrace:
+    """``V = 1/2 r'M r + e' Lambda K e + 1/2 theta_tilde' Gamma theta_tilde`` along a Slotine-Li run.
+
+    ``Vdot = -edot' K edot - e' Lambda K Lambda e - r' B r <= 0``: V never
+    increases (to the integrator's accuracy), whatever the model's error.
+
+    Parameters
+    ----------
+    result : Result
+        A run of ``law`` (its state is theta_hat).
+    law : SlotineLi
+        The law that ran (Lambda, K, Gamma).
+    plant : Robot
+        The true robot: M(q) and theta.
+
+    Returns
+    -------
+    LyapunovTrace
+    """
+    _check_result(result)
+    law = _law(law, "SlotineLi", ("lam", "kd", "gamma"))
+    plant = check_robot(plant, "plant")
+    e, _, _, kin = _kinetic_r(result, law, plant)
+    err = _parameter_error(result, plant, law.gamma.shape[0])
+    V = kin + _position_term(e, law) + 0.5 * np.einsum("ki,ij,kj->k", err, law.gamma, err)
+    return LyapunovTrace(t=result.t.copy(), V=V, name="Slotine-Li: 1/2 r'Mr + e'Lambda K e + 1/2 theta~'Gamma theta~")
+
+
+@strict_kwargs
+def passivity_robust_lyapunov(result, law, plant) -> LyapunovTrace:
+    """``V = 1/2 r'M r + e' Lambda K e`` along a PassivityBasedRobust run.
+
+    With ``rho >= |theta_0 - theta|``, Vdot <= 0 outside the boundary layer
+    and <= rho epsilon / 4 inside it.
+
+    Parameters
+    ----------
+    result : Result
+        A run of ``law``.
+    law : PassivityBasedRobust
+        The law that ran.
+    plant : Robot
+        The true robot: M(q).
+
+    Returns
+    -------
+    LyapunovTrace
+    """
+    _check_result(result)
+    law = _law(law, "PassivityBasedRobust", ("lam", "kd"))
+    plant = check_robot(plant, "plant")
+    e, _, _, kin = _kinetic_r(result, law, plant)
+    return LyapunovTrace(t=result.t.copy(), V=kin + _position_term(e, law), name="passivity robust: 1/2 r'Mr + e'Lambda K e")
+
+
+@strict_kwargs
+def robust_inverse_dynamics_lyapunov(result, law) -> LyapunovTrace:
+    """``V = x'P x``, x = [e; edot], along a RobustInverseDynamics run (its P).
+
+    Parameters
+    ----------
+    result : Result
+        A run of ``law``.
+    law : RobustInverseDynamics
+        The law that ran.
+
+    Returns
+    -------
+    LyapunovTrace
+        With ``P``.
+    """
+    _check_result(result)
+    law = _law(law, "RobustInverseDynamics", ("P",))
+    x = np.hstack([result.q - result.q_des, result.qd - result.qd_des])
+    V = np.einsum("ki,ij,kj->k", x, law.P, x)
+    return LyapunovTrace(t=result.t.copy(), V=V, name="robust inverse dynamics: x'P x", P=np.array(law.P))
+
+
+@strict_kwargs
+def adaptive_inverse_dynamics_lyapunov(result, law, plant) -> LyapunovTrace:
+    """``V = x'P x + theta_tilde' Gamma theta_tilde`` along an AdaptiveInverseDynamics run.
+
+    ``Vdot = -x'Qx`` with the true acceleration; with the filtered one, up to
+    the filter's lag.
+
+    Parameters
+    ----------
+    result : Result
+        A run of ``law``.
+    law : AdaptiveInverseDynamics
+        The law that ran.
+    plant : Robot
+        The true robot: theta.
+
+    Returns
+    -------
+    LyapunovTrace
+        With ``P``.
+    """
+    _check_result(result)
+    law = _law(law, "AdaptiveInverseDynamics", ("P", "gamma"))
+    plant = check_robot(plant, "plant")
+    x = np.hstack([result.q - result.q_des, result.qd - result.qd_des])
+    err = _parameter_error(result, plant, law.gamma.shape[0])
+    V = np.einsum("ki,ij,kj->k", x, law.P, x) + np.einsum("ki,ij,kj->k", err, law.gamma, err)
+    return LyapunovTrace(t=result.t.copy(), V=V, name="adaptive inverse dynamics: x'P x + theta~'Gamma theta~",
+                         P=np.array(law.P))
