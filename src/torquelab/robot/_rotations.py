@@ -76,11 +76,16 @@ def _convention(value: Any, name: str = "euler") -> str:
 
 def _axis_rotation(axis: int, angle: float) -> np.ndarray:
     c, s = math.cos(angle), math.sin(angle)
-    R = np.eye(3)
-    i, j = (axis + 1) % 3, (axis + 2) % 3
-    R[i, i] = R[j, j] = c
-    R[i, j], R[j, i] = -s, s
-    return R
+    if axis == 0:
+        return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
+    if axis == 1:
+        return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a x b for 3-vectors (np.cross costs ten times more on vectors this small)."""
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
 
 
 def check_rotation(value: Any, name: str = "rotation") -> np.ndarray:
@@ -100,7 +105,7 @@ def check_rotation(value: Any, name: str = "rotation") -> np.ndarray:
     """
     R = check_matrix(value, name, (3, 3))
     off = float(np.abs(R.T @ R - _EYE).max())
-    det = float(np.linalg.det(R))
+    det = float(R[:, 0] @ _cross(R[:, 1], R[:, 2]))
     if off > ORTHONORMAL_TOL or abs(det - 1.0) > ORTHONORMAL_TOL:
         raise ValueError(f"{name}: expected a rotation matrix (R'R = I, det R = +1, to {ORTHONORMAL_TOL:g}), "
                          f"got max|R'R - I| = {off:.3g}, det R = {det:.6g}")
@@ -215,7 +220,7 @@ def _columns(a: np.ndarray, convention: str):
 def _rate_matrix(a: np.ndarray, convention: str, name: str) -> np.ndarray:
     c1, c2, c3 = _columns(a, convention)
     T = np.column_stack([c1, c2, c3])
-    det = float(np.linalg.det(T))
+    det = float(c1 @ _cross(c2, c3))
     if abs(det) < EULER_SINGULARITY:
         where = "theta = 0 or pi" if convention == "ZYZ" else "theta = +-pi/2"
         raise ValueError(
@@ -252,7 +257,7 @@ def _euler_motion(R: np.ndarray, omega: np.ndarray, omega_dot: np.ndarray, conve
     T = _rate_matrix(a, convention, name)
     rates = np.linalg.solve(T, omega)
     c1, c2, c3 = _columns(a, convention)
-    Tdot_rates = rates[0] * rates[1] * np.cross(c1, c2) + rates[2] * np.cross(rates[0] * c1 + rates[1] * c2, c3)
+    Tdot_rates = rates[0] * rates[1] * _cross(c1, c2) + rates[2] * _cross(rates[0] * c1 + rates[1] * c2, c3)
     accel = np.linalg.solve(T, omega_dot - Tdot_rates)
     return a, rates, accel, T, Tdot_rates
 

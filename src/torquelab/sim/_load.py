@@ -130,6 +130,11 @@ def load_result(cls, path: Any, fmt: str, arrays: tuple[str, ...], max_header: i
                 raise _Bad("header field 'spec' must be an object or null")
             period = _expect(header, "control_period", (int, float), allow_none=True)
             substeps = _expect(header, "substeps", int, allow_none=True)
+            task_frame = _expect(header, "task_frame", str, allow_none=True)  # absent before task-space runs
+            task = {}
+            if task_frame is not None:
+                task = {"task_frame": task_frame, "pose": _read_member(zf, "pose", (K, 4, 4)),
+                        "sigma_min": _read_member(zf, "sigma_min", (K,))}
             return cls(
                 **data, reference=reference,
                 success=_expect(header, "success", bool), message=_expect(header, "message", str),
@@ -138,7 +143,7 @@ def load_result(cls, path: Any, fmt: str, arrays: tuple[str, ...], max_header: i
                 input=_expect(header, "input", str), reference_kind=kind,
                 joint_names=tuple(joint_names), voltage_gain=floats("voltage_gain", "allow"),
                 torque_limits=floats("torque_limits"), limit_kinds=tuple(limit_kinds),
-                velocity_limits=floats("velocity_limits"), state_names=tuple(names), spec=spec,
+                velocity_limits=floats("velocity_limits"), state_names=tuple(names), spec=spec, **task,
             )
     except _Bad as exc:
         raise ValueError(f"path: {path!r} is not a valid torquelab result file ({exc})") from None

@@ -23,6 +23,7 @@ from ..control import check_protocol, output_problems, sized
 from ..robot import check_robot
 from ..trajectory import reference_fields
 from ._result import Result
+from ._task import TaskRun, singular_note
 
 __all__ = ["Setup", "ControlPeriod", "LawFailure", "rk4_hold"]
 
@@ -72,6 +73,12 @@ class Setup:
         self.u_lim = plant.torque_limits
         self.limited = bool(np.any(np.isfinite(self.u_lim)))
         self.gain = plant.voltage_gain if output == "voltage" else None
+        self.task = TaskRun(plant, controller) if kind == "task" else None
+
+    def check_task(self, t_final: float) -> None:
+        """A task-space run: refuse a reference pose that is not rigid or out of reach in [0, t_final]."""
+        if self.task is not None:
+            self.task.check_start(self.reference, t_final)
 
     def check_first(self, t: float) -> None:
         """Call the reference once and check the fields of its kind (before any sample is logged)."""
@@ -205,8 +212,11 @@ class ControlPeriod:
             voltage_gain=plant.voltage_gain, torque_limits=plant.torque_limits,
             limit_kinds=plant.torque_limit_kinds, velocity_limits=plant.velocity_limits,
             state_names=self.s.state_names, **typed,
+            **({} if self.s.task is None else self.s.task.log(self.q[s])),
         )
         notes = []
+        if res.sigma_min is not None and (note := singular_note(res.t, res.sigma_min)):
+            notes.append(note)
         for i, frac in enumerate(res.saturation_fraction):
             if frac > 0:
                 notes.append(f"{plant.joint_names[i]} was at its {plant.torque_limit_kinds[i]} limit "

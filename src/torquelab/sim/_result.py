@@ -94,6 +94,15 @@ class Result:
         A name per column of ``z``: the law's ``state_names`` (e.g.
         ``"theta_hat[m_joint2]"`` for an adaptive estimate), else
         ``"z0", "z1", ...``; the ``z`` columns of :meth:`to_pandas`.
+    task_frame : str or None
+        A task-space run: the frame its law controlled (None for a joint run).
+    pose : ndarray, shape (T, 4, 4), or None
+        A task-space run: that frame's actual pose at ``t`` (from q, with the
+        plant's kinematics); the desired one is :attr:`pose_des`.
+    sigma_min : ndarray, shape (T,), or None
+        A task-space run: the smallest singular value of the frame's
+        geometric Jacobian (its task rows) at ``t``; see
+        :attr:`smallest_singular_value`.
     spec : dict or None
         The run's specification (robot, controller, reference, options) in
         JSON form, from which :meth:`rerun` and ``torquelab.sim.from_spec``
@@ -123,6 +132,9 @@ class Result:
     limit_kinds: tuple[str, ...] = ()
     velocity_limits: np.ndarray | None = None
     state_names: tuple[str, ...] = ()
+    task_frame: str | None = None
+    pose: np.ndarray | None = field(default=None, repr=False)
+    sigma_min: np.ndarray | None = field(default=None, repr=False)
     spec: dict[str, Any] | None = field(default=None, repr=False)
 
     def __post_init__(self) -> None:
@@ -157,6 +169,14 @@ class Result:
         for key, arr in self.reference.items():
             if arr.shape[:1] != (K,):
                 raise ValueError(f"reference[{key!r}]: expected {K} samples, got shape {arr.shape}")
+        if self.task_frame is not None or self.pose is not None or self.sigma_min is not None:
+            if not isinstance(self.task_frame, str) or self.pose is None or self.sigma_min is None:
+                raise ValueError("task_frame, pose, sigma_min: a task-space run has all three, a joint run none")
+            set_(self, "pose", _readonly(self.pose))
+            set_(self, "sigma_min", _readonly(self.sigma_min))
+            if self.pose.shape != (K, 4, 4) or self.sigma_min.shape != (K,):
+                raise ValueError(f"pose, sigma_min: expected shapes ({K}, 4, 4) and ({K},), got "
+                                 f"{self.pose.shape} and {self.sigma_min.shape}")
         for name in ("joint_names", "limit_kinds"):
             if len(getattr(self, name)) != n:
                 raise ValueError(f"{name}: expected {n} entries, got {len(getattr(self, name))}")
@@ -181,6 +201,46 @@ class Result:
     def qdd_des(self) -> np.ndarray:
         """Desired joint accelerations, shape (T, n) (joint references)."""
         return self._joint_reference("qdd")
+
+    # ----------------------------------------------------------- task space
+    def _task(self, what: str) -> None:
+        if self.task_frame is None:
+            raise ValueError(f"{what}: this run tracked a {self.reference_kind!r} reference with a joint-space law")
+
+    @property
+    def pose_des(self) -> np.ndarray:
+        """Desired pose of :attr:`task_frame`, shape (T, 4, 4) (task-space runs)."""
+        self._task("pose_des")
+        return self.reference["pose"]
+
+    @property
+    def position_error(self) -> np.ndarray:
+        """|p - p_des| of :attr:`task_frame`, shape (T,) [m] (task-space runs)."""
+        self._task("position_error")
+        return np.linalg.norm(self.pose[:, :3, 3] - self.pose_des[:, :3, 3], axis=1)
+
+    @property
+    def orientation_error(self) -> np.ndarray:
+        """Angle of the relative rotation R_des' R, shape (T,) [rad], in [0, pi] (task-space runs)."""
+        from ._task import relative_angles
+
+        self._task("orientation_error")
+        return relative_angles(self.pose_des[:, :3, :3], self.pose[:, :3, :3])
+
+    @property
+    def smallest_singular_value(self) -> float:
+        """The least of :attr:`sigma_min` over the run (task-space runs; nan if no sample is finite)."""
+        self._task("smallest_singular_value")
+        finite = self.sigma_min[np.isfinite(self.sigma_min)]
+        return float(finite.min()) if finite.size else math.nan
+
+    @property
+    def smallest_singular_value_at(self) -> float:
+        """When :attr:`smallest_singular_value` occurred [s] (task-space runs)."""
+        self._task("smallest_singular_value_at")
+        if not np.isfinite(self.sigma_min).any():
+            return math.nan
+        return float(self.t[int(np.argmin(np.where(np.isfinite(self.sigma_min), self.sigma_min, np.inf)))])
 
     # ----------------------------------------------------------- errors
     @property
@@ -340,7 +400,7 @@ class Result:
             "torque_limits": [None if math.isinf(x) else x for x in self.torque_limits.tolist()],
             "velocity_limits": [None if math.isinf(x) else x for x in self.velocity_limits.tolist()],
             "reference_fields": sorted(self.reference), "spec": self.spec,
-            "state_names": list(self.state_names),
+            "state_names": list(self.state_names), "task_frame": self.task_frame,
             "shape": [len(self.t), self.n, self.z.shape[1]],
         }
 
@@ -358,6 +418,8 @@ class Result:
             raise ValueError(f"spec: expected JSON-serialisable values ({exc})") from None
         arrays = {k: getattr(self, k) for k in _ARRAYS}
         arrays.update({f"ref_{k}": v for k, v in self.reference.items()})
+        if self.task_frame is not None:
+            arrays.update(pose=self.pose, sigma_min=self.sigma_min)
         atomic_write(path, lambda fh: np.savez(fh, header=np.array(header_text), **arrays))
 
     @classmethod

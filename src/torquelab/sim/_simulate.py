@@ -123,6 +123,7 @@ def simulate(
     setup = Setup(plant, controller, reference)
     n = setup.n
     t_final = check_finite_scalar(t_final, "t_final", positive=True)
+    setup.check_task(t_final)
     q0 = check_vector(q0, "q0", n)
     qd0 = np.zeros(n) if qd0 is None else check_vector(qd0, "qd0", n)
     max_speed = check_finite_scalar(max_speed, "max_speed", positive=True)
