@@ -9,12 +9,14 @@ steady-state offsets and tracking metrics. Computing only; plotting lives in
   :func:`slotine_li_lyapunov`, :func:`adaptive_inverse_dynamics_lyapunov`,
   :func:`robust_inverse_dynamics_lyapunov`, :func:`passivity_robust_lyapunov`
   for the laws of uncertain models.
+- :func:`identify`: least squares on the base regressor from a run.
 - :func:`tracking_metrics`: RMS / max error, settling, overshoot, effort.
 - :func:`sampling_stability`: is a PD-type law stable at a control period?
   Per joint, exactly under zero-order hold (``kd T / M_ii < 2``, ``kp T / kd < 2``).
 """
 
 from ._equilibrium import PDEquilibrium, pd_equilibrium
+from ._identify import IdentificationResult, identify
 from ._lyapunov import LyapunovTrace, computed_torque_lyapunov, error_system_matrix, pd_lyapunov
 from ._lyapunov_adaptive import (adaptive_inverse_dynamics_lyapunov, passivity_robust_lyapunov,
                                  robust_inverse_dynamics_lyapunov, slotine_li_lyapunov)
@@ -23,6 +25,7 @@ from ._properties import PropertiesReport, PropertyCheck, check_properties
 from ._sampling import SamplingStability, sampling_stability
 
 __all__ = [
+    "IdentificationResult",
     "LyapunovTrace",
     "PDEquilibrium",
     "PropertiesReport",
@@ -33,6 +36,7 @@ __all__ = [
     "check_properties",
     "computed_torque_lyapunov",
     "error_system_matrix",
+    "identify",
     "pd_equilibrium",
     "passivity_robust_lyapunov",
     "pd_lyapunov",

@@ -10,6 +10,8 @@ its ``duration``, at rest.
   velocity and acceleration limits, synchronised across joints.
 - :func:`via_points`: a clamped cubic spline through via points (C2).
 - :func:`sinusoid`: a periodic reference per joint.
+- :func:`fourier`: a seeded finite Fourier series per joint within position,
+  velocity and acceleration bounds (an exciting trajectory for identification).
 - :class:`PiecewisePolynomial`: what all but the sinusoid return.
 
 Task-space references (``kind = "task"``: ``ref(t)`` gives ``.pose`` (4, 4),
@@ -22,6 +24,7 @@ limits 1e-300, a frequency of 1e300 Hz) are refused with a ``ValueError``
 that names the argument, what was expected and what came.
 """
 
+from ._fourier import Fourier, fourier
 from ._periodic import Sinusoid, sinusoid
 from ._piecewise import PiecewisePolynomial
 from ._polynomial import cubic, minimum_jerk, quintic
@@ -44,6 +47,8 @@ __all__ = [
     "trapezoidal_min_duration",
     "via_points",
     "sinusoid",
+    "Fourier",
+    "fourier",
     "TaskReference",
     "TaskTrajectory",
     "Circle",

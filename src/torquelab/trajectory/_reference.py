@@ -169,9 +169,10 @@ class Setpoint(Trajectory):
 
 def builtin_references() -> dict[str, type]:
     """torquelab's own reference classes, by name: the ones a spec may name."""
+    from ._fourier import Fourier
     from ._periodic import Sinusoid
     from ._piecewise import PiecewisePolynomial
     from ._task import Circle, Line, PoseWaypoints
 
     return {"Setpoint": Setpoint, "PiecewisePolynomial": PiecewisePolynomial, "Sinusoid": Sinusoid,
-            "Circle": Circle, "Line": Line, "PoseWaypoints": PoseWaypoints}
+            "Fourier": Fourier, "Circle": Circle, "Line": Line, "PoseWaypoints": PoseWaypoints}
