@@ -189,8 +189,9 @@ class Circle(TaskTrajectory):
         v = np.cross(n_hat, u)
         rate = 2.0 * math.pi / P
         _bounded(float(np.abs(c).max()) + r, "center", "position")
-        _bounded(r * rate, "period", "speed")
-        _bounded(r * rate * rate, "period", "acceleration")
+        with np.errstate(over="ignore"):
+            _bounded(float(np.float64(r) * rate), "period", "speed")
+            _bounded(float(np.float64(r) * rate * rate), "period", "acceleration")
         self.center, self.radius, self.normal, self.period = c, r, nrm, P
         self.rotation = None if rotation is None else R
         self.start_angle = a0
@@ -255,7 +256,7 @@ class _Segment:
 def _check_motion(A: np.ndarray, B: np.ndarray, T: float, name: str) -> None:
     dist = float(np.linalg.norm(B[:3, 3] - A[:3, 3]))
     _bounded(float(np.abs(np.concatenate([A[:3, 3], B[:3, 3]])).max()), name, "position")
-    with np.errstate(over="ignore"):
+    with np.errstate(over="ignore", divide="ignore"):  # inf is refused by _bounded, naming the argument
         _bounded(float(np.float64(max(dist, math.pi)) * 6.0 / np.float64(T) ** 2), name, "acceleration")
 
 
