@@ -94,7 +94,8 @@ class SlotineLi(Controller):
         vdot = ref.qdd - self.lam @ ed
         r = ed + self.lam @ e
         Y = self._kernel.reference_regressor(q, qd, v, vdot)
-        return Y @ z - self.kd @ r, -self._gamma_inv @ (Y.T @ r)
+        with np.errstate(over="ignore", invalid="ignore"):  # an estimate that overflows stops the run, named
+            return Y @ z - self.kd @ r, -self._gamma_inv @ (Y.T @ r)
 
     def __repr__(self) -> str:
         return f"SlotineLi(model={self.model.name!r}, n={self.n})"
@@ -176,7 +177,8 @@ class AdaptiveInverseDynamics(Controller):
             s = np.linalg.solve(M_hat, self._BP @ np.concatenate([e, ed]))
         except np.linalg.LinAlgError:
             s = np.full(n, np.nan)  # M_hat singular: the run stops, naming the states
-        return u, np.concatenate([-self._gamma_inv @ (Y.T @ s), qdd_f])
+        with np.errstate(over="ignore", invalid="ignore"):  # an estimate that overflows stops the run, named
+            return u, np.concatenate([-self._gamma_inv @ (Y.T @ s), qdd_f])
 
     def __repr__(self) -> str:
         return f"AdaptiveInverseDynamics(model={self.model.name!r}, n={self.n}, tau={self.tau:g})"

@@ -83,7 +83,7 @@ class Fourier(Trajectory):
         rng = np.random.default_rng(seed)
         a, b = rng.normal(size=(2, n, H))
         omega = 2.0 * math.pi * f0 * np.arange(1, H + 1)
-        if not np.isfinite(omega[-1] ** 2) or omega[-1] ** 2 > VALUE_LIMIT:
+        if not omega[-1] <= math.sqrt(VALUE_LIMIT):  # qdd carries (H w0)^2
             raise ValueError(f"base_frequency: {f0!r} Hz with {H} harmonics makes qdd overflow; expected a smaller one")
         scale = amplitude / _sup_bound(a, b, omega, H)
         with np.errstate(over="ignore"):
