@@ -28,6 +28,7 @@ STATUS = {
     2: "the controller returned a non-finite output",
     3: "the reference returned a non-finite value",
     4: "the solver failed or ran out of its evaluation budget (continuous mode)",
+    5: "interrupted (Ctrl-C): the samples simulated until then",
 }
 
 
@@ -67,7 +68,7 @@ class Result:
         at which limit for how long.
     status : int
         0 reached t_final; 1 blow-up; 2 controller output non-finite;
-        3 reference non-finite; 4 solver failure (see ``STATUS``).
+        3 reference non-finite; 4 solver failure; 5 interrupted (see ``STATUS``).
     mode : {"sampled", "continuous"}
     control_period : float or None
         T [s] in sampled-data mode.
@@ -469,6 +470,22 @@ class Result:
         for i, name in enumerate(self.state_names):
             columns[name] = self.z[:, i]
         return pd.DataFrame(columns, index=pd.Index(self.t, name="t"))
+
+    def _repr_html_(self) -> str:
+        """A short HTML summary for Jupyter: status, size, error and saturation per joint."""
+        from html import escape
+
+        status = "ok" if self.success else f"FAILED (status {self.status})"
+        rows = []
+        joint = self.reference_kind == "joint" and len(self.t) > 0
+        for i, name in enumerate(self.joint_names):
+            err = (f"<td>{self.max_error[i]:.3g}</td><td>{self.final_error[i]:.3g}</td>" if joint else "")
+            rows.append(f"<tr><td>{escape(name)}</td>{err}<td>{100 * self.saturation_fraction[i]:.3g} %</td></tr>")
+        head = "<th>joint</th>" + ("<th>max |e| [rad]</th><th>final e [rad]</th>" if joint else "") + "<th>saturated</th>"
+        span = f"t = [{self.t[0]:g}, {self.t[-1]:g}] s" if len(self.t) else "no samples"
+        return (f"<div><b>torquelab Result</b>: {status}, {len(self.t)} samples, n = {self.n}, {span}, "
+                f"{escape(self.mode)}<br><i>{escape(self.message)}</i>"
+                f"<table><tr>{head}</tr>{''.join(rows)}</table></div>")
 
     def __repr__(self) -> str:
         status = "ok" if self.success else "FAILED"
