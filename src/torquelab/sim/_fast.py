@@ -1,0 +1,234 @@
+"""The compiled fast path of sampled-data runs: when it applies, and how a run is handed to it.
+
+``simulate`` takes it by itself, with nothing to ask for, when every part of
+the run is one it compiles (:func:`plan` says which, and returns None
+otherwise, so the run takes the general loop of ``_loop.py`` as before):
+
+- the plant and the law's own model: every joint a one-degree-of-freedom
+  revolute or prismatic joint (Pinocchio's RX, RY, RZ, PX, PY, PZ,
+  RevoluteUnaligned, PrismaticUnaligned);
+- the law: exactly one of the classes PD, PDGravity, PID, ComputedTorque,
+  ConstantTorque, or VoltageDrive over one of those (a subclass, or an
+  instance whose ``controller`` was replaced, is a user's law);
+- the reference: exactly Setpoint, PiecewisePolynomial or Sinusoid;
+- numba importable.
+
+The compiled loop (``_compiled.sampled_loop``) performs the general loop's
+operations in the same order (reference, law, voltage map, clipping, RK4 with
+the torque held, the controller state's Euler step, the speed and finiteness
+checks); the messages are written here, by the same functions the general
+loop uses. What differs is the rigid-body dynamics (our RNEA and ABA in place
+of Pinocchio's, equal to round-off: tests/robot/test_compiled_dynamics.py) and
+the order of a few sums (a polynomial's Horner-free dot product), so a fast
+run equals the general one to round-off amplified by the closed loop.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from ..control import PD, PID, ComputedTorque, ConstantTorque, PDGravity, VoltageDrive
+from ..trajectory import PiecewisePolynomial, Setpoint, Sinusoid
+from ..control import output_problems
+from ._loop import LawFailure, Setup, blow_up, nonfinite_states
+
+__all__ = ["model_arrays", "plan", "FastRun"]
+
+_REVOLUTE = {"JointModelRX": (1.0, 0.0, 0.0), "JointModelRY": (0.0, 1.0, 0.0), "JointModelRZ": (0.0, 0.0, 1.0)}
+_PRISMATIC = {"JointModelPX": (1.0, 0.0, 0.0), "JointModelPY": (0.0, 1.0, 0.0), "JointModelPZ": (0.0, 0.0, 1.0)}
+_LAWS = (PD, PDGravity, PID, ComputedTorque, ConstantTorque)
+_REFERENCES = (Setpoint, PiecewisePolynomial, Sinusoid)
+_ANTI_WINDUP = {"back_calculation": 0, "clamping": 1, "none": 2}
+_WRAP = 1e300  # |omega t| beyond this: the Sinusoid reduces t modulo its periods; not compiled
+
+
+def _numba_available() -> bool:
+    try:
+        import numba  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+def model_arrays(robot) -> tuple | None:
+    """The compiled kernels' model tuple of a Robot (see ``_compiled``), or None when a joint is not covered.
+
+    Read once from the robot's public Pinocchio model, damping and Coulomb
+    friction. Every array is a fresh writable C-contiguous copy (numba
+    compiles one signature for those).
+    """
+    model = robot.pinocchio_model()
+    n = robot.n
+    if model.njoints != n + 1 or model.nq != n or model.nv != n:
+        return None
+    parent = np.empty(n, dtype=np.int64)
+    jtype = np.empty(n, dtype=np.int64)
+    axis, rot, trans = np.empty((n, 3)), np.empty((n, 3, 3)), np.empty((n, 3))
+    inertia, armature = np.empty((n, 6, 6)), np.empty(n)
+    arm = np.asarray(model.armature, dtype=float)
+    for i in range(1, n + 1):
+        joint = model.joints[i]
+        name = joint.shortname()
+        if joint.nv != 1 or joint.nq != 1 or joint.idx_v != i - 1 or joint.idx_q != i - 1:
+            return None
+        if name in _REVOLUTE or name in _PRISMATIC:
+            u = np.array(_REVOLUTE.get(name) or _PRISMATIC[name])
+            jtype[i - 1] = 0 if name in _REVOLUTE else 1
+        elif name in ("JointModelRevoluteUnaligned", "JointModelPrismaticUnaligned"):
+            u = np.array(joint.extract().axis, dtype=float)
+            jtype[i - 1] = 0 if name == "JointModelRevoluteUnaligned" else 1
+        else:
+            return None
+        parent[i - 1] = model.parents[i] - 1
+        axis[i - 1] = u
+        placement = model.jointPlacements[i]
+        rot[i - 1] = placement.rotation
+        trans[i - 1] = placement.translation
+        inertia[i - 1] = model.inertias[i].matrix()
+        armature[i - 1] = arm[i - 1]
+    a0 = np.zeros(6)
+    a0[:3] = -np.asarray(model.gravity.linear, dtype=float)
+    damping = np.array(np.diag(robot.damping), dtype=float)
+    coulomb = np.array(robot.coulomb, dtype=float)
+    arrays = (parent, jtype, axis, rot, trans, inertia, armature, a0, damping, coulomb)
+    if not all(np.all(np.isfinite(a)) for a in arrays[2:]):
+        return None
+    return arrays
+
+
+def _law_arrays(law, n: int, plant_arrays: tuple):
+    """(code, gains (7, n), anti-windup code, PID limited, drive, law model tuple) or None."""
+    drive = type(law) is VoltageDrive
+    inner = law.torque_controller if drive else law
+    cls = type(inner)
+    if cls not in _LAWS or "controller" in vars(inner) or (drive and "controller" in vars(law)):
+        return None
+    gains = np.zeros((7, n))
+    gains[6] = 1.0 / law.gain if drive else 1.0  # as VoltageDrive computes it
+    aw, limited, model = 0, False, plant_arrays
+    if cls is ConstantTorque:
+        code = 0
+        gains[5] = inner.u0
+    elif cls is PID:
+        code = 3
+        gains[0], gains[1], gains[2] = inner.kp, inner.kd, inner.ki
+        limited = inner.u_max is not None
+        if limited:
+            gains[3] = inner.u_max
+            gains[4] = 1.0 / (inner.ki * inner.tracking_time)  # as PID computes it
+        aw = _ANTI_WINDUP[inner.anti_windup]
+    else:
+        code = {PD: 1, PDGravity: 2, ComputedTorque: 4}[cls]
+        gains[0], gains[1] = inner.kp, inner.kd
+        if cls is not PD:
+            model = model_arrays(inner.model)
+            if model is None:
+                return None
+    return code, gains, aw, limited, drive, model
+
+
+def _reference_arrays(reference, n: int, t_final: float):
+    """(kind code, q_des (n,), breaks, stacked (K, 3 n, d + 1), hold (2, n), sine (4, 3, n)) or None."""
+    cls = type(reference)
+    if cls not in _REFERENCES or "evaluate" in vars(reference) or "__call__" in vars(reference):
+        return None
+    ref_q, breaks, stacked = np.zeros(n), np.zeros(2), np.zeros((1, 3 * n, 1))
+    hold, sine = np.zeros((2, n)), np.zeros((4, 3, n))
+    if cls is Setpoint:
+        kind = 0
+        ref_q = np.array(reference.q_des, dtype=float)
+    elif cls is PiecewisePolynomial:
+        kind = 1
+        c = np.asarray(reference.coefficients, dtype=float)
+        K, d1, _ = c.shape
+        deriv = np.zeros((3, K, d1, n))
+        deriv[0] = c
+        for r in (1, 2):  # the r-th derivative's coefficients: perm(i, r) c_i at power i - r
+            for i in range(r, d1):
+                deriv[r, :, i - r] = float(np.prod(np.arange(i - r + 1, i + 1))) * c[:, i]
+        stacked = np.ascontiguousarray(deriv.transpose(1, 0, 3, 2).reshape(K, 3 * n, d1))
+        breaks = np.array(reference.breaks, dtype=float)
+        hold = np.array([reference.q_start, reference.q_end], dtype=float)
+    else:
+        kind = 2
+        omega = 2.0 * np.pi * np.asarray(reference.frequency, dtype=float)
+        if float(np.max(omega)) * t_final > _WRAP:
+            return None
+        a = np.asarray(reference.amplitude, dtype=float)
+        p = np.fmod(np.asarray(reference.phase, dtype=float), 2.0 * np.pi)
+        sine[0] = np.stack([a, a * omega, a * omega**2])
+        sine[1] = np.stack([omega, omega, omega])
+        sine[2] = np.stack([p, p + 0.5 * np.pi, p + np.pi])
+        sine[3, 0] = reference.offset
+    return kind, ref_q, breaks, stacked, hold, sine
+
+
+class FastRun:
+    """A sampled run the compiled loop can take: the arrays it needs, read once from the run's parts."""
+
+    def __init__(self, setup: Setup, plant_arrays, law, ref) -> None:
+        self.setup = setup
+        self.plant_arrays = plant_arrays
+        self.law = law
+        self.ref = ref
+
+    def run(self, period, K: int, q0, qd0, T: float, substeps: int, max_speed: float):
+        """Run ``K`` samples into ``period``'s logs; ``(last, success, status, message, steps, q, v, z)``.
+
+        The same tuple, messages and logs as the general loop of ``_simulate``.
+        """
+        from ._compiled import sampled_loop
+
+        s = self.setup
+        n, n_z = s.n, s.n_z
+        code, gains, aw, pid_limited, drive, law_model = self.law
+        gain = np.ones(n) if s.gain is None else np.array(s.gain, dtype=float)
+        lo, hi = np.array(-s.u_lim, dtype=float), np.array(s.u_lim, dtype=float)
+        q_out, v_out, z_out = np.empty(n), np.empty(n), np.empty(n_z)
+        law_u, law_z = np.empty(n), np.empty(n_z)
+        ref = period.ref
+        status, last, steps = sampled_loop(
+            self.plant_arrays, law_model, code, gains, aw, pid_limited, drive, gain, *self.ref,
+            lo, hi, s.limited, K, float(T), int(substeps), float(max_speed),
+            np.array(q0, dtype=float), np.array(qd0, dtype=float), np.array(s.z0, dtype=float),
+            period.t, period.q, period.qd, period.u, period.u_cmd, period.z, ref["q"], ref["qd"], ref["qdd"],
+            q_out, v_out, z_out, law_u, law_z)
+        success, message = True, f"reached t = {(K - 1) * T:g} s"
+        if status == 1:
+            t = last * T
+            what = blow_up(q_out, v_out, z_out, max_speed, s.state_names)
+            success, message = False, f"blow-up between t = {t:g} s and t = {t + T:g} s: {what}"
+        elif status == 2:
+            t = last * T
+            failure = LawFailure(t, "; ".join(output_problems((law_u, law_z), n, n_z))
+                                 + nonfinite_states(s.state_names, law_z, z_out))
+            success = False
+            message = f"controller returned a non-finite output at t = {t:g} s ({failure.text})"
+        return last, success, status, message, steps, q_out, v_out, z_out
+
+
+def plan(setup: Setup, t_final: float) -> FastRun | None:
+    """The compiled run of ``setup``, or None when a part is not covered (the general loop runs).
+
+    Parameters
+    ----------
+    setup : Setup
+        The run's checked ingredients.
+    t_final : float
+        End time [s] (a Sinusoid whose phase would need reducing is not compiled).
+    """
+    if setup.update != "continuous" or setup.kind != "joint" or not _numba_available():
+        return None
+    plant_arrays = model_arrays(setup.plant)
+    if plant_arrays is None:
+        return None
+    law = _law_arrays(setup.controller, setup.n, plant_arrays)
+    if law is None:
+        return None
+    ref = _reference_arrays(setup.reference, setup.n, t_final)
+    if ref is None:
+        return None
+    return FastRun(setup, plant_arrays, law, ref)
+

@@ -1,0 +1,136 @@
+"""The fast path's compiled RNEA and ABA equal Pinocchio's on every robot it covers.
+
+Pinocchio stays the one source of dynamics truth: the kernels of
+``torquelab.sim._compiled`` are our own code, so they are compared with it at
+random states on every built-in robot, a prismatic DH robot and a robot with
+every joint type the compiled model reads (RX, RY, RZ, PX, PY, PZ,
+RevoluteUnaligned, PrismaticUnaligned), in a branching tree: M column by
+column (unit accelerations), g, the inverse dynamics with damping and Coulomb
+friction (against ``Kernel.inverse``) and the forward dynamics (``Kernel.forward``).
+"""
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+import torquelab as tl
+from torquelab.sim import _compiled, _fast
+
+# Both sides evaluate the same sums in another order (Pinocchio's ABA works in
+# world axes, ours in joint axes): round-off of a few ulp per operation over
+# a chain of at most 7 bodies, measured at <= 5e-16 relative. 1e-12 leaves
+# three decades for the worst-conditioned states and still catches any
+# missing or wrong term (those are >= 1e-6 relative).
+REL = 1e-12
+STATES = 6
+
+BUILT_IN = tuple(tl.robots.names())
+
+
+def _rel(a, b):
+    return np.abs(a - b).max() / max(np.abs(b).max(), 1.0)
+
+
+def every_joint_type() -> tl.Robot:
+    """A tree of eight bodies, one per joint type the compiled model reads, with random inertias."""
+    rng = np.random.default_rng(7)
+    model = pin.Model()
+    unit = rng.normal(size=3)
+    unit /= np.linalg.norm(unit)
+    joints = [pin.JointModelRX(), pin.JointModelRY(), pin.JointModelRZ(), pin.JointModelPX(),
+              pin.JointModelPY(), pin.JointModelPZ(), pin.JointModelRevoluteUnaligned(unit),
+              pin.JointModelPrismaticUnaligned(-unit)]
+    parents = [0, 1, 2, 3, 2, 5, 6, 1]  # a branch at joint 2 and one at joint 1
+    for k, (joint, parent) in enumerate(zip(joints, parents)):
+        placement = pin.SE3(pin.rpy.rpyToMatrix(*rng.uniform(-np.pi, np.pi, 3)), rng.uniform(-0.3, 0.3, 3))
+        jid = model.addJoint(parent, joint, placement, f"j{k + 1}")
+        L = rng.normal(size=(3, 3))
+        model.appendBodyToJoint(jid, pin.Inertia(rng.uniform(0.5, 3.0), rng.uniform(-0.2, 0.2, 3),
+                                                 L @ L.T + 0.1 * np.eye(3)), pin.SE3.Identity())
+    model.gravity = pin.Motion(np.array([0.3, -1.2, -9.81]), np.zeros(3))
+    return tl.Robot(model, name="every-joint", joint_viscous=rng.uniform(0, 2, 8),
+                    joint_coulomb=rng.uniform(0, 1, 8), joint_armature=rng.uniform(0, 0.5, 8))
+
+
+def prismatic_dh() -> tl.Robot:
+    """A DH arm with prismatic and revolute joints (a cylindrical-style arm)."""
+    inertia = {"Ixx": 0.02, "Iyy": 0.03, "Izz": 0.01, "Ixy": 0.001}
+    return tl.robot.from_dh([
+        tl.DHLink(a=0.1, alpha=np.pi / 2, mass=2.0, com=(0.0, 0.05, 0.1), inertia=inertia),
+        tl.DHLink(joint="prismatic", alpha=-np.pi / 2, d=0.2, mass=1.5, com=(0.02, 0.0, -0.1), inertia=inertia),
+        tl.DHLink(a=0.3, mass=1.0, com=(-0.1, 0.0, 0.0), inertia=inertia),
+        tl.DHLink(joint="prismatic", offset=0.4, mass=0.5, com=(0.0, 0.0, -0.05), inertia=inertia),
+    ])
+
+
+ROBOTS = {name: (lambda name=name: tl.robots.load(name)) for name in BUILT_IN}
+ROBOTS["prismatic-dh"] = prismatic_dh
+ROBOTS["every-joint"] = every_joint_type
+
+
+@pytest.fixture(scope="module", params=sorted(ROBOTS))
+def robot(request):
+    return ROBOTS[request.param]()
+
+
+def test_the_joint_types_of_the_robots_are_the_ones_read():
+    """Every joint type of the built-in robots and the test robots is one the compiled model reads."""
+    seen = set()
+    for make in ROBOTS.values():
+        r = make()
+        seen.update(j.shortname() for j in r.pinocchio_model().joints[1:])
+        assert _fast.model_arrays(r) is not None, r.name
+    assert {"JointModelRZ", "JointModelRY", "JointModelRX", "JointModelPZ", "JointModelPX", "JointModelPY",
+            "JointModelRevoluteUnaligned", "JointModelPrismaticUnaligned"} <= seen
+
+
+def test_mass_gravity_inverse_forward_equal_pinocchio(robot):
+    arrays = _fast.model_arrays(robot)
+    ws = _compiled.workspace(robot.n)
+    model = robot.pinocchio_model()
+    data = model.createData()
+    kernel = robot.kernel()
+    n = robot.n
+    rng = np.random.default_rng(3)
+    zero, out, tau = np.zeros(n), np.empty(n), np.empty(n)
+    for _ in range(STATES):
+        q, qd, qdd = rng.uniform(-2, 2, (3, n))
+        _compiled.rnea(arrays, ws, q, zero, zero, out)
+        g = out.copy()
+        assert _rel(g, pin.computeGeneralizedGravity(model, data, q)) < REL
+        M = np.empty((n, n))
+        for k in range(n):  # M e_k = rnea(q, 0, e_k) - g(q)
+            _compiled.rnea(arrays, ws, q, zero, np.eye(n)[k], out)
+            M[:, k] = out - g
+        assert _rel(M, pin.crba(model, data, q)) < REL
+        _compiled.rnea(arrays, ws, q, qd, qdd, out)
+        assert _rel(out, pin.rnea(model, data, q, qd, qdd)) < REL
+        _compiled.inverse(arrays, ws, q, qd, qdd, out)
+        assert _rel(out, kernel.inverse(q, qd, qdd)) < REL
+        u = rng.uniform(-5, 5, n)
+        _compiled.aba(arrays, ws, q, qd, u, out)
+        assert _rel(out, pin.aba(model, data, q, qd, u)) < REL
+        _compiled.forward(arrays, ws, q, qd, u, tau, out)
+        assert _rel(out, kernel.forward(q, qd, u)) < REL
+
+
+def test_friction_at_rest_and_damping_enter_as_the_kernel_has_them():
+    """sign(0) = 0: a joint at rest feels no Coulomb torque; B qd is added (every-joint robot has both)."""
+    robot = every_joint_type()
+    arrays = _fast.model_arrays(robot)
+    ws = _compiled.workspace(robot.n)
+    q = np.linspace(-1, 1, robot.n)
+    qd = np.zeros(robot.n)
+    qd[::2] = [0.5, -0.5, 1e-300, -2.0]
+    a, out = np.zeros(robot.n), np.empty(robot.n)
+    _compiled.inverse(arrays, ws, q, qd, a, out)
+    assert _rel(out, robot.kernel().inverse(q, qd, a)) < REL
+
+
+def test_an_unsupported_joint_is_not_compiled():
+    """A joint of another kind (here a 3-dof translation) gives no compiled model: the general loop runs."""
+    model = pin.Model()
+    jid = model.addJoint(0, pin.JointModelTranslation(), pin.SE3.Identity(), "xyz")
+    model.appendBodyToJoint(jid, pin.Inertia.FromSphere(1.0, 0.1), pin.SE3.Identity())
+    robot = tl.Robot(model, name="translation")
+    assert _fast.model_arrays(robot) is None
