@@ -1,9 +1,11 @@
-"""``torquelab demo``: a newcomer's first run.
+"""``torquelab demo``: a newcomer's first run, a thin wrapper over two shipped experiments.
 
 Regulates planar2 and puma560 to a setpoint under independent-joint PD and
-under PD + gravity compensation, prints what each leaves behind (the offset PD
-settles at, predicted from the equilibrium Kp e = -g(q_des + e) beside the
-simulated one) and writes plots and results into an output folder.
+under PD + gravity compensation (the experiment files ``demo_planar2.yaml``
+and ``demo_puma560.yaml`` shipped in ``torquelab/experiment/shipped/``),
+prints what each leaves behind (the offset PD settles at, predicted from the
+equilibrium Kp e = -g(q_des + e) beside the simulated one) and writes plots
+and results into an output folder.
 """
 
 from __future__ import annotations
@@ -16,18 +18,16 @@ import numpy as np
 
 HELP = "regulate planar2 and puma560 under PD and PD + gravity; print a table, write plots"
 
-# name: (q0, q_des, kp, kd, t_final). Puma gains sized for its reflected
-# rotor inertias and back-emf damping (B_22 is about 300 N m s/rad).
-CASES = {
-    "planar2": ([0.0, 0.0], [np.pi / 4, np.pi / 6], [100.0, 50.0], [20.0, 8.0], 4.0),
-    "puma560": (
-        [0.0, 0.0, -np.pi / 2, 0.0, 0.0, 0.0],
-        [0.3, np.pi / 4, -np.pi * 0.8, 0.2, np.pi / 4, 0.1],
-        [1000.0, 2000.0, 1000.0, 100.0, 100.0, 100.0],
-        [50.0, 50.0, 30.0, 2.0, 2.0, 2.0],
-        2.0,
-    ),
-}
+# The shipped experiments the demo runs (package data of torquelab.experiment):
+# each compares PD and PD + gravity compensation on one robot at a setpoint.
+EXPERIMENTS = ("demo_planar2.yaml", "demo_puma560.yaml")
+
+
+def experiment_path(name: str) -> str:
+    """The path of a shipped experiment file."""
+    from importlib import resources
+
+    return str(resources.files("torquelab.experiment").joinpath("shipped", name))
 
 
 def add_arguments(parser) -> None:
@@ -57,12 +57,11 @@ def _fmt(values) -> str:
 
 
 def run(args) -> int:
-    from .. import robots, simulate
     from .._io import atomic_write
     from ..analysis import pd_equilibrium
-    from ..control import PD, PDGravity
+    from ..experiment import build, load
+    from ..experiment._run import simulate_built
     from ..plot import joint_angles, save_figure
-    from ..trajectory import Setpoint
 
     out = args.output or f"torquelab-demo-{_dt.datetime.now():%Y%m%d-%H%M%S}"
     _output_folder(out)
@@ -71,26 +70,33 @@ def run(args) -> int:
               "final error e = q - q_des per joint [rad]")
     lines += [header, "-" * len(header)]
     notes = []
-    for name, (q0, q_des, kp, kd, t_final) in CASES.items():
-        robot = robots.load(name)
-        ref = Setpoint(q_des)
+    for file in EXPERIMENTS:
+        path = experiment_path(file)
+        ex, _ = load(path)
         results = {}
-        for label, law in (("PD", PD(kp, kd)), ("PD+gravity", PDGravity(robot, kp, kd))):
-            res = simulate(robot, law, ref, t_final=t_final, q0=q0)
+        pd_gain = None
+        for block in ex.compare:
+            built = build(ex, source=path, source_dir=os.path.dirname(path), controller=block)
+            res = simulate_built(built)
+            label = built.label
             if not res.success:
-                raise RuntimeError(f"demo run {name}/{label} failed: {res.message}")
+                raise RuntimeError(f"demo run {ex.name}/{label} failed: {res.message}")
             results[label] = res
-            res.save(os.path.join(out, f"{name}_{label.replace('+', '_')}.npz"))
+            if block.name == "PD":
+                pd_gain, robot, q_des = built.law.kp, built.plant, built.reference(0.0).q
+            res.save(os.path.join(out, f"{ex.name}_{label.replace('+', '_')}.npz"))
             settle = np.nanmax(res.settling_time(0.02))
             sat = "yes" if res.saturated.any() else "no"
-            lines.append(f"{name:8s} {label:10s} {np.abs(res.final_error).max():13.2e} {settle:8.3f} {sat:>9s}  "
+            lines.append(f"{ex.name:8s} {label:10s} {np.abs(res.final_error).max():13.2e} {settle:8.3f} {sat:>9s}  "
                          f"{_fmt(res.final_error)}")
-        eq = pd_equilibrium(robot, kp, q_des)
-        notes.append(f"{name}: PD offset predicted by Kp e = -g(q_des + e): {_fmt(eq.offset)}")
-        fig = joint_angles(results, title=f"{name}: PD vs PD + gravity compensation")
-        save_figure(fig, os.path.join(out, f"{name}_joint_angles.png"))
+        eq = pd_equilibrium(robot, pd_gain, q_des)
+        notes.append(f"{ex.name}: PD offset predicted by Kp e = -g(q_des + e): {_fmt(eq.offset)}")
+        fig = joint_angles(results, title=f"{ex.name}: PD vs PD + gravity compensation")
+        save_figure(fig, os.path.join(out, f"{ex.name}_joint_angles.png"))
     notes.append("saturated = the plant's voltage limits clipped the commanded torque (puma560: |V| <= 40 V);")
     notes.append("settle = time after which every joint stays within 2 % of its move around its final value.")
+    notes.append("The runs are the shipped experiments " + ", ".join(EXPERIMENTS) + " (torquelab compare runs "
+                 "any such file).")
     lines += [""] + notes
     text = "\n".join(lines)
     print(text)

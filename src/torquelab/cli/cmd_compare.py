@@ -1,0 +1,125 @@
+"""``torquelab compare EXPERIMENT``: the same experiment under several controllers, one table, one report.
+
+The laws are ``--controllers a,b,c`` (names from ``torquelab controllers``,
+with their default gains for the robot: see docs/experiments.md), else the
+file's ``compare:`` list (with gains), else its one ``controller``. Each run
+gets its own folder (as ``torquelab run`` writes it); the top folder has the
+overlaid plots, ``summary.json`` and ``report.html``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import sys
+
+HELP = "run one experiment under several controllers: one table, overlaid plots, one report"
+
+EXAMPLES = """examples:
+  torquelab compare examples/experiments/planar2_compare.yaml
+  torquelab compare exp.yaml --controllers PD,PDGravity,PID,ComputedTorque
+  torquelab compare exp.yaml --controllers PD,ComputedTorque --set controller.bandwidth=20 -o out
+
+A law named without gains gets the documented defaults for the robot (from controller.bandwidth
+and controller.damping_ratio). Exit status: 0 all ran, 1 a run failed, 2 bad input, 130 interrupted."""
+
+
+def add_arguments(parser) -> None:
+    from .cmd_run import add_set_argument
+
+    parser.formatter_class = argparse.RawDescriptionHelpFormatter
+    parser.epilog = EXAMPLES
+    parser.add_argument("experiment", metavar="EXPERIMENT", help="a YAML experiment file")
+    parser.add_argument("--controllers", metavar="A,B,C",
+                        help="comma-separated law names (default: the file's compare list, else its controller)")
+    parser.add_argument("-o", "--output", metavar="OUTDIR", help="output folder (default ./runs/<name>-compare-<timestamp>)")
+    parser.add_argument("--no-plots", action="store_true", help="skip the PNG plots (quicker)")
+    add_set_argument(parser)
+
+
+def _blocks(args, data, ex):
+    """The controller blocks to run, validated like the file (so a bad name lists the valid ones)."""
+    from ..experiment import validate
+
+    if args.controllers is None:
+        return list(ex.compare or [ex.controller])
+    names = [s.strip() for s in args.controllers.split(",")]
+    if not all(names):
+        raise ValueError(f"--controllers: expected comma-separated names like PD,PID, got {args.controllers!r}")
+    base = {k: v for k, v in (data.get("controller") or {}).items() if k in ("bandwidth", "damping_ratio")}
+    trial = dict(data)
+    trial["compare"] = [{"name": n, **base} for n in names]
+    return list(validate(trial, f"{args.experiment} (--controllers)").compare)
+
+
+def _labels(blocks) -> list[str]:
+    labels, seen = [], {}
+    for b in blocks:
+        label = b.label or b.name
+        seen[label] = seen.get(label, 0) + 1
+        labels.append(label if seen[label] == 1 else f"{label}-{seen[label]}")
+    return labels
+
+
+def run(args) -> int:
+    from .._io import atomic_write
+    from ..experiment import build, load
+    from ..experiment._report import compare_report
+    from ..experiment._run import METRIC_COLUMNS, _dump_yaml, figures, simulate_built, summary_row, write_figures, write_run
+    from ..experiment._wrappers import StopRequest
+    from ..experiment._build import resolved
+    from .cmd_run import EXIT_FAILED, EXIT_INTERRUPTED, EXIT_OK, format_table, interruptible, output_folder, progress_bar
+
+    ex, data = load(args.experiment, args.overrides)
+    name = ex.name or os.path.splitext(os.path.basename(args.experiment))[0]
+    ex.name = name
+    source_dir = os.path.dirname(os.path.abspath(args.experiment))
+    blocks = _blocks(args, data, ex)
+    labels = _labels(blocks)
+    builts = []
+    for block, label in zip(blocks, labels):
+        block = block.model_copy(update={"label": label})
+        builts.append(build(ex, source=args.experiment, source_dir=source_dir, controller=block))
+    out = output_folder(args, f"{name}-compare")
+    stop = StopRequest()
+    results, failures, summary = {}, {}, []
+    try:
+        with interruptible(stop):
+            for built in builts:
+                if stop.requested:
+                    break
+                with progress_bar(ex.duration, f"{name} ({built.label})") as update:
+                    res = simulate_built(built, stop=stop, progress=update)
+                info = write_run(os.path.join(out, _folder(built.label)), built, res, plots=not args.no_plots)
+                results[built.label] = res
+                summary.append(summary_row(built.label, res))
+                if info["failure"]:
+                    failures[built.label] = info["failure"]
+            sizes = {r.n for r in results.values()}
+            images = write_figures(out, figures(results)) if results and len(sizes) == 1 and not args.no_plots else []
+            text = _dump_yaml(resolved(builts[0])).decode()
+            page = compare_report(name, ex.description, summary, failures, images, text)
+            atomic_write(os.path.join(out, "report.html"), lambda fh: fh.write(page.encode()))
+            blob = json.dumps({"name": name, "runs": summary, "failures": failures}, indent=1).encode()
+            atomic_write(os.path.join(out, "summary.json"), lambda fh: fh.write(blob))
+    except KeyboardInterrupt:
+        print(f"torquelab compare: interrupted again while writing {out}/; the files there are whole "
+              "(each written atomically) but some may be missing", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    columns = ["controller", "status"] + [f"{c} [{u}]" for c, u in METRIC_COLUMNS[1:]]
+    rows = [[s["controller"], s["status"]] + [s[c] for c, _ in METRIC_COLUMNS[1:]] for s in summary]
+    print(f"{name}: {len(results)} controllers on {builts[0].plant.name} (worst joint of each metric)")
+    print(format_table(columns, rows))
+    for label, text in failures.items():
+        print(f"{label}: {text}")
+    print(f"results, plots and report.html written to {os.path.abspath(out)}/")
+    if stop.requested:
+        return EXIT_INTERRUPTED
+    return EXIT_FAILED if failures else EXIT_OK
+
+
+def _folder(label: str) -> str:
+    import re
+
+    return re.sub(r"[^A-Za-z0-9_.+-]+", "_", label)

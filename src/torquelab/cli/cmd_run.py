@@ -1,0 +1,145 @@
+"""``torquelab run EXPERIMENT``: run an experiment file, print its metrics, write its output folder.
+
+Exit status: 0 the run reached its end; 1 it failed (a blow-up, a non-finite
+output: the partial result and a report saying where are still written);
+2 bad input (one line naming the file, the field and what is wrong);
+130 interrupted by Ctrl-C (what was simulated so far is written, marked
+incomplete).
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime as _dt
+import math
+import os
+import re
+import signal
+import sys
+from contextlib import contextmanager
+
+HELP = "run an experiment file: progress, a metrics table, and a folder with the result, plots and report.html"
+
+EXAMPLES = """examples:
+  torquelab run examples/experiments/puma560_computed_torque.yaml
+  torquelab run exp.yaml -o out --animate
+  torquelab run exp.yaml --set duration=5 --set controller.kp=200 --set controller.name=PID
+
+Every field of an experiment file, with its unit and default, is in docs/experiments.md.
+Exit status: 0 ok, 1 the run failed (partial result written), 2 bad input, 130 interrupted."""
+
+EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT, EXIT_INTERRUPTED = 0, 1, 2, 130
+
+
+def add_arguments(parser) -> None:
+    parser.formatter_class = argparse.RawDescriptionHelpFormatter
+    parser.epilog = EXAMPLES
+    parser.add_argument("experiment", metavar="EXPERIMENT", help="a YAML experiment file")
+    parser.add_argument("-o", "--output", metavar="OUTDIR",
+                        help="output folder (default ./runs/<name>-<timestamp>)")
+    parser.add_argument("--no-plots", action="store_true", help="skip the PNG plots (quicker; the report keeps "
+                        "its tables)")
+    parser.add_argument("--animate", action="store_true", help="also write animation.gif (and show it in the report)")
+    add_set_argument(parser)
+
+
+def add_set_argument(parser) -> None:
+    parser.add_argument("--set", action="append", default=[], metavar="PATH=VALUE", dest="overrides",
+                        help="override one field of the file, e.g. --set duration=5 --set controller.kp=[100,50] "
+                             "(VALUE is YAML; validated like the file); repeatable")
+
+
+def output_folder(args, name: str) -> str:
+    """The output folder, created and checked for writing before anything runs."""
+    from .cmd_demo import _output_folder
+
+    safe = re.sub(r"[^A-Za-z0-9_.-]+", "_", name) or "experiment"
+    out = args.output or os.path.join("runs", f"{safe}-{_dt.datetime.now():%Y%m%d-%H%M%S}")
+    _output_folder(out)
+    return out
+
+
+@contextmanager
+def interruptible(stop):
+    """Ctrl-C (SIGINT) asks ``stop`` to end the run; a second Ctrl-C raises KeyboardInterrupt as usual."""
+    def handler(signum, frame):
+        if stop.requested:
+            raise KeyboardInterrupt
+        stop.request()
+
+    try:
+        previous = signal.signal(signal.SIGINT, handler)
+    except ValueError:  # not the main thread: no handler, the run cannot be interrupted cleanly
+        yield
+        return
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
+@contextmanager
+def progress_bar(duration: float, label: str):
+    """A tqdm bar over simulated time, with the time left; a no-op callback when stderr is not a terminal."""
+    from tqdm import tqdm
+
+    bar = tqdm(total=duration, unit="s", unit_scale=False, desc=label, file=sys.stderr, leave=False,
+               disable=None, bar_format="{desc}: {percentage:3.0f}%|{bar}| t = {n:.3g}/{total:g} s "
+                                        "[{elapsed}<{remaining}]")
+    seen = [0.0]
+
+    def update(t: float) -> None:
+        step = min(t, duration) - seen[0]
+        if step > 0:
+            bar.update(step)
+            seen[0] += step
+
+    try:
+        yield update
+    finally:
+        bar.close()
+
+
+def format_table(columns, rows) -> str:
+    """A plain-text table: numbers to 3 significant digits, nan as '-'."""
+    def cell(v):
+        if isinstance(v, float):
+            return "-" if not math.isfinite(v) else f"{v:.3g}"
+        return str(v)
+
+    body = [[cell(v) for v in row] for row in rows]
+    widths = [max(len(c), *(len(r[i]) for r in body)) if body else len(c) for i, c in enumerate(columns)]
+    line = lambda cells: "  ".join(c.rjust(w) if i else c.ljust(w) for i, (c, w) in enumerate(zip(cells, widths)))  # noqa: E731
+    return "\n".join([line(columns), line(["-" * w for w in widths])] + [line(r) for r in body])
+
+
+def run(args) -> int:
+    from ..experiment import build, load
+    from ..experiment._run import METRIC_COLUMNS, simulate_built, write_run
+    from ..experiment._wrappers import StopRequest
+
+    ex, _ = load(args.experiment, args.overrides)
+    built = build(ex, source=args.experiment, source_dir=os.path.dirname(os.path.abspath(args.experiment)))
+    name = ex.name or os.path.splitext(os.path.basename(args.experiment))[0]
+    if ex.name is None:
+        ex.name = name
+    out = output_folder(args, name)
+    stop = StopRequest()
+    try:
+        with interruptible(stop):
+            with progress_bar(ex.duration, f"{name} ({built.label})") as update:
+                result = simulate_built(built, stop=stop, progress=update)
+            info = write_run(out, built, result, animate=args.animate, plots=not args.no_plots)
+    except KeyboardInterrupt:
+        print(f"torquelab run: interrupted again while writing {out}/; the files there are whole "
+              "(each written atomically) but some may be missing", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    columns = [f"{c} [{u}]" if u else c for c, u in METRIC_COLUMNS]
+    print(f"{name}: {built.label} on {built.plant.name}, {len(result.t)} samples")
+    if info["metrics"]:
+        print(format_table(columns, info["metrics"]))
+    print(result.message if result.success else info["failure"])
+    print(f"results, plots and report.html written to {os.path.abspath(out)}/")
+    if result.status == 5:
+        return EXIT_INTERRUPTED
+    return EXIT_OK if result.success else EXIT_FAILED

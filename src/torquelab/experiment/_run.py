@@ -1,0 +1,322 @@
+"""Running a built experiment and writing its output folder.
+
+The folder holds, each file written atomically (a temp file, then a rename,
+so no file is ever half-written)::
+
+    experiment.yaml   the resolved experiment: every default written in
+    result.npz        the Result (Result.save / Result.load)
+    timeseries.csv    Result.to_pandas(), plus the disturbance d_<joint> [N m]
+    metrics.json      the metrics table
+    *.png, *.gif      plots (and the animation with --animate)
+    report.html       one self-contained page
+
+``result.npz`` is the record of what was simulated: a run that failed or was
+interrupted says so in its ``success``, ``status`` (5: interrupted) and
+``message``, and so does ``metrics.json`` (``"complete": false``) and the
+report.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import io
+import json
+import math
+import os
+from typing import Any, Callable
+
+import numpy as np
+import yaml
+
+from .._io import atomic_write
+from ._build import Built, resolved
+from ._wrappers import Monitor, StopRequest
+
+__all__ = ["simulate_built", "metrics_rows", "summary_row", "failure_text", "lyapunov_trace", "write_run",
+           "figures", "write_figures", "RESULT_FILE", "EXPERIMENT_FILE"]
+
+RESULT_FILE = "result.npz"
+EXPERIMENT_FILE = "experiment.yaml"
+_PROGRESS_STEPS = 200  # progress callbacks per run
+_SETTLE_TOL = 0.02  # settling band: 2 % of the move, as Result.settling_time's default
+
+
+def simulate_built(built: Built, *, stop: StopRequest | None = None,
+                   progress: Callable[[float], None] | None = None):
+    """Simulate a built experiment; a stop request ends it early, marked interrupted (status 5).
+
+    Parameters
+    ----------
+    built : Built
+        From :func:`torquelab.experiment.build`.
+    stop : StopRequest, optional
+        Set by a signal handler to end the run at its next control call.
+    progress : callable, optional
+        ``progress(t)`` with the simulated time [s], about 200 times a run.
+
+    Returns
+    -------
+    Result
+    """
+    from ..sim import simulate
+
+    stop = stop or StopRequest()
+    law = Monitor(built.controller, stop, progress, built.options["t_final"] / _PROGRESS_STEPS)
+    res = simulate(built.plant, law, built.reference, **built.options)
+    if stop.at is None:
+        return res
+    K = len(res.t)
+    if K > 1 and not np.all(np.isfinite(res.u[-1])):
+        K -= 1  # the sample where the stop answered NaN: nothing was applied there
+    arrays = {f.name: getattr(res, f.name) for f in dataclasses.fields(res)}
+    for name in ("t", "q", "qd", "u", "u_commanded", "z"):
+        arrays[name] = arrays[name][:K]
+    arrays["reference"] = {k: v[:K] for k, v in res.reference.items()}
+    t_end = float(res.t[K - 1]) if K else 0.0
+    arrays.update(success=False, status=5,
+                  message=f"interrupted (Ctrl-C) at t = {stop.at:g} s; the samples up to t = {t_end:g} s are kept")
+    return type(res)(**arrays)
+
+
+def _fmt(x: float, spec: str = ".3g") -> str:
+    return "nan" if x is None or not math.isfinite(x) else format(x, spec)
+
+
+METRIC_COLUMNS = (("joint", ""), ("rms e", "rad"), ("max |e|", "rad"), ("final e", "rad"), ("settle", "s"),
+                  ("overshoot", "rad"), ("peak |u|", "N m"), ("saturated", "%"))
+
+
+def metrics_rows(result) -> list[list[Any]]:
+    """Per-joint metrics: joint, rms e, max |e|, final e [rad], settling time [s], overshoot [rad],
+    peak |u| [N m], saturated [% of samples]; an empty list when there is nothing to measure.
+
+    Parameters
+    ----------
+    result : Result
+        A run with a joint reference.
+
+    Returns
+    -------
+    list of list
+        One row per joint, in the order of ``METRIC_COLUMNS``.
+    """
+    from ..analysis import tracking_metrics
+
+    if result.reference_kind != "joint" or len(result.t) == 0:
+        return []
+    finite = np.all(np.isfinite(result.u), axis=1) & np.all(np.isfinite(result.q), axis=1)
+    if not finite.all():  # a failed sample at the end: measure what came before
+        K = int(np.argmin(finite))  # the first sample that is not finite
+        if K == 0:
+            return []
+        result = _head(result, K)
+    with np.errstate(invalid="ignore"):
+        m = tracking_metrics(result, tolerance=_SETTLE_TOL)
+    sat = 100 * result.saturation_fraction
+    return [[name, float(m.rms_error[i]), float(m.max_error[i]), float(m.final_error[i]), float(m.settling_time[i]),
+             float(m.overshoot[i]), float(m.peak_torque[i]), float(sat[i])]
+            for i, name in enumerate(result.joint_names)]
+
+
+def _head(result, K: int):
+    arrays = {f.name: getattr(result, f.name) for f in dataclasses.fields(result)}
+    for name in ("t", "q", "qd", "u", "u_commanded", "z"):
+        arrays[name] = arrays[name][:K]
+    arrays["reference"] = {k: v[:K] for k, v in result.reference.items()}
+    return type(result)(**arrays)
+
+
+def summary_row(label: str, result) -> dict[str, Any]:
+    """One line of a comparison: the worst joint of each metric, and the status."""
+    rows = metrics_rows(result)
+    worst = {}
+    for j, (name, _) in enumerate(METRIC_COLUMNS[1:], start=1):
+        values = [abs(r[j]) if name == "final e" else r[j] for r in rows]
+        worst[name] = max(values, key=lambda v: -math.inf if not math.isfinite(v) else v) if values else math.nan
+        if name == "settle" and any(not math.isfinite(v) for v in values):
+            worst[name] = math.nan  # one joint not settled: the run did not settle
+    return {"controller": label, "status": "ok" if result.success else f"failed ({result.status})", **worst}
+
+
+def failure_text(built: Built | None, result) -> str | None:
+    """Where and why a failed run stopped (None for a run that reached its end)."""
+    from ..sim import STATUS
+
+    if result.success:
+        return None
+    t_end = result.t[-1] if len(result.t) else 0.0
+    planned = f" of {built.options['t_final']:g} s" if built is not None else ""
+    text = (f"The run stopped at t = {t_end:g} s{planned} "
+            f"(status {result.status}: {STATUS.get(result.status, 'unknown')}). {result.message}")
+    if built is None:
+        return text
+    if result.status == 1 and built.options.get("control_period") and "likely cause" not in result.message:
+        from ..analysis import sampling_stability
+
+        try:
+            check = sampling_stability(built.law, built.options["control_period"], plant=built.plant,
+                                       q=built.options["q0"])
+            if check.reasons:
+                text += " Likely cause: " + "; ".join(check.reasons) + "."
+        except ValueError:
+            pass
+    return text
+
+
+def lyapunov_trace(built: Built, result):
+    """(LyapunovTrace, units) of the law's Lyapunov function along the run, or None where there is none."""
+    from ..analysis import computed_torque_lyapunov, pd_lyapunov
+    from ..control import PD, ComputedTorque, PDGravity, VoltageDrive
+
+    law = built.law
+    if isinstance(law, VoltageDrive):
+        law = law.torque_controller
+    finite = np.all(np.isfinite(result.q), axis=1) & np.all(np.isfinite(result.qd), axis=1)
+    if len(result.t) < 2 or not finite.all():
+        return None
+    try:
+        if isinstance(law, PDGravity):
+            return pd_lyapunov(result, built.plant, law.kp, compensation=law.model), "J"
+        if isinstance(law, PD):
+            return pd_lyapunov(result, built.plant, law.kp), "J"
+        if isinstance(law, ComputedTorque):
+            return computed_torque_lyapunov(result, law.kp, law.kd), "x'Px, x = [e; de/dt]"
+    except ValueError:  # not a setpoint (PD's function needs one), or no rest point near
+        return None
+    return None
+
+
+def figures(runs: dict[str, Any]) -> list[tuple[str, str, Any]]:
+    """(file name, caption, Figure) for every plot that applies to these runs."""
+    from .. import plot
+
+    first = next(iter(runs.values()))
+    out = []
+    if first.reference_kind == "joint":
+        out.append(("tracking.png", "Joint positions with the reference, and the error e = q - q_des",
+                    plot.tracking(runs)))
+    out.append(("torques.png", "Joint torques applied and commanded; the plant's limits dotted, saturation "
+                "shaded", plot.torques(runs)))
+    if first.voltage_gain is not None:
+        out.append(("voltages.png", "Motor voltages applied and commanded; the voltage limits dotted",
+                    plot.voltages(runs)))
+    return out
+
+
+def _figure_bytes(fig, dpi: int = 90) -> bytes:
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=dpi)
+    return buf.getvalue()
+
+
+def write_figures(folder: str, items: list[tuple[str, str, Any]]) -> list[tuple[str, str, bytes]]:
+    """Save each figure as PNG in ``folder``; returns (name, caption, png bytes)."""
+    written = []
+    for name, caption, fig in items:
+        data = _figure_bytes(fig)
+        atomic_write(os.path.join(folder, name), lambda fh, d=data: fh.write(d))
+        written.append((name, caption, data))
+    return written
+
+
+def _dump_yaml(data: dict) -> bytes:
+    return yaml.safe_dump(data, sort_keys=False, allow_unicode=True).encode()
+
+
+def write_run(folder: str, built: Built | None, result, *, animate: bool = False, report: bool = True,
+              plots: bool = True, robot=None) -> dict[str, Any]:
+    """Write one run's output folder (see the module docstring).
+
+    Parameters
+    ----------
+    folder : str
+        Created if missing.
+    built : Built or None
+        What ran; None for a bare Result file (``torquelab show``): then no
+        experiment is written, and the Lyapunov plot is left out.
+    result : Result
+        What it gave.
+    animate : bool
+        Also write ``animation.gif``.
+    report : bool
+        Write ``report.html``.
+    plots : bool
+        Write the PNG plots (and put them in the report); False is quicker.
+    robot : Robot, optional
+        The plant, for the animation when ``built`` is None (default: rebuilt
+        from ``result.spec``).
+
+    Returns
+    -------
+    dict
+        ``{"metrics": rows, "complete": bool, "failure": text or None, "files": [...]}``.
+    """
+    from .. import plot
+    from ._report import run_report
+
+    os.makedirs(folder, exist_ok=True)
+    files = []
+    text = b""
+    label = built.label if built is not None else "run"
+    if built is not None:
+        urdf = None
+        if built.experiment.robot.urdf is not None:
+            src = os.path.join(built.source_dir, built.experiment.robot.urdf)
+            urdf = "robot.urdf"
+            with open(src, "rb") as fh:
+                data = fh.read()
+            atomic_write(os.path.join(folder, urdf), lambda fh: fh.write(data))
+            files.append(urdf)
+        text = _dump_yaml(resolved(built, urdf=urdf))
+        atomic_write(os.path.join(folder, EXPERIMENT_FILE), lambda fh: fh.write(text))
+        files.append(EXPERIMENT_FILE)
+        robot = built.plant
+    elif result.spec is not None:
+        text = json.dumps(result.spec, indent=1).encode()
+    result.save(os.path.join(folder, RESULT_FILE))
+    files.append(RESULT_FILE)
+    frame = result.to_pandas()
+    if built is not None and built.disturbance is not None:
+        d = built.disturbance.sample(result.t)
+        for i, j in enumerate(result.joint_names):
+            frame[f"d_{j}"] = d[:, i]
+    csv = frame.to_csv().encode()
+    atomic_write(os.path.join(folder, "timeseries.csv"), lambda fh: fh.write(csv))
+    files.append("timeseries.csv")
+    rows = metrics_rows(result)
+    failure = failure_text(built, result)
+    items = figures({label: result}) if plots else []
+    trace = lyapunov_trace(built, result) if built is not None and plots else None
+    if trace is not None:
+        items.append(("lyapunov.png", f"Lyapunov function: {trace[0].name}",
+                      plot.lyapunov({label: trace[0]}, units=trace[1])))
+    if result.z.shape[1] and plots:
+        items.append(("controller_state.png", "Controller state z (a PID's integral of e is in rad s)",
+                      plot.controller_state({label: result})))
+    images = write_figures(folder, items)
+    files += [name for name, _, _ in images]
+    gif = None
+    if animate and len(result.t) > 1:
+        if robot is None:
+            if result.spec is None:
+                raise ValueError("--animate: this Result has no spec to rebuild its robot from")
+            from ..robot import Robot
+
+            robot = Robot.from_spec(result.spec["robot"])
+        plot.animate(result, robot, os.path.join(folder, "animation.gif"))
+        with open(os.path.join(folder, "animation.gif"), "rb") as fh:
+            gif = fh.read()
+        files.append("animation.gif")
+    name = (built.experiment.name if built is not None else None) or "run"
+    info = {"name": name, "controller": label, "complete": bool(result.success),
+            "status": result.status, "message": result.message, "failure": failure,
+            "columns": [f"{c} [{u}]" if u else c for c, u in METRIC_COLUMNS], "metrics": rows}
+    blob = json.dumps(info, indent=1, allow_nan=True).encode()
+    atomic_write(os.path.join(folder, "metrics.json"), lambda fh: fh.write(blob))
+    files.append("metrics.json")
+    if report:
+        description = built.experiment.description if built is not None else ""
+        page = run_report(name, description, result, rows, failure, images, gif, text.decode())
+        atomic_write(os.path.join(folder, "report.html"), lambda fh: fh.write(page.encode()))
+        files.append("report.html")
+    return {"metrics": rows, "complete": bool(result.success), "failure": failure, "files": files}

@@ -1,0 +1,349 @@
+"""The experiment file's schema (pydantic v2): every field, its type, default and unit.
+
+The file is YAML, read with a safe loader (no tags, no aliases, no duplicate
+keys; see :mod:`torquelab.experiment._yaml`). Every block rejects fields it
+does not know. A field's ``description`` ends with its unit in brackets
+(``[s]``, ``[rad]``, ``[-]`` for none); ``docs/experiments.md`` is generated
+from these descriptions (``torquelab.experiment.schema_markdown``).
+
+Values that depend on the robot (the length of a joint vector, a pose name,
+a controller's gains) are checked when the experiment is built, with the same
+field path in the message.
+"""
+
+from __future__ import annotations
+
+from typing import Annotated, Any, Literal, Union
+
+from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, model_validator
+
+__all__ = [
+    "Experiment", "RobotBlock", "ActuatorBlock", "ModelBlock", "InitialBlock", "ControllerBlock",
+    "IntegratorBlock", "MeasurementBlock", "REFERENCE_BLOCKS", "DISTURBANCE_BLOCKS", "METHODS",
+]
+
+METHODS = ("RK45", "RK23", "DOP853", "Radau", "BDF", "LSODA")
+
+
+def _joint_value(value: Any) -> Any:
+    """A number, a list of numbers or a pose name (the robot checks the length and the name later)."""
+    if isinstance(value, bool):
+        raise ValueError(f"expected a number, a list of numbers or a pose name, got {value!r}")
+    if isinstance(value, (int, float)):
+        return float(value)
+    if isinstance(value, str):
+        return value
+    if isinstance(value, list) and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value):
+        return [float(v) for v in value]
+    raise ValueError(f"expected a number, a list of numbers or a pose name, got {value!r:.60}")
+
+
+def _number_list(value: Any) -> Any:
+    if isinstance(value, bool) or not (isinstance(value, (int, float)) or (
+            isinstance(value, list) and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value))):
+        raise ValueError(f"expected a number or a list of numbers, got {value!r:.60}")
+    return float(value) if isinstance(value, (int, float)) else [float(v) for v in value]
+
+
+#: One value per joint: a number (every joint), a list of n numbers, or the name of one of the robot's poses.
+JointValue = Annotated[Any, BeforeValidator(_joint_value)]
+#: A number (every joint) or a list of n numbers.
+Numbers = Annotated[Any, BeforeValidator(_number_list)]
+
+
+class _Block(BaseModel):
+    model_config = ConfigDict(extra="forbid", strict=True, allow_inf_nan=False, validate_default=True)
+
+
+def _positive(**kw):
+    return Field(gt=0, **kw)
+
+
+class ActuatorBlock(_Block):
+    """A DC motor with a gear on one joint (``torquelab.Actuator``)."""
+
+    J_m: float = Field(ge=0, description="rotor inertia, motor side [kg m^2]")
+    B_m: float = Field(ge=0, description="motor viscous friction, motor side [N m s/rad]")
+    K_m: float = _positive(description="torque constant [N m/A]")
+    K_b: float = Field(ge=0, description="back-emf constant [V s/rad]")
+    R: float = _positive(description="armature resistance [ohm]")
+    r: float = Field(description="gear ratio theta_m / q, never 0 [-]")
+    V_max: float | None = Field(None, gt=0, description="amplifier voltage limit, null for none [V]")
+    i_max: float | None = Field(None, gt=0, description="current limit, null for none [A]")
+    tau_max: float | None = Field(None, gt=0, description="joint torque limit, null for none [N m]")
+
+
+class RobotBlock(_Block):
+    """The plant: a built-in robot or a URDF file, with its options and actuators."""
+
+    name: str | None = Field(None, description="a built-in robot (`torquelab robots` lists them); "
+                             "give name or urdf, not both [-]")
+    urdf: str | None = Field(None, description="path of a URDF file, relative to the experiment file [-]")
+    options: dict[str, Any] = Field(default_factory=dict, description="the builder's options, e.g. "
+                                    "`{actuators: true}` for planar2 or `{limits: false}` for panda [-]")
+    actuators: list[ActuatorBlock] | None = Field(None, description="motors and gears replacing the robot's: "
+                                                  "one per joint, or one for every joint; null keeps the robot's [-]")
+
+    @model_validator(mode="after")
+    def _one_source(self):
+        if (self.name is None) == (self.urdf is None):
+            raise ValueError("expected exactly one of robot.name (a built-in robot) and robot.urdf (a file)")
+        return self
+
+
+class ModelBlock(_Block):
+    """The controller's own model of the robot (plant mismatch); the defaults give the exact plant."""
+
+    mass_scale: float = Field(1.0, gt=0, description="every link's mass and inertia multiplied by this "
+                              "(centres of mass kept) [-]")
+    mass_error: float = Field(0.0, ge=0, lt=1, description="relative error: link k's mass and inertia "
+                              "multiplied by 1 + e_k, e_k uniform in [-mass_error, mass_error], drawn from seed [-]")
+
+
+class InitialBlock(_Block):
+    """The state the run starts from."""
+
+    q: JointValue = Field(0.0, description="initial joint positions: a number, n numbers or a pose name "
+                          "(robot.poses) [rad or m]")
+    qd: JointValue = Field(0.0, description="initial joint velocities [rad/s or m/s]")
+
+
+class ControllerBlock(BaseModel):
+    """A control law by name, with its constructor's arguments as further fields (gains).
+
+    Any argument left out gets the documented default for the robot (see
+    ``torquelab.experiment.default_gains``), from ``bandwidth`` and
+    ``damping_ratio`` and the controller's model at the initial pose.
+    """
+
+    model_config = ConfigDict(extra="allow", strict=True, allow_inf_nan=False, validate_default=True)
+
+    name: str = Field(description="a control law (`torquelab controllers` lists them) [-]")
+    label: str | None = Field(None, description="its name in tables and plots; default the law's name [-]")
+    bandwidth: float = Field(10.0, gt=0, description="closed-loop natural frequency the default gains aim "
+                             "at [rad/s]")
+    damping_ratio: float = Field(1.0, gt=0, description="damping ratio the default gains aim at [-]")
+    torque_controller: "ControllerBlock | None" = Field(None, description="VoltageDrive only: the torque law "
+                                                        "it turns into voltages; default PDGravity [-]")
+
+    @model_validator(mode="after")
+    def _parameters(self):
+        from .._spec import jsonable
+        from ..control import available
+
+        laws = available()
+        if self.name not in laws:
+            raise ValueError(f"name: no control law {self.name!r}; expected one of {sorted(laws)}")
+        allowed = _law_parameters(laws[self.name])
+        for key, value in (self.model_extra or {}).items():
+            if key not in allowed:
+                expected = ", ".join(allowed) or "none"
+                raise ValueError(f"{key}: not a parameter of {self.name} (its parameters: {expected})")
+            try:
+                jsonable(value)
+            except TypeError:
+                raise ValueError(f"{key}: expected plain numbers, lists or strings, got {value!r:.60}") from None
+        if self.torque_controller is not None and self.name != "VoltageDrive":
+            raise ValueError(f"torque_controller: only VoltageDrive takes an inner torque law, not {self.name}")
+        return self
+
+    @property
+    def parameters(self) -> dict[str, Any]:
+        """The law's constructor arguments given in the file."""
+        return dict(self.model_extra or {})
+
+
+#: Constructor arguments the experiment supplies itself (not set in the file).
+BUILT_ARGUMENTS = ("model", "actuators", "torque_controller")
+
+
+def _law_parameters(cls) -> list[str]:
+    import inspect
+
+    names = []
+    for p in list(inspect.signature(cls.__init__).parameters.values())[1:]:
+        if p.kind not in (p.VAR_POSITIONAL, p.VAR_KEYWORD) and p.name not in BUILT_ARGUMENTS:
+            names.append(p.name)
+    return names
+
+
+# ------------------------------------------------------------------ references
+class SetpointRef(_Block):
+    """Regulation to a constant q_des."""
+
+    kind: Literal["setpoint"] = Field(description="a constant target [-]")
+    q: JointValue = Field(description="the target q_des: n numbers or a pose name [rad or m]")
+
+
+class _PointToPoint(_Block):
+    q_start: JointValue | None = Field(None, description="start; default initial.q [rad or m]")
+    q_end: JointValue = Field(description="end: n numbers or a pose name [rad or m]")
+    duration: float = Field(gt=0, description="time of the move; held at q_end after it [s]")
+
+
+class CubicRef(_PointToPoint):
+    """A cubic polynomial from q_start to q_end, at rest at both ends."""
+
+    kind: Literal["cubic"] = Field(description="cubic polynomial [-]")
+
+
+class QuinticRef(_PointToPoint):
+    """A quintic polynomial, at rest with zero acceleration at both ends."""
+
+    kind: Literal["quintic"] = Field(description="quintic polynomial [-]")
+
+
+class MinimumJerkRef(_PointToPoint):
+    """The minimum-jerk quintic."""
+
+    kind: Literal["minimum_jerk"] = Field(description="minimum-jerk quintic [-]")
+
+
+class TrapezoidalRef(_Block):
+    """A trapezoidal velocity profile (LSPB) within velocity and acceleration limits."""
+
+    kind: Literal["trapezoidal"] = Field(description="linear segments with parabolic blends [-]")
+    q_start: JointValue | None = Field(None, description="start; default initial.q [rad or m]")
+    q_end: JointValue = Field(description="end [rad or m]")
+    qd_max: Numbers = Field(description="velocity limit per joint, > 0 [rad/s or m/s]")
+    qdd_max: Numbers = Field(description="acceleration limit per joint, > 0 [rad/s^2 or m/s^2]")
+    duration: float | None = Field(None, gt=0, description="time of the move; null: the shortest the "
+                                   "limits allow [s]")
+
+
+class ViaPointsRef(_Block):
+    """A clamped cubic spline through via points (C2)."""
+
+    kind: Literal["via_points"] = Field(description="cubic spline through via points [-]")
+    points: list[JointValue] = Field(min_length=2, description="the m >= 2 via points, each n numbers or a "
+                                     "pose name [rad or m]")
+    times: list[float] = Field(min_length=2, description="when each point is reached, increasing [s]")
+
+
+class SinusoidRef(_Block):
+    """``q_j(t) = offset_j + amplitude_j sin(2 pi frequency_j t + phase_j)``."""
+
+    kind: Literal["sinusoid"] = Field(description="periodic reference [-]")
+    amplitude: Numbers = Field(description="amplitude per joint [rad or m]")
+    frequency: Numbers = Field(description="frequency per joint, > 0 [Hz]")
+    offset: JointValue | None = Field(None, description="mean position; default initial.q [rad or m]")
+    phase: Numbers = Field(0.0, description="phase at t = 0 [rad]")
+
+
+REFERENCE_BLOCKS = (SetpointRef, CubicRef, QuinticRef, MinimumJerkRef, TrapezoidalRef, ViaPointsRef, SinusoidRef)
+Reference = Annotated[Union[REFERENCE_BLOCKS], Field(discriminator="kind")]  # type: ignore[valid-type]
+
+
+# ------------------------------------------------------------------ disturbances
+class ConstantDisturbance(_Block):
+    """d(t) = torque."""
+
+    kind: Literal["constant"] = Field(description="constant joint torque [-]")
+    torque: Numbers = Field(description="per joint [N m]")
+
+
+class StepDisturbance(_Block):
+    """d(t) = torque for time <= t < end, else 0."""
+
+    kind: Literal["step"] = Field(description="a step (or a pulse, with end) [-]")
+    torque: Numbers = Field(description="per joint [N m]")
+    time: float = Field(ge=0, description="when it starts [s]")
+    end: float | None = Field(None, description="when it stops; null: never [s]")
+
+    @model_validator(mode="after")
+    def _order(self):
+        if self.end is not None and self.end <= self.time:
+            raise ValueError(f"end: expected a time after time = {self.time}, got {self.end}")
+        return self
+
+
+class SinusoidDisturbance(_Block):
+    """d(t) = amplitude sin(2 pi frequency t + phase)."""
+
+    kind: Literal["sinusoid"] = Field(description="sinusoidal joint torque [-]")
+    amplitude: Numbers = Field(description="per joint [N m]")
+    frequency: Numbers = Field(description="per joint, > 0 [Hz]")
+    phase: Numbers = Field(0.0, description="at t = 0 [rad]")
+
+
+DISTURBANCE_BLOCKS = (ConstantDisturbance, StepDisturbance, SinusoidDisturbance)
+Disturbance = Annotated[Union[DISTURBANCE_BLOCKS], Field(discriminator="kind")]  # type: ignore[valid-type]
+
+
+class IntegratorBlock(_Block):
+    """How the plant is integrated; the options of the other mode must stay null."""
+
+    substeps: int | None = Field(None, ge=1, description="sampled runs: RK4 steps per control period; "
+                                 "default 1 [-]")
+    method: Literal[METHODS] | None = Field(None, description="continuous runs: the solve_ivp method; "  # type: ignore[valid-type]
+                                            "default RK45 [-]")
+    rtol: float | None = Field(None, gt=0, description="continuous runs: relative tolerance; default 1e-8 [-]")
+    atol: float | None = Field(None, gt=0, description="continuous runs: absolute tolerance; default 1e-10 "
+                               "[rad, rad/s]")
+    output_period: float | None = Field(None, gt=0, description="continuous runs: spacing of the logged "
+                                        "samples; default duration / 1000 [s]")
+    max_evaluations: int | None = Field(None, ge=1, description="continuous runs: derivative evaluations "
+                                        "before giving up; default 2000000 [-]")
+
+
+class MeasurementBlock(_Block):
+    """What the law sees: q and qd with noise and encoder quantisation (sampled runs only)."""
+
+    q_noise: Numbers = Field(0.0, description="standard deviation of white Gaussian noise on q, per sample, "
+                             "drawn from seed [rad or m]")
+    qd_noise: Numbers = Field(0.0, description="standard deviation of the noise on qd [rad/s or m/s]")
+    encoder_counts: int | None = Field(None, ge=1, description="counts per joint revolution: q is rounded to "
+                                       "multiples of 2 pi / N, qd to multiples of 2 pi / (N T), the "
+                                       "resolution of a one-period count difference; null: no quantisation "
+                                       "[counts/rev]")
+
+
+class Experiment(_Block):
+    """One experiment: a robot, a controller with its own model, a reference, and how to run it."""
+
+    name: str | None = Field(None, description="its name in reports; default the file's stem [-]")
+    description: str = Field("", description="free text shown in the report [-]")
+    seed: int = Field(0, ge=0, description="seeds every random draw (model error, noise): the same seed "
+                      "gives bit-identical results [-]")
+    robot: RobotBlock = Field(description="the plant [-]")
+    model: ModelBlock = Field(default_factory=ModelBlock, description="the controller's model of the plant [-]")
+    initial: InitialBlock = Field(default_factory=InitialBlock, description="the initial state [-]")
+    controller: ControllerBlock = Field(description="the control law [-]")
+    compare: list[ControllerBlock] | None = Field(None, description="`torquelab compare`: the laws to run the "
+                                                  "same experiment under; default [controller] [-]")
+    reference: Reference = Field(description="what the law tracks; `kind` selects one of the reference "
+                                 "blocks below [-]")
+    duration: float = Field(gt=0, description="simulated time [s]")
+    control_period: float | None = Field(0.001, gt=0, description="sampling period of the digital law "
+                                         "(zero-order hold); null: a continuous-time law [s]")
+    integrator: IntegratorBlock = Field(default_factory=IntegratorBlock, description="integration options [-]")
+    max_speed: float = Field(1000.0, gt=0, description="a joint speed above this counts as a blow-up [rad/s]")
+    disturbances: list[Disturbance] = Field(default_factory=list, description="joint torques added to the "
+                                            "law's output, summed; `kind` selects a block below [-]")
+    measurement: MeasurementBlock = Field(default_factory=MeasurementBlock, description="sensor model [-]")
+
+    @model_validator(mode="after")
+    def _modes(self):
+        continuous = ("method", "rtol", "atol", "output_period", "max_evaluations")
+        given = self.integrator
+        if self.control_period is None:
+            if given.substeps is not None:
+                raise ValueError("integrator.substeps: only for sampled runs (control_period > 0)")
+            m = self.measurement
+            if m.encoder_counts is not None or m.q_noise != 0.0 or m.qd_noise != 0.0:
+                raise ValueError("measurement: noise and quantisation are per sample: give a control_period")
+            defaults = {"method": "RK45", "rtol": 1e-8, "atol": 1e-10, "output_period": self.duration / 1000,
+                        "max_evaluations": 2_000_000}
+            for key, value in defaults.items():
+                if getattr(given, key) is None:
+                    object.__setattr__(given, key, value)
+        else:
+            for key in continuous:
+                if getattr(given, key) is not None:
+                    raise ValueError(f"integrator.{key}: only for continuous runs (control_period: null)")
+            if given.substeps is None:
+                object.__setattr__(given, "substeps", 1)
+        return self
+
+
+ControllerBlock.model_rebuild()

@@ -1,0 +1,173 @@
+"""The arm moving: planar arms in 2-D, spatial arms as a 3-D stick figure, written as a GIF."""
+
+from __future__ import annotations
+
+import os
+import tempfile
+
+import numpy as np
+
+from .._io import atomic_write
+from ._style import PALETTE, REFERENCE_STYLE
+
+__all__ = ["arm_points", "animate"]
+
+_PLANAR_TOL = 1e-9  # m: frame origins this close to one plane over the whole run make a planar arm
+
+
+def _joint_frames(robot) -> list[int]:
+    import pinocchio as pin
+
+    model = robot.pinocchio_model()
+    ids = [i for i, f in enumerate(model.frames) if f.type == pin.FrameType.JOINT]
+    tool = robot.frame_id()
+    return ids + ([tool] if tool not in ids else [])
+
+
+def arm_points(robot, q: np.ndarray) -> np.ndarray:
+    """Positions of the base, each joint and the tool frame for each row of q.
+
+    Parameters
+    ----------
+    robot : Robot
+        The plant.
+    q : array_like, shape (T, n)
+        Joint positions [rad or m].
+
+    Returns
+    -------
+    ndarray, shape (T, n_points, 3) [m]
+        World positions: the base origin first, then the joint frames, the tool frame last.
+    """
+    from ..robot import check_robot
+
+    robot = check_robot(robot, "robot")
+    q = np.asarray(q, dtype=float)
+    if q.ndim != 2 or q.shape[1] != robot.n:
+        raise ValueError(f"q: expected shape (T, {robot.n}), got {q.shape}")
+    k = robot.kernel()
+    frames = _joint_frames(robot)
+    out = np.zeros((q.shape[0], len(frames) + 1, 3))
+    for s, qs in enumerate(q):
+        for j, fid in enumerate(frames):
+            out[s, j + 1] = k.frame_pose(qs, fid)[:3, 3]
+    return out
+
+
+def _plane(points: np.ndarray):
+    """(origin, 2 x 3 basis) of the plane the points lie in, or None when they do not."""
+    flat = points.reshape(-1, 3)
+    centre = flat.mean(axis=0)
+    _, s, vt = np.linalg.svd(flat - centre, full_matrices=False)
+    scale = max(float(np.abs(flat - centre).max()), 1e-12)
+    if s.shape[0] < 3 or s[2] <= _PLANAR_TOL * np.sqrt(flat.shape[0]) * max(scale, 1.0):
+        basis = vt[:2]
+        # keep "up" up: for a vertical plane take the axis with the larger z component second
+        if abs(basis[0, 2]) > abs(basis[1, 2]):
+            basis = basis[::-1]
+        if basis[1, 2] < 0:
+            basis[1] = -basis[1]
+        return centre, basis
+    return None
+
+
+def animate(result, robot, path: str | os.PathLike, *, frames: int = 60, fps: int = 15, dpi: int = 72) -> str:
+    """Write a GIF of the arm along ``result`` with the tool's reference path.
+
+    Planar arms (every frame origin in one plane over the run) are drawn in
+    that plane; others as a 3-D stick figure. The reference path is the tool
+    frame along q_des (joint references).
+
+    Parameters
+    ----------
+    result : Result
+        The run.
+    robot : Robot
+        Its plant.
+    path : str or path-like
+        The GIF to write (atomically).
+    frames : int
+        Number of frames, >= 2 (samples evenly spaced in the run).
+    fps : int
+        Frames per second of the GIF, >= 1.
+    dpi : int
+        Resolution [dots per inch].
+
+    Returns
+    -------
+    str
+        The path written.
+    """
+    from matplotlib.animation import PillowWriter
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+
+    from .._validation import check_int
+
+    frames = check_int(frames, "frames", minimum=2)
+    fps = check_int(fps, "fps", minimum=1)
+    if len(result.t) < 1:
+        raise ValueError("result: has no samples to animate")
+    idx = np.unique(np.linspace(0, len(result.t) - 1, frames).round().astype(int))
+    q = result.q[idx]
+    finite = np.all(np.isfinite(q), axis=1)
+    idx, q = idx[finite], q[finite]
+    pts = arm_points(robot, q)
+    step = max(1, len(result.t) // 400)  # the reference path: at most about 400 points
+    ref = arm_points(robot, result.q_des[::step])[:, -1] if result.reference_kind == "joint" else None
+    plane = _plane(pts)
+    fig = Figure(figsize=(4.5, 4.5), layout="constrained")
+    FigureCanvasAgg(fig)
+    if plane is not None:
+        centre, basis = plane
+        P = (pts - centre) @ basis.T
+        R = None if ref is None else (ref - centre) @ basis.T
+        ax = fig.add_subplot()
+        ax.set_aspect("equal")
+        reach = np.abs(P).max() * 1.15 + 1e-6
+        ax.set_xlim(-reach, reach)
+        ax.set_ylim(-reach, reach)
+        ax.set_xlabel("x in the arm's plane [m]")
+        ax.set_ylabel("y in the arm's plane [m]")
+        ax.grid(True, alpha=0.3)
+        if R is not None:
+            ax.plot(R[:, 0], R[:, 1], label="tool reference", **REFERENCE_STYLE)
+        (trail,) = ax.plot([], [], color=PALETTE[1], linewidth=1.0, label="tool path")
+        (arm,) = ax.plot([], [], "-o", color=PALETTE[0], linewidth=3, markersize=5, label="arm")
+
+        def draw(k):
+            arm.set_data(P[k, :, 0], P[k, :, 1])
+            trail.set_data(P[: k + 1, -1, 0], P[: k + 1, -1, 1])
+    else:
+        ax = fig.add_subplot(projection="3d")
+        lo, hi = pts.reshape(-1, 3).min(axis=0), pts.reshape(-1, 3).max(axis=0)
+        mid, half = (lo + hi) / 2, (hi - lo).max() / 2 * 1.1 + 1e-6
+        ax.set_xlim(mid[0] - half, mid[0] + half)
+        ax.set_ylim(mid[1] - half, mid[1] + half)
+        ax.set_zlim(mid[2] - half, mid[2] + half)
+        ax.set_xlabel("x [m]")
+        ax.set_ylabel("y [m]")
+        ax.set_zlabel("z [m]")
+        if ref is not None:
+            ax.plot(ref[:, 0], ref[:, 1], ref[:, 2], label="tool reference", **REFERENCE_STYLE)
+        (trail,) = ax.plot([], [], [], color=PALETTE[1], linewidth=1.0, label="tool path")
+        (arm,) = ax.plot([], [], [], "-o", color=PALETTE[0], linewidth=3, markersize=4, label="arm")
+
+        def draw(k):
+            arm.set_data_3d(pts[k, :, 0], pts[k, :, 1], pts[k, :, 2])
+            trail.set_data_3d(pts[: k + 1, -1, 0], pts[: k + 1, -1, 1], pts[: k + 1, -1, 2])
+    ax.legend(fontsize="x-small", loc="upper right")
+    title = fig.suptitle("")
+    path = os.fspath(path)
+    folder = os.path.dirname(os.path.abspath(path))
+    with tempfile.TemporaryDirectory(dir=folder, prefix=".torquelab-gif-") as tmp:
+        scratch = os.path.join(tmp, "a.gif")
+        writer = PillowWriter(fps=fps)
+        with writer.saving(fig, scratch, dpi):
+            for k in range(len(idx)):
+                draw(k)
+                title.set_text(f"t = {result.t[idx[k]]:.2f} s")
+                writer.grab_frame()
+        with open(scratch, "rb") as fh:
+            data = fh.read()
+    return atomic_write(path, lambda fh: fh.write(data))

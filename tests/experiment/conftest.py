@@ -1,0 +1,1 @@
+from exp_helpers import write  # noqa: F401 - the fixture
