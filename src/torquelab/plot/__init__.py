@@ -1,6 +1,17 @@
-"""Figures from Results. Plotting never runs a simulation and never calls ``show()``."""
+"""Figures from Results. Plotting never runs a simulation and never calls ``show()``.
 
+Every figure takes Results (one, or a mapping of label to Result to overlay)
+and returns a matplotlib Figure, with one look (:data:`PALETTE`, Okabe-Ito,
+colour-blind safe) and units on every axis.
+"""
+
+from ._animation import animate, arm_points
+from ._effort import torques, voltages
 from ._joints import joint_angles, save_figure
+from ._lyapunov import controller_state, lyapunov
+from ._style import PALETTE
 from ._task import singular_values, task_errors, task_path
+from ._tracking import tracking
 
-__all__ = ["joint_angles", "save_figure", "singular_values", "task_errors", "task_path"]
+__all__ = ["PALETTE", "animate", "arm_points", "controller_state", "joint_angles", "lyapunov", "save_figure",
+           "singular_values", "task_errors", "task_path", "torques", "tracking", "voltages"]
