@@ -18,9 +18,9 @@ import torquelab as tl
 from torquelab.robot import rotation_to_euler
 
 # Continuous mode, rtol = 1e-10, atol = 1e-12: local errors ~1e-10 on states of
-# size ~1, not amplified by the stable error dynamics; 1e-6 leaves margin for
-# the finite-difference initial rate (error ~1e-9) propagated over the run.
-CONTINUOUS_TOL = 1e-6
+# size ~1, not amplified by the stable error dynamics, and the finite-difference
+# initial rate (error ~1e-10); observed 3e-12 to 1e-11, so 1e-8 has two orders of margin.
+CONTINUOUS_TOL = 1e-8
 H = 1e-6  # s: central difference for the initial error rate
 HOLD_SAFETY = 1.25  # the hold perturbation's peak within a period, over its value at the period's end
 NULL_TOL = 1e-6  # m and rad: two runs that both follow the error ODE to CONTINUOUS_TOL
@@ -100,6 +100,29 @@ def test_task_error_follows_the_linear_ode_continuous(robot_cache, law_name, var
     e_true = _ode(K0d, K1d, e0, ed0, res.t)
     assert np.abs(e - e_true).max() < CONTINUOUS_TOL
     assert np.allclose(res.position_error, np.linalg.norm(e[:, :3], axis=1), atol=1e-12)
+
+
+def test_geometric_variant_recovers_from_any_orientation(robot_cache):
+    """From a 2.4 rad orientation error at rest, e = [e_p; log(R R_d')] decays as e0 (1 + w t) exp(-w t).
+
+    Critically damped scalar gains, a constant reference and e'(0) = 0: the
+    error moves along a straight line in rotation-vector space, the closed
+    form of the linear ODE, however large the rotation (|e_o| < pi).
+    """
+    robot = robot_cache("ur5")
+    q_ref = np.array([0.3, -1.2, 1.5, -1.9, -0.8, 0.4])
+    A = robot.frame_pose(q_ref)
+    turned = A.copy()
+    turned[:3, :3] = pin.exp3(np.array([0.0, 2.5, 0.0])) @ A[:3, :3]
+    q0 = robot.inverse_kinematics(turned, q_ref).q  # near the turned pose (joint limits stop it short)
+    law = tl.control.TaskSpaceInverseDynamics(robot, 25.0, 10.0, damping=0.0)
+    res = tl.simulate(robot, law, tl.trajectory.line(A, A, 1.0), t_final=1.5, q0=q0, control_period=None,
+                      rtol=1e-10, atol=1e-12, output_period=0.05)
+    assert res.success, res.message
+    e = _errors(robot, None, tl.trajectory.line(A, A, 1.0), res.pose, res.t, jacobian="geometric")
+    assert res.orientation_error[0] > 2.3
+    closed_form = np.outer((1.0 + 5.0 * res.t) * np.exp(-5.0 * res.t), e[0])
+    assert np.abs(e - closed_form).max() < CONTINUOUS_TOL
 
 
 def test_sampled_run_stays_within_the_hold_bound(robot_cache):
