@@ -124,6 +124,8 @@ def run(args) -> int:
     if ex.name is None:
         ex.name = name
     out = output_folder(args, name)
+    print(f"{name}: running {built.label} on {built.plant.name} for {ex.duration:g} s (Ctrl-C stops and keeps "
+          "what was simulated)", flush=True)
     stop = StopRequest()
     try:
         with interruptible(stop):
@@ -135,7 +137,7 @@ def run(args) -> int:
               "(each written atomically) but some may be missing", file=sys.stderr)
         return EXIT_INTERRUPTED
     columns = [f"{c} [{u}]" if u else c for c, u in METRIC_COLUMNS]
-    print(f"{name}: {built.label} on {built.plant.name}, {len(result.t)} samples")
+    print(f"{len(result.t)} samples of t = 0 to {result.t[-1]:g} s" if len(result.t) else "no samples")
     if info["metrics"]:
         print(format_table(columns, info["metrics"]))
     print(result.message if result.success else info["failure"])

@@ -31,6 +31,7 @@ class ExperimentError(ValueError):
 
 # ------------------------------------------------------------------ validation
 _BLOCKS: dict[str, type] = {"robot": S.RobotBlock, "actuators": S.ActuatorBlock, "model": S.ModelBlock,
+                            "payload": S.PayloadBlock,
                             "initial": S.InitialBlock, "integrator": S.IntegratorBlock,
                             "measurement": S.MeasurementBlock, "controller": S.ControllerBlock,
                             "compare": S.ControllerBlock, "torque_controller": S.ControllerBlock}
@@ -288,8 +289,22 @@ def _robot(block: S.RobotBlock, source_dir: str, source: str):
     return robot
 
 
+def _payload(robot, block: S.PayloadBlock | None, source: str):
+    if block is None:
+        return robot
+    try:
+        return robot.with_payload(block.mass, com=block.com, inertia=block.inertia, frame=block.frame)
+    except ValueError as exc:
+        raise _fail(source, "robot.payload", exc) from None
+
+
 def _model(plant, block: S.ModelBlock, seed: int, source: str):
     n = plant.n
+    if block.perturbation > 0:
+        try:
+            plant = plant.perturbed(block.perturbation, seed=seed, which=block.perturb)
+        except ValueError as exc:
+            raise _fail(source, "model", exc) from None
     scale = np.full(n, block.mass_scale)
     if block.mass_error > 0:
         rng = np.random.default_rng([seed, STREAM_MODEL])
@@ -441,8 +456,9 @@ def build(experiment: S.Experiment, *, source: str = "experiment", source_dir: s
 
     ex = experiment
     block = controller or ex.controller
-    plant = _robot(ex.robot, source_dir, source)
-    model = _model(plant, ex.model, ex.seed, source)
+    bare = _robot(ex.robot, source_dir, source)
+    plant = _payload(bare, ex.robot.payload, source)
+    model = _model(plant if ex.model.payload_known else bare, ex.model, ex.seed, source)
     q0 = _joints(ex.initial.q, plant, "initial.q", source)
     qd0 = _joints(ex.initial.qd, plant, "initial.qd", source)
     reference = _reference(ex.reference, plant, q0, source)

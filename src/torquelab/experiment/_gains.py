@@ -78,11 +78,11 @@ def default_gains(name: str, model, q0, *, bandwidth: float = 10.0, damping_rati
 
     model = check_robot(model, "model")
     q0 = check_vector(q0, "q0", model.n)
-    w = check_finite_scalar(bandwidth, "bandwidth", positive=True)
-    z = check_finite_scalar(damping_ratio, "damping_ratio", positive=True)
+    w = np.float64(check_finite_scalar(bandwidth, "bandwidth", positive=True))  # overflow to inf, then refused
+    z = np.float64(check_finite_scalar(damping_ratio, "damping_ratio", positive=True))
     m = np.diag(model.mass_matrix(q0)).copy()
     b = np.diag(model.damping).copy()
-    with np.errstate(over="ignore"):
+    with np.errstate(over="ignore", invalid="ignore"):  # inf - inf: refused below
         if name in ("PD", "PDGravity"):
             full = 2 * z * w * m
             over = b > full  # the motor alone damps more than the target

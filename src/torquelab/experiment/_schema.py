@@ -18,7 +18,7 @@ from typing import Annotated, Any, Literal, Union
 from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, model_validator
 
 __all__ = [
-    "Experiment", "RobotBlock", "ActuatorBlock", "ModelBlock", "InitialBlock", "ControllerBlock",
+    "Experiment", "RobotBlock", "ActuatorBlock", "PayloadBlock", "ModelBlock", "InitialBlock", "ControllerBlock",
     "IntegratorBlock", "MeasurementBlock", "REFERENCE_BLOCKS", "DISTURBANCE_BLOCKS", "METHODS",
 ]
 
@@ -73,6 +73,18 @@ class ActuatorBlock(_Block):
     tau_max: float | None = Field(None, gt=0, description="joint torque limit, null for none [N m]")
 
 
+class PayloadBlock(_Block):
+    """A rigid object the plant carries, fixed to a frame (``Robot.with_payload``)."""
+
+    mass: float = Field(ge=0, description="its mass [kg]")
+    com: list[float] = Field([0.0, 0.0, 0.0], min_length=3, max_length=3,
+                             description="its centre of mass in the frame [m]")
+    inertia: list[float] | None = Field(None, min_length=3, max_length=3, description="principal moments "
+                                        "about its centre of mass along the frame's axes; null: a point mass "
+                                        "[kg m^2]")
+    frame: str | None = Field(None, description="one of the robot's frames; null: the tool frame [-]")
+
+
 class RobotBlock(_Block):
     """The plant: a built-in robot or a URDF file, with its options and actuators."""
 
@@ -83,6 +95,8 @@ class RobotBlock(_Block):
                                     "`{actuators: true}` for planar2 or `{limits: false}` for panda [-]")
     actuators: list[ActuatorBlock] | None = Field(None, description="motors and gears replacing the robot's: "
                                                   "one per joint, or one for every joint; null keeps the robot's [-]")
+    payload: PayloadBlock | None = Field(None, description="an object the plant carries; the controller's "
+                                         "model leaves it out unless model.payload_known [-]")
 
     @model_validator(mode="after")
     def _one_source(self):
@@ -92,7 +106,19 @@ class RobotBlock(_Block):
 
 
 class ModelBlock(_Block):
-    """The controller's own model of the robot (plant mismatch); the defaults give the exact plant."""
+    """The controller's own model of the robot (plant mismatch); the defaults give the exact plant.
+
+    Applied in this order to the robot as built (without its payload unless
+    ``payload_known``): the random perturbation, then the mass scale and error.
+    """
+
+    payload_known: bool = Field(False, description="the model includes robot.payload (otherwise the "
+                                "payload is unmodelled) [-]")
+    perturbation: float = Field(0.0, ge=0, lt=1, description="Robot.perturbed: every mass, centre-of-mass "
+                                "coordinate and principal second moment off by a factor 1 + U(-x, x), drawn "
+                                "from seed [-]")
+    perturb: Literal["inertial", "all"] = Field("inertial", description="what the perturbation touches: the "
+                                                "rigid bodies, or friction and rotor inertia too [-]")
 
     mass_scale: float = Field(1.0, gt=0, description="every link's mass and inertia multiplied by this "
                               "(centres of mass kept) [-]")
