@@ -128,6 +128,9 @@ def load_result(cls, path: Any, fmt: str, arrays: tuple[str, ...], max_header: i
             spec = header.get("spec")
             if spec is not None and not isinstance(spec, dict):
                 raise _Bad("header field 'spec' must be an object or null")
+            path_ran = header.get("path", "general")  # absent in files written before the fast path
+            if path_ran not in ("general", "fast"):
+                raise _Bad(f"header field 'path' must be 'general' or 'fast', got {path_ran!r:.40}")
             period = _expect(header, "control_period", (int, float), allow_none=True)
             substeps = _expect(header, "substeps", int, allow_none=True)
             task_frame = _expect(header, "task_frame", str, allow_none=True)  # absent before task-space runs
@@ -143,7 +146,8 @@ def load_result(cls, path: Any, fmt: str, arrays: tuple[str, ...], max_header: i
                 input=_expect(header, "input", str), reference_kind=kind,
                 joint_names=tuple(joint_names), voltage_gain=floats("voltage_gain", "allow"),
                 torque_limits=floats("torque_limits"), limit_kinds=tuple(limit_kinds),
-                velocity_limits=floats("velocity_limits"), state_names=tuple(names), spec=spec, **task,
+                velocity_limits=floats("velocity_limits"), state_names=tuple(names), path=path_ran, spec=spec,
+                **task,
             )
     except _Bad as exc:
         raise ValueError(f"path: {path!r} is not a valid torquelab result file ({exc})") from None

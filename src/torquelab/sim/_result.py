@@ -104,6 +104,10 @@ class Result:
         A task-space run: the smallest singular value of the frame's
         geometric Jacobian (its task rows) at ``t``; see
         :attr:`smallest_singular_value`.
+    path : {"general", "fast"}
+        Which loop ran: ``"fast"`` for the compiled loop a sampled-data run of
+        a built-in law, reference and 1-dof revolute/prismatic robot takes by
+        itself (equal to the general loop to round-off), else ``"general"``.
     spec : dict or None
         The run's specification (robot, controller, reference, options) in
         JSON form, from which :meth:`rerun` and ``torquelab.sim.from_spec``
@@ -136,6 +140,7 @@ class Result:
     task_frame: str | None = None
     pose: np.ndarray | None = field(default=None, repr=False)
     sigma_min: np.ndarray | None = field(default=None, repr=False)
+    path: str = "general"
     spec: dict[str, Any] | None = field(default=None, repr=False)
 
     def __post_init__(self) -> None:
@@ -157,6 +162,8 @@ class Result:
         set_(self, "state_names", tuple(str(x) for x in self.state_names) or tuple(f"z{i}" for i in range(n_z)))
         if len(self.state_names) != n_z:
             raise ValueError(f"state_names: expected {n_z} names (one per column of z), got {len(self.state_names)}")
+        if self.path not in ("general", "fast"):
+            raise ValueError(f"path: expected 'general' or 'fast', got {self.path!r:.40}")
         if self.voltage_gain is not None:
             set_(self, "voltage_gain", _readonly(self.voltage_gain))
         for name in ("t",):
@@ -401,7 +408,7 @@ class Result:
             "torque_limits": [None if math.isinf(x) else x for x in self.torque_limits.tolist()],
             "velocity_limits": [None if math.isinf(x) else x for x in self.velocity_limits.tolist()],
             "reference_fields": sorted(self.reference), "spec": self.spec,
-            "state_names": list(self.state_names), "task_frame": self.task_frame,
+            "state_names": list(self.state_names), "task_frame": self.task_frame, "path": self.path,
             "shape": [len(self.t), self.n, self.z.shape[1]],
         }
 

@@ -31,6 +31,7 @@ from scipy.integrate import solve_ivp
 
 from .._validation import check_finite_scalar, check_int, check_vector, strict_kwargs
 from ..robot import Robot
+from ._fast import plan
 from ._loop import ControlPeriod, LawFailure, Setup, blow_up, rk4_hold
 from ._result import Result
 from ._spec import run_spec
@@ -184,15 +185,20 @@ def _sampled(setup: Setup, K: int, q0, qd0, T: float, substeps: int, max_speed: 
     setup.check_first(0.0)
     success, status, message, last = True, 0, f"reached t = {(K - 1) * T:g} s", K - 1
     steps = 0
-    # x @ 0 (the finiteness test of ControlPeriod.command) flags inf as "invalid": the run reports it
-    with np.errstate(invalid="ignore"):
-        last, success, status, message, steps, q, v, z = _sampled_loop(
-            K, T, h, substeps, speed2, max_speed, n_z, discrete, command, record, period, fd, q, v, z,
-            success, status, message, last, steps)
+    fast = plan(setup, (K - 1) * T)  # the compiled loop, where it covers the law, reference and robot
+    if fast is not None:
+        last, success, status, message, steps, q, v, z = fast.run(period, K, q0, qd0, T, substeps, max_speed)
+    else:
+        # x @ 0 (the finiteness test of ControlPeriod.command) flags inf as "invalid": the run reports it
+        with np.errstate(invalid="ignore"):
+            last, success, status, message, steps, q, v, z = _sampled_loop(
+                K, T, h, substeps, speed2, max_speed, n_z, discrete, command, record, period, fd, q, v, z,
+                success, status, message, last, steps)
     if status == 1:
         message += _likely_cause(setup, T, q0)
     res = period.result(last + 1, success=success, message=message, status=status, mode="sampled",
-                        control_period=T, substeps=substeps, nfev=4 * substeps * steps, spec=spec)
+                        control_period=T, substeps=substeps, nfev=4 * substeps * steps, spec=spec,
+                        path="general" if fast is None else "fast")
     if res.success and res.saturation_fraction.max(initial=0.0) >= _LONG_SATURATION:
         # an unstable sampled loop can ring at the limits instead of blowing up: say so
         cause = _likely_cause(setup, T, q0)

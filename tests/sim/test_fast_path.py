@@ -1,0 +1,233 @@
+"""The compiled fast path: taken by itself where it applies, equal to the general loop, never a wrong answer.
+
+The general loop is forced by running the same law through a subclass that
+changes nothing (the fast path takes only the exact built-in classes, so a
+subclass is a user's law): both runs then compute the same closed loop, the
+general one with Pinocchio's dynamics, the fast one with the compiled kernels.
+
+Tolerance: the two runs differ by round-off only. The compiled RNEA/ABA equal
+Pinocchio's to <= 5e-16 relative per evaluation (test_compiled_dynamics), the
+law, reference and RK4 are the same operations except a polynomial's dot
+product; an exponentially stable closed loop does not amplify that (measured:
+q within 2e-16, qd and u within 2e-14 relative to their largest entry over
+10 s of panda tracking). REL = 1e-9 leaves five decades of margin and still
+fails for a wrong term (a missing damping or a mis-clipped torque changes
+them by >= 1e-4). Open-loop runs (ConstantTorque) are short, since free motion
+amplifies round-off.
+"""
+
+import numpy as np
+import pytest
+
+import torquelab as tl
+from torquelab.control import PD, PID, ComputedTorque, ConstantTorque, PDGravity, VoltageDrive
+from torquelab.sim import _fast
+
+REL = 1e-9
+FIELDS = ("q", "qd", "u", "u_commanded", "z")
+
+
+def general(law, n=None):
+    """The same law (sized for n joints) as a user's subclass: the general loop runs it."""
+    if n is not None:
+        law = law.sized(n)
+    cls = type(law)
+    sub = type(f"User{cls.__name__}", (cls,), {})
+    copy = sub.__new__(sub)
+    copy.__dict__.update(law.__dict__)
+    return copy
+
+
+def assert_same(fast, slow):
+    assert fast.path == "fast" and slow.path == "general"
+    assert fast.status == slow.status and fast.success == slow.success
+    assert fast.message == slow.message
+    assert fast.t.shape == slow.t.shape and np.array_equal(fast.t, slow.t)
+    assert fast.nfev == slow.nfev
+    for name in FIELDS:
+        a, b = getattr(fast, name), getattr(slow, name)
+        assert a.shape == b.shape, name
+        scale = max(np.nanmax(np.abs(b), initial=0.0), 1.0)
+        assert np.array_equal(np.isnan(a), np.isnan(b)), name
+        assert np.nanmax(np.abs(a - b), initial=0.0) <= REL * scale, (name, np.nanmax(np.abs(a - b)) / scale)
+    for key in slow.reference:
+        np.testing.assert_allclose(fast.reference[key], slow.reference[key], rtol=0, atol=REL)
+    np.testing.assert_array_equal(fast.saturated, slow.saturated)
+
+
+def both(plant, law, reference, **options):
+    fast = tl.simulate(plant, law, reference, **options)
+    slow = tl.simulate(plant, general(law, plant.n) if type(law) is not VoltageDrive
+                       else VoltageDrive(general(law.torque_controller, plant.n), law.actuators), reference,
+                       **options)
+    assert_same(fast, slow)
+    return fast
+
+
+@pytest.fixture(scope="module")
+def robots():
+    return {name: tl.robots.load(name) for name in tl.robots.names()}
+
+
+def _laws(robot, q0):
+    """Each built-in law, with gains scaled by M(q0)'s diagonal so that every loop is stable at T = 2 ms.
+
+    An unstable sampled loop (e.g. kd T / M_ii > 2, see analysis.sampling_stability)
+    rings chaotically at its limits and amplifies round-off: no two evaluation
+    orders agree there, so the comparison uses stable loops.
+    """
+    m = np.diag(robot.mass_matrix(q0))
+    lim = np.where(np.isfinite(robot.torque_limits), robot.torque_limits, 50.0)
+    kp, ki, kd = 100.0 * m, 50.0 * m, 20.0 * m
+    return {
+        "PD": PD(kp=kp, kd=kd),
+        "PDGravity": PDGravity(robot, kp=kp, kd=kd),
+        "PID": PID(kp, ki, kd),
+        "PID-back": PID(kp, ki, kd, u_max=0.3 * lim),
+        "PID-clamp": PID(kp, ki, kd, u_max=0.3 * lim, anti_windup="clamping"),
+        "PID-none": PID(kp, ki, kd, u_max=0.3 * lim, anti_windup="none"),
+        "ComputedTorque": ComputedTorque.from_bandwidth(robot, 15.0),
+        "scalar-PD": PD(kp=float(kp.min()), kd=float(kd.min())),
+    }
+
+
+@pytest.mark.parametrize("name", tl.robots.names())
+def test_every_law_on_every_robot_equals_the_general_loop(robots, name):
+    robot = robots[name]
+    q0 = np.array(robot.poses.get("ready", np.zeros(robot.n)), dtype=float)
+    refs = [tl.trajectory.Setpoint(q0 + 0.3), tl.trajectory.quintic(q0, q0 - 0.4, 0.3),
+            tl.trajectory.sinusoid(np.full(robot.n, 0.2), 1.5, offset=q0)]
+    for i, (label, law) in enumerate(_laws(robot, q0).items()):
+        ref = refs[i % len(refs)]
+        both(robot, law, ref, t_final=0.4, q0=q0, control_period=2e-3, substeps=2)
+
+
+def test_panda_tracking_for_ten_seconds_within_the_tolerance(robots):
+    """The benchmark's run: 10 s of computed torque and PD + gravity at 1 kHz on the panda (limits clip)."""
+    panda = robots["panda"]
+    q0 = np.array(panda.poses["ready"])
+    ref = tl.trajectory.sinusoid(np.full(7, 0.2), 0.5, offset=q0)
+    kp = np.array([600.0, 600.0, 600.0, 600.0, 250.0, 150.0, 50.0])
+    kd = np.array([50.0, 50.0, 50.0, 20.0, 10.0, 5.0, 2.0])
+    for law in (ComputedTorque.from_bandwidth(panda, 20.0), PDGravity(panda, kp, kd)):
+        res = both(panda, law, ref, t_final=10.0, q0=q0)
+        assert res.success and len(res.t) == 10_001
+
+
+def test_via_points_model_mismatch_and_friction(robots):
+    """A multi-segment spline, a law's model that differs from the plant, and Coulomb friction on the plant."""
+    puma = robots["puma560"]
+    plant = puma.with_payload(1.5)
+    friction = tl.Robot(plant.pinocchio_model(), name="rubbing", joint_coulomb=np.full(6, 0.8),
+                        joint_viscous=np.full(6, 0.3))
+    ref = tl.trajectory.via_points([np.zeros(6), np.full(6, 0.3), np.full(6, -0.2)], [0.0, 0.3, 0.6])
+    both(friction, ComputedTorque.from_bandwidth(puma, 12.0), ref, t_final=0.8, q0=np.zeros(6),
+         control_period=1e-3)
+    both(friction, PDGravity(puma, kp=80.0, kd=15.0), ref, t_final=0.8, q0=np.full(6, 0.1), control_period=1e-3)
+
+
+def test_voltage_drive_and_saturation(robots):
+    puma = robots["puma560"]
+    ref = tl.trajectory.Setpoint(np.full(6, 0.8))
+    for inner in (PD(kp=400.0, kd=40.0), PID(200.0, 100.0, 20.0), ComputedTorque.from_bandwidth(puma, 30.0)):
+        res = both(puma, VoltageDrive(inner, puma.actuators), ref, t_final=0.3, q0=np.zeros(6))
+        assert res.input == "voltage"
+    sat = both(puma, VoltageDrive(PD(kp=5000.0, kd=50.0), puma.actuators), ref, t_final=0.3, q0=np.zeros(6))
+    assert sat.saturated.any()
+
+
+def test_constant_torque_open_loop(robots):
+    for name in ("pendulum", "planar2"):
+        robot = robots[name]
+        both(robot, ConstantTorque(np.full(robot.n, 0.5)), tl.trajectory.Setpoint(np.zeros(robot.n)),
+             t_final=0.5, q0=np.full(robot.n, 0.3))
+
+
+def test_blow_up_has_the_same_message_and_samples(robots):
+    """panda PDGravity(200, 20) at 1 kHz without limits blows up (joint 7): same sample, same message."""
+    panda = tl.robots.load("panda", limits=False)
+    q0 = np.array(panda.poses["ready"])
+    res = both(panda, PDGravity(panda, 200.0, 20.0), tl.trajectory.Setpoint(q0 + 0.1), t_final=2.0, q0=q0)
+    assert res.status == 1 and "blow-up" in res.message
+
+
+def test_non_finite_law_output_has_the_same_message(robots):
+    """kp = 1e308 with an error of 10 rad: u = inf at t = 0, the law failure of the general loop."""
+    pend = robots["pendulum"]
+    with np.errstate(over="ignore", invalid="ignore"):  # the general loop's NumPy warns on the overflow
+        res = both(pend, PD(kp=1e308, kd=1.0), tl.trajectory.Setpoint([10.0]), t_final=0.1, q0=[0.0])
+    assert res.status == 2 and len(res.t) == 1 and np.isnan(res.u).all()
+    with np.errstate(over="ignore", invalid="ignore"):
+        res = both(pend, PID(1.0, 1e308, 1.0), tl.trajectory.Setpoint([10.0]), t_final=0.1, q0=[0.0])
+    assert res.status in (1, 2) and not res.success
+
+
+def test_the_path_is_saved_loaded_and_rerun(robots, tmp_path):
+    robot = robots["planar2"]
+    res = tl.simulate(robot, PD(kp=30.0, kd=5.0), tl.trajectory.Setpoint([0.2, 0.1]), t_final=0.2, q0=[0, 0])
+    assert res.path == "fast"
+    res.save(tmp_path / "r.npz")
+    back = tl.Result.load(tmp_path / "r.npz")
+    assert back.path == "fast"
+    assert res.rerun().path == "fast"
+    np.testing.assert_array_equal(res.rerun().q, res.q)  # deterministic, bit for bit
+    slow = tl.simulate(robot, general(PD(kp=30.0, kd=5.0)), tl.trajectory.Setpoint([0.2, 0.1]), t_final=0.2,
+                       q0=[0, 0])
+    slow.save(tmp_path / "s.npz")
+    assert tl.Result.load(tmp_path / "s.npz").path == "general"
+    with pytest.raises(ValueError, match="path: expected 'general' or 'fast'"):
+        tl.Result(t=res.t, q=res.q, qd=res.qd, u=res.u, u_commanded=res.u_commanded, z=res.z,
+                  reference=res.reference, success=True, message="", path="turbo")
+
+
+class _Wave(tl.trajectory.Trajectory):
+    """A user's own reference."""
+
+    n, duration = 2, 1.0
+
+    def evaluate(self, t):
+        return np.full(2, np.sin(t)), np.full(2, np.cos(t)), np.full(2, -np.sin(t))
+
+
+def test_fallbacks_take_the_general_loop(robots, monkeypatch):
+    """Each part the fast path does not cover sends the run to the general loop, with the same answer."""
+    robot = robots["planar2"]
+    law, ref = PD(kp=30.0, kd=5.0), tl.trajectory.Setpoint([0.2, 0.1])
+    opts = dict(t_final=0.1, q0=[0.0, 0.0])
+    assert tl.simulate(robot, law, ref, **opts).path == "fast"
+    # a user's law (a subclass), and a built-in law whose controller was replaced on the instance
+    assert tl.simulate(robot, general(law), ref, **opts).path == "general"
+    patched = PD(kp=30.0, kd=5.0)
+    patched.controller = lambda t, q, qd, r, z: (np.zeros(2), np.zeros(0))
+    replaced = tl.simulate(robot, patched, ref, **opts)
+    assert replaced.path == "general" and np.all(replaced.u == 0.0)
+    # a user's reference
+    assert tl.simulate(robot, law, _Wave(), **opts).path == "general"
+    # the continuous-time mode
+    assert tl.simulate(robot, law, ref, t_final=0.1, q0=[0, 0], control_period=None).path == "general"
+    # a drive over a user's law
+    puma = robots["puma560"]
+    drive = VoltageDrive(general(PD(kp=50.0, kd=5.0)), puma.actuators)
+    assert tl.simulate(puma, drive, tl.trajectory.Setpoint(np.zeros(6)), t_final=0.05, q0=np.zeros(6)).path \
+        == "general"
+    # numba missing
+    monkeypatch.setattr(_fast, "_numba_available", lambda: False)
+    assert tl.simulate(robot, law, ref, **opts).path == "general"
+
+
+def test_a_plant_with_an_uncovered_joint_runs_the_general_loop(robots, monkeypatch):
+    """A plant the compiled model cannot read (model_arrays None, as for a 3-dof joint) runs the general loop."""
+    monkeypatch.setattr(_fast, "model_arrays", lambda r: None)
+    res = tl.simulate(robots["planar2"], PD(kp=10.0, kd=2.0), tl.trajectory.Setpoint([0.1, 0.0]), t_final=0.05,
+                      q0=np.zeros(2))
+    assert res.path == "general" and res.success
+
+
+def test_a_law_model_with_an_uncovered_joint_runs_the_general_loop(robots, monkeypatch):
+    """The law's own model is read too: where it cannot be compiled, the general loop runs."""
+    robot = robots["planar2"]
+    law = PDGravity(robot, kp=30.0, kd=5.0)
+    real = _fast.model_arrays
+    monkeypatch.setattr(_fast, "model_arrays", lambda r: None if r is law.model else real(r))
+    res = tl.simulate(tl.robots.load("planar2"), law, tl.trajectory.Setpoint([0.2, 0.1]), t_final=0.05, q0=[0, 0])
+    assert res.path == "general"
