@@ -249,9 +249,19 @@ def test_ik_reports_an_unreachable_pose(robot_cache, name):
     far = robot.frame_pose(q)
     far[:3, 3] += [3.0, 0.0, 0.0]
     sol = robot.inverse_kinematics(far, q, max_iterations=100)
-    assert not sol.converged
+    assert not sol.converged and sol.iterations == 0 and sol.message.startswith("out of reach")
     assert sol.position_error > 1.0 and np.all(np.isfinite(sol.q))
-    assert sol.message != "converged"
+    # inside the reach ball (a bound) but beyond the arm: the iteration itself finds no way
+    center, radius = robot.reach()
+    near = robot.frame_pose(q)
+    away = near[:3, 3] - center
+    near[:3, 3] = center + 0.97 * radius * away / np.linalg.norm(away)
+    sol = robot.inverse_kinematics(near, q, max_iterations=100)
+    assert not sol.converged and sol.position_error > 0.1 and sol.message.startswith("stalled")
+    huge = robot.frame_pose(q)
+    huge[0, 3] = 1e300  # no overflow on the way to the answer
+    with np.errstate(all="raise"):
+        assert not robot.inverse_kinematics(huge, q).converged
 
 
 def test_ik_respects_joint_limits(robot_cache):
@@ -306,3 +316,5 @@ def test_bad_input_names_the_argument(robot_cache):
         euler_rate_matrix([0.0, np.inf, 0.0])
     with pytest.raises(ValueError, match="rotation: expected a rotation matrix"):
         rotation_log(np.ones((3, 3)))
+    with pytest.raises(ValueError, match="qd: Jdot qd overflows"):
+        robot.jacobian_dot_qd(q, np.full(6, 1e200), kind="analytic")

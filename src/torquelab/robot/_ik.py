@@ -123,6 +123,15 @@ def solve(robot, target_pose, q_guess, *, frame, position_only, tolerance, max_i
         return e
 
     q = np.clip(q, lo, hi)
+    center, radius = robot.reach(frame)
+    gap = math.hypot(*(p_t - center))
+    if gap > radius:  # no iteration can reach it: say so (and never square a huge distance)
+        pose = k.frame_pose(q, fid)
+        pos_err = math.hypot(*(p_t - pose[:3, 3]))
+        ori_err = float(np.linalg.norm(pin.log3(R_t @ pose[:3, :3].T)))
+        return IKSolution(q=q, converged=False, position_error=pos_err, orientation_error=ori_err,
+                          residual=pos_err if position_only else math.hypot(pos_err, ori_err), iterations=0, message=f"out of reach: the target is {gap:.4g} m from the first joint, "
+                          f"beyond the arm's reach of {radius:.4g} m")
     e = error(q)
     norm = float(np.linalg.norm(e[:rows]))
     lam = lam_min

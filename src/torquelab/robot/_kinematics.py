@@ -136,11 +136,17 @@ class RobotKinematics:
         fid = self._frame_id(frame)
         kind, euler = self._kind(kind, euler)
         q, qd = self._q(q), self._q(qd, "qd")
-        if kind != "analytic":
-            return self._k.frame_acceleration(q, qd, fid, kind)
-        pose, J, acc = self._k.kinematics(q, qd, fid)
-        _, _, phidd, _, _ = _euler_motion(pose[:3, :3], J[3:] @ qd, acc[3:], euler, "q")
-        return np.concatenate([acc[:3], phidd])
+        with np.errstate(all="ignore"):  # an overflow is refused below, naming qd
+            if kind != "analytic":
+                out = self._k.frame_acceleration(q, qd, fid, kind)
+            else:
+                pose, J, acc = self._k.kinematics(q, qd, fid)
+                _, _, phidd, _, _ = _euler_motion(pose[:3, :3], J[3:] @ qd, acc[3:], euler, "q")
+                out = np.concatenate([acc[:3], phidd])
+        if not np.all(np.isfinite(out)):
+            raise ValueError(f"qd: Jdot qd overflows float64 for |qd| up to {np.abs(qd).max():.3g}; "
+                             "expected joint velocities of physical size")
+        return out
 
     def _task_jacobian(self, q, frame, position_only) -> np.ndarray:
         if not isinstance(position_only, bool):

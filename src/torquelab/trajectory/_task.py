@@ -176,13 +176,15 @@ class Circle(TaskTrajectory):
         c = check_vector(center, "center", 3)
         r = check_finite_scalar(radius, "radius", positive=True)
         nrm = check_vector(normal, "normal", 3)
-        length = float(np.linalg.norm(nrm))
-        if not length > 0 or not math.isfinite(length):
+        big = float(np.abs(nrm).max())
+        scaled = nrm / big if big > 0 else nrm  # no overflow or underflow in the norm
+        length = float(np.linalg.norm(scaled))
+        if not big > 0 or not length > 0:
             raise ValueError(f"normal: expected a vector of length > 0, got {nrm.tolist()}")
         P = check_finite_scalar(period, "period", positive=True)
         R = np.eye(3) if rotation is None else check_rotation(rotation, "rotation")
         a0 = check_finite_scalar(start_angle, "start_angle")
-        n_hat = nrm / length
+        n_hat = scaled / length
         axis = np.eye(3)[int(np.argmin(np.abs(n_hat)))]
         u = axis - (axis @ n_hat) * n_hat
         u /= np.linalg.norm(u)
