@@ -93,7 +93,10 @@ def describe_or_none(obj: Any, allowed: Mapping[str, type]) -> dict[str, Any] | 
         return None
 
 
-def _decode(value: Any, allowed: Mapping[str, type], where: str) -> Any:
+_MAX_DEPTH = 8  # nested descriptions (a drive around a law around a model): far more than any real law needs
+
+
+def _decode(value: Any, allowed: Mapping[str, type], where: str, depth: int = 0) -> Any:
     from .robot import Actuator, Robot
 
     if isinstance(value, Mapping) and len(value) == 1:
@@ -105,7 +108,7 @@ def _decode(value: Any, allowed: Mapping[str, type], where: str) -> Any:
                 raise ValueError(f"{where}: expected a list of actuator field mappings")
             return [Actuator(**a) for a in inner]
         if tag == "$object":
-            return build(inner, allowed, where)
+            return build(inner, allowed, where, depth + 1)
     if isinstance(value, list):
         try:
             return np.array(value, dtype=float)
@@ -114,13 +117,23 @@ def _decode(value: Any, allowed: Mapping[str, type], where: str) -> Any:
     return value
 
 
-def build(spec: Any, allowed: Mapping[str, type], where: str) -> Any:
+def build(spec: Any, allowed: Mapping[str, type], where: str, depth: int = 0) -> Any:
     """The object a :func:`describe` output describes (checked by its own constructor)."""
+    if depth > _MAX_DEPTH:
+        raise ValueError(f"{where}: descriptions nested more than {_MAX_DEPTH} deep")
     if not isinstance(spec, Mapping) or not isinstance(spec.get("class"), str) \
             or not isinstance(spec.get("parameters", {}), Mapping):
         raise ValueError(f"{where}: expected {{'class': name, 'parameters': {{...}}}}, got {spec!r:.80}")
     name = spec["class"]
     if name not in allowed:
         raise ValueError(f"{where}: class {name!r} is not one of {sorted(allowed)}")
-    params = {k: _decode(v, allowed, f"{where}.{k}") for k, v in spec.get("parameters", {}).items()}
-    return allowed[name](**params)
+    params = {str(k): _decode(v, allowed, f"{where}.{k}", depth) for k, v in spec.get("parameters", {}).items()}
+    cls = allowed[name]
+    accepted = set(list(inspect.signature(cls.__init__).parameters)[1:])
+    unknown = sorted(set(params) - accepted)
+    if unknown:
+        raise ValueError(f"{where}: {name} takes no parameter(s) {unknown}; it takes {sorted(accepted)}")
+    try:
+        return cls(**params)
+    except TypeError as exc:  # e.g. a missing argument
+        raise ValueError(f"{where}: {name}: {exc}") from None

@@ -89,7 +89,7 @@ def _real_array(value: Any) -> np.ndarray:
 
 def check_finite_scalar(value: Any, name: str, *, positive: bool = False, nonnegative: bool = False) -> float:
     """Return ``value`` as a finite float, optionally required > 0 or >= 0."""
-    if isinstance(value, (bool, str, bytes)) or not np.isscalar(value) and np.ndim(value) != 0:
+    if isinstance(value, (bool, np.bool_, str, bytes)) or not np.isscalar(value) and np.ndim(value) != 0:
         raise ValueError(f"{name}: expected a real number, got {_describe(value)}")
     try:
         x = float(value)

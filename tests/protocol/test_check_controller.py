@@ -39,9 +39,26 @@ class NotFinite(Good):
         return np.full(q.shape, np.inf), np.zeros(1)
 
 
-class IntOutput(Good):
+class BoolOutput(Good):
     def controller(self, t, q, qd, ref, z):
-        return np.zeros(q.shape, dtype=int), np.zeros(1)
+        return np.zeros(q.shape, dtype=bool), np.zeros(1)
+
+
+class ComplexOutput(Good):
+    def controller(self, t, q, qd, ref, z):
+        return np.zeros(q.shape, dtype=complex), np.zeros(1)
+
+
+class IntOutput(Good):
+    """Integers are real numbers: accepted by the checker and by the run alike."""
+
+    def controller(self, t, q, qd, ref, z):
+        return np.zeros(q.shape, dtype=int), np.zeros(1, dtype=int)
+
+
+class ThreeOutputs(Good):
+    def controller(self, t, q, qd, ref, z):
+        return np.zeros(q.shape), np.zeros(1), None
 
 
 @pytest.fixture(scope="module")
@@ -63,7 +80,9 @@ def test_builtin_and_conforming_laws_pass(planar2):
         (Hidden(), "different result"),
         (BadShape(), r"u has shape \(3,\), expected \(2,\)"),
         (NotFinite(), "u is not finite"),
-        (IntOutput(), "dtype int"),
+        (BoolOutput(), "u has dtype bool, expected real numbers"),
+        (ComplexOutput(), "u has dtype complex128, expected real numbers"),
+        (ThreeOutputs(), r"expected a tuple \(u, z_dot\), got a tuple of length 3"),
     ],
 )
 def test_broken_laws_are_caught(planar2, ctrl, match):
@@ -92,3 +111,18 @@ def test_every_law_is_discovered_without_registration():
     assert {"PD", "PDGravity", "ConstantTorque"} <= set(found)
     assert all(issubclass(cls, Controller) for cls in found.values())
     assert "Controller" not in found
+
+
+@pytest.mark.parametrize("ctrl, ok", [(IntOutput(), True), (BoolOutput(), False), (ComplexOutput(), False),
+                                      (ThreeOutputs(), False)])
+def test_the_run_and_the_checker_agree_on_outputs(planar2, ctrl, ok):
+    """One rule (issue 7: the run's per-sample checks are the checker's)."""
+    ref = tl.trajectory.Setpoint([0.0, 0.0])
+    if ok:
+        check_controller(ctrl, planar2)
+        assert tl.simulate(planar2, ctrl, ref, t_final=0.01, q0=[0, 0]).success
+    else:
+        with pytest.raises(ControllerCheckError):
+            check_controller(ctrl, planar2)
+        with pytest.raises(ValueError, match="returned a bad output"):
+            tl.simulate(planar2, ctrl, ref, t_final=0.01, q0=[0, 0])

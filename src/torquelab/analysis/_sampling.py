@@ -254,6 +254,11 @@ def sampling_stability(controller, control_period: float, *, plant=None, q=None)
         inertia_rows = np.array([np.diag(plant.mass_matrix(check_vector(r, f"q[{k}]", n))) for k, r in enumerate(rows)])
         names = plant.joint_names
         damping = np.diag(plant.damping).copy()
+        bad = ~(np.isfinite(inertia_rows) & (inertia_rows > 0))
+        if bad.any():
+            k, i = map(int, np.argwhere(bad)[0])
+            raise ValueError(f"plant: M_{i + 1}{i + 1} = {inertia_rows[k, i]:.3g} at q[{k}] is not a positive finite "
+                             "inertia, so no sampled loop can be judged")
     kp, kd, ki = _gains(controller, n)
 
     out = {key: np.zeros(n) for key in ("inertia", "radius", "kd_limit", "kp_limit")}

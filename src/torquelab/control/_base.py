@@ -223,13 +223,19 @@ def output_problems(out: Any, n: int, n_states: int) -> list[str]:
     -------
     list of str
     """
-    if not (isinstance(out, tuple) and len(out) == 2):
+    if not isinstance(out, (tuple, list)):
         return [f"expected a tuple (u, z_dot), got {type(out).__name__}"]
+    if len(out) != 2:
+        return [f"expected a tuple (u, z_dot), got a {type(out).__name__} of length {len(out)}"]
     problems = []
     for label, value, size in (("u", out[0], n), ("z_dot", out[1], n_states)):
-        arr = np.asarray(value) if not isinstance(value, np.ndarray) else value
-        if arr.dtype.kind != "f" and arr.size:
-            problems.append(f"{label} has dtype {arr.dtype}, expected float")
+        try:
+            arr = np.asarray(value)
+        except Exception:  # noqa: BLE001 - e.g. ragged nested lists
+            problems.append(f"{label} is not an array of numbers ({type(value).__name__})")
+            continue
+        if arr.dtype.kind not in "fiu" and arr.size:
+            problems.append(f"{label} has dtype {arr.dtype}, expected real numbers (float or int)")
             continue
         if arr.shape != (size,):
             problems.append(f"{label} has shape {arr.shape}, expected ({size},)")

@@ -22,7 +22,7 @@ import pinocchio as pin
 
 from .._validation import check_finite_scalar, check_matrix, check_vector, strict_kwargs
 from ._actuator import Actuator
-from ._robot import Robot
+from ._robot import Robot, check_mass_matrix
 from ._spec import set_source
 
 __all__ = ["DHLink", "as_dh_links", "from_dh"]
@@ -37,12 +37,10 @@ MAX_JOINTS = 200
 # M qdd = u keeps fewer than 4 of float64's 16 significant digits (cond * eps
 # > 1e-4), so forward dynamics would be noise (e.g. a 1e300 kg link next to a
 # 1 kg one). The built-in robots are below 1e5.
-MAX_MASS_MATRIX_CONDITION = 1e12
 # The largest entry of M(0) a builder accepts [kg m^2, or kg for a prismatic
 # joint]: eight orders above the largest industrial arms (~1e4), and far enough
 # below float64's 1.8e308 that M qdd, g(q) and the gains sized for them cannot
 # overflow (a 1e300 kg link asks for 1e300 N m per rad/s^2).
-MAX_MASS_MATRIX_ENTRY = 1e12
 
 
 @dataclass(frozen=True)
@@ -177,33 +175,6 @@ def as_dh_links(links: Any, name: str = "links") -> list[DHLink]:
     if isinstance(links, (str, bytes)) or not isinstance(links, Sequence) or len(links) == 0:
         raise ValueError(f"{name}: expected a non-empty sequence of DHLink rows, got {links!r}")
     return [_as_link(row, k, name) for k, row in enumerate(links)]
-
-
-def check_mass_matrix(robot: Robot, argument: str) -> None:
-    """Refuse a freshly built robot whose M at the zero configuration is not usable.
-
-    ``M(0)`` must be finite with entries at most :data:`MAX_MASS_MATRIX_ENTRY`,
-    positive definite (a chain of massless links with no rotors has a
-    singular M: no torque gives a defined acceleration) and with a condition
-    number at most :data:`MAX_MASS_MATRIX_CONDITION`.
-    """
-    q0 = np.zeros(robot.n)
-    with np.errstate(all="ignore"):
-        M = robot.kernel().mass(q0)
-    if not np.all(np.abs(M) <= MAX_MASS_MATRIX_ENTRY):
-        raise ValueError(f"{argument}: the mass matrix M at the zero configuration is not finite or has entries "
-                         f"above {MAX_MASS_MATRIX_ENTRY:g} (diagonal {np.diag(M).tolist()}); expected masses and "
-                         "inertias of physical size")
-    eig = np.linalg.eigvalsh(M)
-    if not eig[0] > 0:
-        raise ValueError(f"{argument}: the mass matrix M at the zero configuration is singular or not positive "
-                         f"definite (smallest eigenvalue {eig[0]:.3g} kg m^2): every joint must move some mass "
-                         "or inertia (a massless link with no rotor gives a singular M)")
-    if eig[-1] > MAX_MASS_MATRIX_CONDITION * eig[0]:
-        raise ValueError(f"{argument}: the mass matrix M at the zero configuration has condition number "
-                         f"{eig[-1] / eig[0]:.3g} (eigenvalues {eig[0]:.3g} to {eig[-1]:.3g} kg m^2), above "
-                         f"{MAX_MASS_MATRIX_CONDITION:g}: forward dynamics would keep fewer than 4 significant digits; "
-                         "expected masses and inertias of comparable physical size")
 
 
 def _check_transform(value: Any, name: str) -> pin.SE3:

@@ -117,6 +117,10 @@ class Kernel:
             self.forward = lambda q, qd, u: aba(q, qd, u - (b * qd + fc * sign(qd)))
         # Pinocchio's rigid-body regressor alone, (n, 10 n): the first 10 n columns of regressor
         self.rigid_regressor = partial(pin.computeJointTorqueRegressor, model, data)
+        self._nframes = len(model.frames)
+        if n == 1:  # eigenpy returns an (N, 1) or (1, N) matrix as a vector: keep the documented shapes
+            bare = self.rigid_regressor
+            self.rigid_regressor = lambda q, qd, qdd: bare(q, qd, qdd).reshape(1, 10)
         idx = np.arange(n)
         self._diag = idx * 13 * n + 10 * n + idx
 
@@ -212,12 +216,13 @@ class Kernel:
         Jdot_qd : ndarray, shape (6,)
         """
         model, data = self._model, self._data
+        self._check_frame(frame_id)
         pin.forwardKinematics(model, data, q, qd, self._zero)
         pin.computeJointJacobians(model, data)
         placement = pin.updateFramePlacement(model, data, frame_id)
         J = pin.getFrameJacobian(model, data, frame_id, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
         acc = pin.getFrameClassicalAcceleration(model, data, frame_id, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
-        return placement.homogeneous, J, acc.vector
+        return placement.homogeneous, J.reshape(6, self.n), acc.vector
 
     def frame_jacobian(self, q: np.ndarray, frame_id: int, kind: str = "local_world_aligned") -> np.ndarray:
         """Geometric Jacobian (6, n) of a frame, in the ``kind`` of :meth:`Robot.jacobian`.
@@ -232,9 +237,10 @@ class Kernel:
             Where the twist is expressed.
         """
         model, data = self._model, self._data
+        self._check_frame(frame_id)
         pin.computeJointJacobians(model, data, q)
         pin.updateFramePlacement(model, data, frame_id)
-        return pin.getFrameJacobian(model, data, frame_id, reference_frame(kind))
+        return pin.getFrameJacobian(model, data, frame_id, reference_frame(kind)).reshape(6, self.n)
 
     def frame_acceleration(self, q: np.ndarray, qd: np.ndarray, frame_id: int,
                            kind: str = "local_world_aligned") -> np.ndarray:
@@ -251,6 +257,7 @@ class Kernel:
         """
         model, data = self._model, self._data
         ref = reference_frame(kind)
+        self._check_frame(frame_id)
         pin.forwardKinematics(model, data, q, qd, self._zero)
         pin.updateFramePlacement(model, data, frame_id)
         if kind == "local_world_aligned":
@@ -268,8 +275,14 @@ class Kernel:
         frame_id : int
             From :meth:`torquelab.Robot.frame_id`.
         """
+        self._check_frame(frame_id)
         pin.forwardKinematics(self._model, self._data, q)
         return pin.updateFramePlacement(self._model, self._data, frame_id).homogeneous
+
+    def _check_frame(self, frame_id) -> None:
+        # the one check the kernel makes: Pinocchio reads out of bounds (and crashes) on a bad index
+        if not 0 <= frame_id < self._nframes:
+            raise ValueError(f"frame_id: expected an index from Robot.frame_id (0 to {self._nframes - 1}), got {frame_id!r}")
 
     def __reduce__(self):
         # the scratch Data is rebuilt, never shipped

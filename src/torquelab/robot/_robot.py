@@ -31,7 +31,7 @@ from ._kinematics import RobotKinematics
 from ._parameters import RobotParameters
 from ._poses import Poses
 
-__all__ = ["Robot", "check_robot"]
+__all__ = ["Robot", "check_mass_matrix", "check_robot"]
 
 
 def check_robot(value: Any, name: str = "robot") -> "Robot":
@@ -53,6 +53,37 @@ def check_robot(value: Any, name: str = "robot") -> "Robot":
     if not isinstance(value, Robot):
         raise ValueError(f"{name}: expected a torquelab Robot, got {type(value).__name__}")
     return value
+
+
+MAX_MASS_MATRIX_CONDITION = 1e12
+MAX_MASS_MATRIX_ENTRY = 1e12
+
+
+def check_mass_matrix(robot: "Robot", argument: str) -> None:
+    """Refuse a freshly built robot whose M at the zero configuration is not usable.
+
+    ``M(0)`` must be finite with entries at most :data:`MAX_MASS_MATRIX_ENTRY`,
+    positive definite (a chain of massless links with no rotors has a
+    singular M: no torque gives a defined acceleration) and with a condition
+    number at most :data:`MAX_MASS_MATRIX_CONDITION`.
+    """
+    q0 = np.zeros(robot.n)
+    with np.errstate(all="ignore"):
+        M = robot.kernel().mass(q0)
+    if not np.all(np.abs(M) <= MAX_MASS_MATRIX_ENTRY):
+        raise ValueError(f"{argument}: the mass matrix M at the zero configuration is not finite or has entries "
+                         f"above {MAX_MASS_MATRIX_ENTRY:g} (diagonal {np.diag(M).tolist()}); expected masses and "
+                         "inertias of physical size")
+    eig = np.linalg.eigvalsh(M)
+    if not eig[0] > 0:
+        raise ValueError(f"{argument}: the mass matrix M at the zero configuration is singular or not positive "
+                         f"definite (smallest eigenvalue {eig[0]:.3g} kg m^2): every joint must move some mass "
+                         "or inertia (a massless link with no rotor gives a singular M)")
+    if eig[-1] > MAX_MASS_MATRIX_CONDITION * eig[0]:
+        raise ValueError(f"{argument}: the mass matrix M at the zero configuration has condition number "
+                         f"{eig[-1] / eig[0]:.3g} (eigenvalues {eig[0]:.3g} to {eig[-1]:.3g} kg m^2), above "
+                         f"{MAX_MASS_MATRIX_CONDITION:g}: forward dynamics would keep fewer than 4 significant digits; "
+                         "expected masses and inertias of comparable physical size")
 
 
 def _readonly(arr: np.ndarray) -> np.ndarray:
@@ -240,7 +271,9 @@ class Robot(RobotKinematics, RobotParameters):
         """A new robot with some constructor arguments changed (built and checked anew)."""
         args = self._constructor_arguments()
         args.update(changes)
-        return Robot(**args)
+        new = Robot(**args)
+        check_mass_matrix(new, "theta" if "model" in changes else "actuators")
+        return new
 
     def __reduce__(self):
         state = self._constructor_arguments()
@@ -549,11 +582,11 @@ class Robot(RobotKinematics, RobotParameters):
     def spec(self) -> dict[str, Any] | None:
         """A JSON-serialisable description that :meth:`from_spec` builds this robot from.
 
-        ``{"source": ..., "parameters": [...] or None, "actuators": [...] or None}``:
-        how the robot was first built (a built-in name and its options, a URDF
-        path, a DH table) and, when it was changed since
-        (:meth:`with_parameters`, :meth:`with_actuators`), the parameter
-        vector and actuators that differ. None for a robot built directly from a
+        ``{"source": ..., "modified": None or {...}}``: how the robot was first
+        built (``{"library": name, "options": ...}``, ``{"urdf": path, ...}`` or
+        ``{"dh": rows, ...}``) and, when it was changed since
+        (:meth:`with_parameters`, :meth:`with_actuators`, ...), the rigid-body
+        parameters, actuators and joint-side terms it has now. None for a robot built directly from a
         Pinocchio model, which no file can describe.
 
         Returns

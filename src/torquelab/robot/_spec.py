@@ -100,12 +100,15 @@ def robot_from_spec(spec: Any):
 
     rigid = check_vector(mod.get("rigid"), "spec.modified.rigid", 10 * robot.n)
     model = rigid_model(robot._model, rigid, robot.joint_names, "spec.modified.rigid")
+    missing = [k for k in ("actuators", "joint_viscous", "joint_coulomb", "joint_armature") if k not in mod]
+    if missing:  # absent is not zero: a silently frictionless robot would be another robot
+        raise ValueError(f"spec.modified: missing entries {missing} (Robot.spec() writes them all)")
     new = robot._replace(
         model=model,
-        actuators=_actuators(mod.get("actuators"), "spec.modified.actuators"),
-        joint_viscous=mod.get("joint_viscous"),
-        joint_coulomb=mod.get("joint_coulomb"),
-        joint_armature=mod.get("joint_armature"),
+        actuators=_actuators(mod["actuators"], "spec.modified.actuators"),
+        joint_viscous=mod["joint_viscous"],
+        joint_coulomb=mod["joint_coulomb"],
+        joint_armature=mod["joint_armature"],
     )
     object.__setattr__(new, "_origin", {"source": robot._origin["source"], "modified": modified_origin(
         robot._origin, new)["modified"]} if robot._origin else None)

@@ -22,7 +22,8 @@ import pinocchio as pin
 
 from .._validation import check_finite_scalar, check_vector, strict_kwargs
 from ._actuator import Actuator
-from ._dh import MAX_JOINTS, check_mass_matrix
+from ._dh import MAX_JOINTS
+from ._robot import check_mass_matrix
 from ._robot import Robot
 from ._spec import set_source
 

@@ -135,15 +135,25 @@ class ControlPeriod:
             output and ``ValueError`` for a malformed one.
             """
             q.flags.writeable = v.flags.writeable = z.flags.writeable = False
-            ref = reference(t)
-            out = law(t, q, v, ref, z)
+            try:
+                ref = reference(t)
+                out = law(t, q, v, ref, z)
+            except Exception as exc:  # the user's code raised: it propagates, saying where
+                exc.add_note(f"(raised at t = {t:g} s in the run of {type(controller).__name__} by torquelab.simulate; "
+                             "the state it is handed is read-only)")
+                raise
             try:
                 u_cmd, z_out = out
+                ok = out.__class__ is tuple or out.__class__ is list
                 if u_cmd.__class__ is not ndarray or u_cmd.dtype is not f64:
-                    u_cmd = asarray(u_cmd, dtype=float)
+                    u_cmd = asarray(u_cmd)
+                    ok = ok and (u_cmd.dtype.kind in "fiu" or not u_cmd.size)  # the checker's rule: real numbers
+                    u_cmd = u_cmd.astype(float) if ok else u_cmd
                 if z_out.__class__ is not ndarray or z_out.dtype is not f64:
-                    z_out = asarray(z_out, dtype=float)
-                ok = u_cmd.shape == shape_u and z_out.shape == shape_z
+                    z_out = asarray(z_out)
+                    ok = ok and (z_out.dtype.kind in "fiu" or not z_out.size)
+                    z_out = z_out.astype(float) if ok else z_out
+                ok = ok and u_cmd.shape == shape_u and z_out.shape == shape_z
             except (TypeError, ValueError, AttributeError):
                 ok = False
             if not ok:
@@ -164,18 +174,26 @@ class ControlPeriod:
     def _make_record(self):
         """``record`` as a closure over the log arrays."""
         t_log, q_log, qd_log, z_log, uc_log, u_log = self.t, self.q, self.qd, self.z, self.u_cmd, self.u
-        ref_logs = self._ref_logs
+        ref_logs = tuple((name, log, log.shape[1:]) for name, log in self._ref_logs)
+        kind = self.s.kind
 
         def record(k: int, t: float, q, v, z, ref, u_cmd, u) -> None:
-            """Log sample ``k``."""
+            """Log sample ``k`` (a reference field of the wrong shape is an error, never broadcast)."""
             t_log[k] = t
             q_log[k] = q
             qd_log[k] = v
             z_log[k] = z
             uc_log[k] = u_cmd
             u_log[k] = u
-            for name, log in ref_logs:
-                log[k] = getattr(ref, name)
+            for name, log, shape in ref_logs:
+                value = getattr(ref, name, None)
+                if getattr(value, "shape", None) != shape:
+                    raise ValueError(
+                        f"reference: at t = {t:g} s its .{name} is "
+                        + ("missing" if value is None else f"of shape {np.shape(value)}")
+                        + f"; a {kind!r} reference gives .{name} of shape {shape} at every time"
+                    )
+                log[k] = value
 
         return record
 
