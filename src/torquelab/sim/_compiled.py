@@ -50,6 +50,9 @@ REF_SETPOINT, REF_PIECEWISE, REF_SINUSOID = 0, 1, 2
 AW_BACK_CALCULATION, AW_CLAMPING, AW_NONE = 0, 1, 2
 # sampled_loop's status codes (as Result.status)
 OK, BLOW_UP, LAW_NONFINITE = 0, 1, 2
+# the rigid-body kernels may fuse a multiply and an add (FMA: one rounding instead of two); no other
+# fast-math licence (no-NaN or no-inf assumptions would void the loop's finiteness checks)
+_DYNAMICS = {"cache": True, "nogil": True, "fastmath": {"contract"}}
 
 
 @njit(cache=True, nogil=True)
@@ -60,7 +63,7 @@ def workspace(n):
             np.empty((6, 6)), np.empty(6), np.empty(6))
 
 
-@njit(cache=True, fastmath=False, nogil=True)
+@njit(**_DYNAMICS)
 def _placement(model, ws, q):
     """liMi of every joint at q into ws[0] (R) and ws[1] (p)."""
     parent, jtype, axis, rot, trans = model[0], model[1], model[2], model[3], model[4]
@@ -89,7 +92,7 @@ def _placement(model, ws, q):
                 p[i, r] = trans[i, r] + d * (P[r, 0] * ux + P[r, 1] * uy + P[r, 2] * uz)
 
 
-@njit(cache=True, nogil=True)
+@njit(**_DYNAMICS)
 def _act_inv(R, p, i, m, out):
     """out = liMi^-1 m for a motion vector m (6,) in the parent's frame: (R^T (v - p x w), R^T w)."""
     vx = m[0] - (p[i, 1] * m[5] - p[i, 2] * m[4])
@@ -100,7 +103,7 @@ def _act_inv(R, p, i, m, out):
         out[3 + r] = R[i, 0, r] * m[3] + R[i, 1, r] * m[4] + R[i, 2, r] * m[5]
 
 
-@njit(cache=True, nogil=True)
+@njit(**_DYNAMICS)
 def _act_force(R, p, i, f, out):
     """out += liMi f for a force f (6,) in joint i's frame: (R f, R n + p x R f)."""
     fx = R[i, 0, 0] * f[0] + R[i, 0, 1] * f[1] + R[i, 0, 2] * f[2]
@@ -117,7 +120,7 @@ def _act_force(R, p, i, f, out):
     out[5] += nz + (p[i, 0] * fy - p[i, 1] * fx)
 
 
-@njit(cache=True, nogil=True)
+@njit(**_DYNAMICS)
 def _cross_motion(v, jtype, ux, uy, uz, qd, out):
     """out += v x (S qd): the bias acceleration of a 1-dof joint (S = (0, u) revolute, (u, 0) prismatic)."""
     sx, sy, sz = ux * qd, uy * qd, uz * qd
@@ -134,7 +137,7 @@ def _cross_motion(v, jtype, ux, uy, uz, qd, out):
         out[2] += v[3] * sy - v[4] * sx
 
 
-@njit(cache=True, nogil=True)
+@njit(**_DYNAMICS)
 def _inertia_bias(I, v, h, out):
     """out = v x* (I v) (h: scratch (6,)): (w x f, w x n + v x f) with (f, n) = I v."""
     for r in range(6):
@@ -150,20 +153,20 @@ def _inertia_bias(I, v, h, out):
     out[5] = v[3] * h[4] - v[4] * h[3] + (v[0] * h[1] - v[1] * h[0])
 
 
-@njit(cache=True, nogil=True)
+@njit(**_DYNAMICS)
 def _sandwich(R, i, M, r0, c0, out, o0, o1):
-    """out[o0:o0+3, o1:o1+3] = R M[r0:r0+3, c0:c0+3] R^T."""
-    for r in range(3):
-        for c in range(3):
-            acc = 0.0
-            for a in range(3):
-                ra = R[i, r, a]
-                for b in range(3):
-                    acc += ra * M[r0 + a, c0 + b] * R[i, c, b]
-            out[o0 + r, o1 + c] = acc
+    """out[o0:o0+3, o1:o1+3] = R M[r0:r0+3, c0:c0+3] R^T (as R (M R^T): 54 multiply-adds)."""
+    for a in range(3):
+        m0, m1, m2 = M[r0 + a, c0], M[r0 + a, c0 + 1], M[r0 + a, c0 + 2]
+        for c in range(3):  # (M R^T)[a, c]
+            out[o0 + a, o1 + c] = m0 * R[i, c, 0] + m1 * R[i, c, 1] + m2 * R[i, c, 2]
+    for c in range(3):
+        t0, t1, t2 = out[o0, o1 + c], out[o0 + 1, o1 + c], out[o0 + 2, o1 + c]
+        for r in range(3):
+            out[o0 + r, o1 + c] = R[i, r, 0] * t0 + R[i, r, 1] * t1 + R[i, r, 2] * t2
 
 
-@njit(cache=True, nogil=True)
+@njit(**_DYNAMICS)
 def _inertia_to_parent(R, p, i, Ia, Y, out):
     """out += X^T Ia X with X = [[R^T, -R^T P], [0, R^T]] (liMi.actInv as a matrix, P = [p]x).
 
@@ -201,7 +204,7 @@ def _inertia_to_parent(R, p, i, Ia, Y, out):
             out[3 + r, 3 + c] += Y[3 + r, 3 + c]
 
 
-@njit(cache=True, nogil=True)
+@njit(**_DYNAMICS)
 def rnea(model, ws, q, qd, qdd, out):
     """out = M(q) qdd + C(q, qd) qd + g(q) (rigid bodies and armature; no B, no Coulomb)."""
     parent, jtype, axis, inertia, armature, a0 = model[0], model[1], model[2], model[5], model[6], model[7]
@@ -246,7 +249,7 @@ def rnea(model, ws, q, qd, qdd, out):
             _act_force(R, p, i, f, F[k])
 
 
-@njit(cache=True, nogil=True)
+@njit(**_DYNAMICS)
 def aba(model, ws, q, qd, tau, out):
     """out = M(q)^-1 (tau - C(q, qd) qd - g(q)) (rigid bodies and armature; no B, no Coulomb)."""
     parent, jtype, axis, inertia, armature, a0 = model[0], model[1], model[2], model[5], model[6], model[7]
