@@ -238,3 +238,34 @@ def test_dh_inertia_by_name_or_tensor_never_six_bare_numbers():
         tl.DHLink(mass=1.0, inertia=[0.3, 0.4, 0.5, 0.0, 0.0, 0.0])
     with pytest.raises(ValueError, match=r"inertia: unknown entries \['Iyx'\]"):
         tl.DHLink(mass=1.0, inertia={"Iyx": 0.1})
+
+
+def test_with_parameters_checks_the_mass_matrix_like_the_builders():
+    panda = tl.robots.load("panda")
+    with pytest.raises(ValueError, match="theta: the mass matrix M at the zero configuration"):
+        panda.with_parameters(np.zeros(91))
+    with pytest.raises(ValueError, match="theta: the mass matrix M at the zero configuration is not finite"):
+        panda.with_parameters(panda.parameters * 1e300)
+
+
+def test_a_one_joint_robot_keeps_the_documented_shapes():
+    """eigenpy turns (6, 1) and (1, 10) matrices into vectors: the fast layer must not."""
+    r = tl.robots.load("pendulum")
+    k = r.kernel()
+    q = np.array([0.3])
+    assert r.jacobian(q).shape == (6, 1) and k.frame_jacobian(q, r.frame_id()).shape == (6, 1)
+    assert k.kinematics(q, q, r.frame_id())[1].shape == (6, 1)
+    assert k.rigid_regressor(q, q, q).shape == (1, 10) and r.regressor(q, q, q).shape == (1, 13)
+
+
+def test_the_kernel_refuses_a_frame_index_out_of_range():
+    r = tl.robots.load("planar2")
+    with pytest.raises(ValueError, match="frame_id: expected an index from Robot.frame_id"):
+        r.kernel().kinematics(np.zeros(2), np.zeros(2), 10**6)
+
+
+def test_a_modified_spec_must_be_complete():
+    spec = tl.robots.load("panda").with_parameters(tl.robots.load("panda").parameters).spec()
+    del spec["modified"]["joint_viscous"]
+    with pytest.raises(ValueError, match=r"spec.modified: missing entries \['joint_viscous'\]"):
+        tl.Robot.from_spec(spec)

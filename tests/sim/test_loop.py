@@ -261,17 +261,6 @@ def test_pid_takes_scalar_gains_like_pd(planar2):
     tl.control.check_controller(tl.control.PID(100.0, 10.0, 5.0), planar2)
 
 
-def test_settling_time_of_a_joint_that_never_moves_is_not_set_by_round_off(planar2):
-    """Issue 7: a 2 % band of a 1.8e-14 move made the settling time noise."""
-    res = tl.simulate(planar2, tl.control.PDGravity(planar2, 50.0, 10.0), Setpoint([0.5, 0.0]), t_final=2.0,
-                      q0=[0.0, 0.0])
-    assert np.abs(res.error[:, 1] - res.error[-1, 1]).max() > 0  # it does wobble by round-off or coupling
-    ts = res.settling_time()
-    assert 0.0 < ts[0] < 2.0
-    if np.abs(res.error[:, 1] - res.error[-1, 1]).max() <= 1e-9:
-        assert ts[1] == 0.0
-
-
 # ----------------------------------------------------------------- the run's spec
 def _runs():
     puma = tl.robots.load("puma560")
@@ -329,3 +318,100 @@ def test_a_loop_held_only_by_the_limits_is_called_unstable():
     assert "joint 7 (panda_joint7): kd T / M_77" in res.message
     calm = tl.simulate(robot, tl.control.PDGravity(robot, 200.0, 2.0), Setpoint(q), t_final=0.3, q0=q + 0.1)
     assert "unstable" not in calm.message
+
+
+# ------------------------------------------------------- review findings (each failed before its fix)
+class NaNFromStart(Controller):
+    def controller(self, t, q, qd, ref, z):
+        return np.full(q.shape, np.nan), np.zeros(0)
+
+
+@pytest.mark.parametrize("period", [1e-3, None])
+def test_a_non_finite_output_at_t0_is_a_failed_run_in_both_modes(planar2, period):
+    res = tl.simulate(planar2, NaNFromStart(), Setpoint([0.0, 0.0]), t_final=0.01, q0=[0.1, 0.0],
+                      control_period=period)
+    assert not res.success and res.status == 2 and len(res.t) == 1
+    np.testing.assert_array_equal(res.q[0], [0.1, 0.0])
+
+
+@pytest.mark.parametrize("period", [1e-3, None])
+def test_a_nan_setpoint_is_a_reference_failure_in_both_modes(planar2, period):
+    class NaNRef:
+        kind, n = "joint", 2
+
+        def __call__(self, t):
+            return tl.trajectory.Reference(np.array([np.nan, 0.0]), np.zeros(2), np.zeros(2))
+
+    res = tl.simulate(planar2, tl.control.PD(10.0, 1.0), NaNRef(), t_final=0.01, q0=[0, 0], control_period=period)
+    assert not res.success and res.status == 3 and "non-finite q" in res.message
+
+
+def test_a_reference_field_that_changes_shape_mid_run_is_named(planar2):
+    class Shrinks:
+        kind, n = "joint", 2
+
+        def __call__(self, t):
+            q = np.zeros(2) if t < 0.005 else np.float64(0.3)
+            return type("R", (), {"q": q, "qd": np.zeros(2), "qdd": np.zeros(2)})()
+
+    with pytest.raises(ValueError, match=r"reference: at t = 0.005 s its .q is of shape \(\); a 'joint' reference"):
+        tl.simulate(planar2, tl.control.PD(1.0, 1.0), Shrinks(), t_final=0.01, q0=[0, 0])
+
+
+def test_an_exception_from_the_law_says_when_and_whose(planar2):
+    class Writes(Controller):
+        def controller(self, t, q, qd, ref, z):
+            if t > 0.002:
+                q[0] = 0.0
+            return np.zeros(2), np.zeros(0)
+
+    with pytest.raises(ValueError, match="read-only") as info:
+        tl.simulate(planar2, Writes(), Setpoint([0, 0]), t_final=0.01, q0=[0, 0])
+    assert any("t = 0.003 s in the run of Writes" in note for note in info.value.__notes__)
+
+
+def test_a_result_is_read_only_after_pickling_and_through_its_reference(planar2):
+    import pickle
+
+    res = tl.simulate(planar2, tl.control.PD(10.0, 1.0), Setpoint([0.1, 0]), t_final=0.01, q0=[0, 0])
+    back = pickle.loads(pickle.dumps(res))
+    assert not back.q.flags.writeable and not back.reference["q"].flags.writeable
+    np.testing.assert_array_equal(back.q, res.q)
+    with pytest.raises(TypeError):
+        res.reference["q"] = None
+
+
+@pytest.mark.parametrize("change, match", [
+    ({"success": "false"}, "success: expected a bool"),
+    ({"status": 99}, "status: expected one of"),
+    ({"status": 2}, "success, status: success=True does not go with status 2"),
+    ({"mode": "banana"}, "mode: expected one of"),
+    ({"input": "banana"}, "input: expected one of"),
+    ({"nfev": -5}, "nfev: expected an int >= 0"),
+    ({"substeps": 0}, "substeps: expected an int >= 1"),
+    ({"control_period": float("nan")}, "control_period: expected a finite number > 0"),
+    ({"voltage_gain": [0.0, 0.0]}, "voltage_gain: expected 2 finite nonzero numbers"),
+    ({"torque_limits": [-1.0, 1.0]}, "torque_limits: expected 2 numbers > 0"),
+    ({"limit_kinds": ("voltage", "magic")}, r"limit_kinds: expected entries from"),
+    ({"q": np.zeros(3)}, r"q: expected shape \(T, n\)"),
+])
+def test_a_result_checks_its_values(planar2, change, match):
+    res = tl.simulate(planar2, tl.control.PD(10.0, 1.0), Setpoint([0.1, 0]), t_final=0.002, q0=[0, 0])
+    values = {**res.__dict__, "reference": dict(res.reference), **change}
+    with pytest.raises(ValueError, match=match):
+        tl.Result(**values)
+
+
+def test_settling_floor_keeps_round_off_from_setting_the_time():
+    """Issue 7: a joint whose error only wobbles by round-off (1.8e-14) settles at t[0], not by noise."""
+    t = np.linspace(0.0, 1.0, 101)
+    e1 = np.exp(-5.0 * t)                         # a real move
+    e2 = 1.8e-14 * np.sin(37.0 * t)               # round-off-sized wobble of a joint that never moves
+    q = np.stack([e1, e2], axis=1)
+    zeros = np.zeros_like(q)
+    res = tl.Result(t=t, q=q, qd=zeros, u=zeros, u_commanded=zeros, z=np.zeros((101, 0)),
+                    reference={"q": zeros, "qd": zeros, "qdd": zeros}, success=True, message="")
+    ts = res.settling_time(0.02)
+    assert ts[1] == 0.0  # with the old relative-only band (2 % of 1.8e-14) this was set by the wobble
+    expected = t[np.nonzero(np.abs(e1 - e1[-1]) > 0.02 * abs(e1[0] - e1[-1]))[0][-1] + 1]
+    assert ts[0] == expected

@@ -6,7 +6,8 @@ import json
 import math
 import os
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
+from types import MappingProxyType
 from typing import Any
 
 import numpy as np
@@ -30,6 +31,13 @@ STATUS = {
     4: "the solver failed or ran out of its evaluation budget (continuous mode)",
     5: "interrupted (Ctrl-C): the samples simulated until then",
 }
+
+
+_LIMIT_KINDS = ("voltage", "current", "torque", "effort", "none")
+
+
+def _rebuild(values: dict[str, Any]) -> "Result":
+    return Result(**values)
 
 
 def _readonly(value: Any, dtype=np.float64) -> np.ndarray:
@@ -147,13 +155,41 @@ class Result:
         # a Result is a record of what happened: its own read-only copies
         set_ = object.__setattr__
         for name in _ARRAYS:
-            set_(self, name, _readonly(getattr(self, name)))
+            try:
+                set_(self, name, _readonly(getattr(self, name)))
+            except (TypeError, ValueError):
+                raise ValueError(f"{name}: expected an array of real numbers") from None
+        if self.q.ndim != 2 or self.q.shape[1] < 1:
+            raise ValueError(f"q: expected shape (T, n) with n >= 1, got {self.q.shape}")
         K, n = self.q.shape
         if not isinstance(self.reference, Mapping):
             raise ValueError(f"reference: expected a mapping of field name to array, got {type(self.reference).__name__}")
-        set_(self, "reference", {str(k): _readonly(v) for k, v in self.reference.items()})
+        set_(self, "reference", MappingProxyType({str(k): _readonly(v) for k, v in self.reference.items()}))
+        for name, kinds in (("success", (bool, np.bool_)), ("message", (str,))):
+            if not isinstance(getattr(self, name), kinds):
+                raise ValueError(f"{name}: expected a {kinds[0].__name__}, got {getattr(self, name)!r:.40}")
         set_(self, "success", bool(self.success))
-        set_(self, "message", str(self.message))
+        if isinstance(self.status, bool) or self.status not in STATUS:
+            raise ValueError(f"status: expected one of {sorted(STATUS)}, got {self.status!r:.40}")
+        if self.success != (self.status == 0):
+            raise ValueError(f"success, status: success={self.success} does not go with status {self.status} "
+                             f"({STATUS[self.status]})")
+        for name, options in (("mode", ("sampled", "continuous")), ("input", ("torque", "voltage")),
+                              ("reference_kind", ("joint", "task"))):
+            if getattr(self, name) not in options:
+                raise ValueError(f"{name}: expected one of {list(options)}, got {getattr(self, name)!r:.40}")
+        if self.control_period is not None and not (isinstance(self.control_period, (int, float))
+                                                    and not isinstance(self.control_period, bool)
+                                                    and math.isfinite(self.control_period) and self.control_period > 0):
+            raise ValueError(f"control_period: expected a finite number > 0 or None, got {self.control_period!r:.40}")
+        for name, low in (("nfev", 0), ("substeps", 1)):
+            value = getattr(self, name)
+            if value is None and name == "substeps":
+                continue
+            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
+                raise ValueError(f"{name}: expected an int >= {low}, got {value!r:.40}")
+        if self.spec is not None and not isinstance(self.spec, Mapping):
+            raise ValueError(f"spec: expected a mapping or None, got {type(self.spec).__name__}")
         set_(self, "joint_names", tuple(self.joint_names) or tuple(f"joint{i + 1}" for i in range(n)))
         set_(self, "torque_limits", _readonly(np.full(n, np.inf) if self.torque_limits is None else self.torque_limits))
         set_(self, "velocity_limits", _readonly(np.full(n, np.inf) if self.velocity_limits is None else self.velocity_limits))
@@ -166,6 +202,15 @@ class Result:
             raise ValueError(f"path: expected 'general' or 'fast', got {self.path!r:.40}")
         if self.voltage_gain is not None:
             set_(self, "voltage_gain", _readonly(self.voltage_gain))
+            if self.voltage_gain.shape != (n,) or not np.all(np.isfinite(self.voltage_gain) & (self.voltage_gain != 0)):
+                raise ValueError(f"voltage_gain: expected {n} finite nonzero numbers, got {self.voltage_gain.tolist()}")
+        for name in ("torque_limits", "velocity_limits"):
+            arr = getattr(self, name)
+            if arr.shape != (n,) or np.any(np.isnan(arr)) or np.any(arr <= 0):
+                raise ValueError(f"{name}: expected {n} numbers > 0 (inf for none), got {arr.tolist()}")
+        unknown = sorted(set(self.limit_kinds) - set(_LIMIT_KINDS))
+        if unknown:
+            raise ValueError(f"limit_kinds: expected entries from {list(_LIMIT_KINDS)}, got {unknown}")
         for name in ("t",):
             if getattr(self, name).shape != (K,):
                 raise ValueError(f"{name}: expected shape ({K},), got {getattr(self, name).shape}")
@@ -174,9 +219,13 @@ class Result:
                 raise ValueError(f"{name}: expected shape ({K}, {n}), got {getattr(self, name).shape}")
         if self.z.ndim != 2 or self.z.shape[0] != K:
             raise ValueError(f"z: expected shape ({K}, n_z), got {self.z.shape}")
+        from ..trajectory import reference_fields
+
+        expected = dict(reference_fields(self.reference_kind, n))
         for key, arr in self.reference.items():
-            if arr.shape[:1] != (K,):
-                raise ValueError(f"reference[{key!r}]: expected {K} samples, got shape {arr.shape}")
+            if key not in expected or arr.shape != (K, *expected[key]):
+                raise ValueError(f"reference[{key!r}]: expected one of {sorted(expected)} with shape "
+                                 f"({K}, ...{expected.get(key, '')}), got shape {arr.shape}")
         if self.task_frame is not None or self.pose is not None or self.sigma_min is not None:
             if not isinstance(self.task_frame, str) or self.pose is None or self.sigma_min is None:
                 raise ValueError("task_frame, pose, sigma_min: a task-space run has all three, a joint run none")
@@ -188,6 +237,12 @@ class Result:
         for name in ("joint_names", "limit_kinds"):
             if len(getattr(self, name)) != n:
                 raise ValueError(f"{name}: expected {n} entries, got {len(getattr(self, name))}")
+
+    def __reduce__(self):
+        # through the constructor, so an unpickled Result is checked and read-only like any other
+        values = {f.name: getattr(self, f.name) for f in fields(self)}
+        values["reference"] = dict(self.reference)
+        return (_rebuild, (values,))
 
     # ----------------------------------------------------------- the reference
     def _joint_reference(self, key: str) -> np.ndarray:
@@ -497,5 +552,5 @@ class Result:
     def __repr__(self) -> str:
         status = "ok" if self.success else "FAILED"
         err = f"max|e|={self.max_error.max():.3g}, " if self.reference_kind == "joint" and len(self.t) else ""
-        return (f"Result({status}, T={len(self.t)}, n={self.n}, t=[{self.t[0]:g}, {self.t[-1]:g}] s, "
-                f"{err}message={self.message!r})")
+        span = f"t=[{self.t[0]:g}, {self.t[-1]:g}] s, " if len(self.t) else ""
+        return f"Result({status}, T={len(self.t)}, n={self.n}, {span}{err}message={self.message!r})"

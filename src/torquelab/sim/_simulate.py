@@ -190,7 +190,7 @@ def _sampled(setup: Setup, K: int, q0, qd0, T: float, substeps: int, max_speed: 
         last, success, status, message, steps, q, v, z = fast.run(period, K, q0, qd0, T, substeps, max_speed)
     else:
         # x @ 0 (the finiteness test of ControlPeriod.command) flags inf as "invalid": the run reports it
-        with np.errstate(invalid="ignore"):
+        with np.errstate(invalid="ignore", over="ignore"):
             last, success, status, message, steps, q, v, z = _sampled_loop(
                 K, T, h, substeps, speed2, max_speed, n_z, discrete, command, record, period, fd, q, v, z,
                 success, status, message, last, steps)
@@ -244,7 +244,7 @@ def _likely_cause(setup: Setup, T: float, q0: np.ndarray) -> str:
 
     try:
         report = sampling_stability(setup.controller, T, plant=setup.plant, q=q0)
-    except ValueError:  # not a PD-type law (or a law the check cannot read): nothing to add
+    except Exception:  # noqa: BLE001 - a diagnosis must never make a run raise (not a PD-type law, odd M)
         return ""
     return f"; likely cause: {'; '.join(report.reasons)}" if report.reasons else ""
 
@@ -326,7 +326,15 @@ def _continuous(setup: Setup, t_final, q0, qd0, method, rtol, atol, dt_out, max_
     probe = ControlPeriod(setup, 1)
     command = probe.command
     setup.check_first(0.0)
-    command(0.0, q0.copy(), qd0.copy(), setup.z0.copy())  # shape errors before the solver starts
+    try:  # shape errors before the solver starts; a non-finite first output is a failed run with its sample
+        with np.errstate(invalid="ignore", over="ignore"):
+            command(0.0, q0.copy(), qd0.copy(), setup.z0.copy())
+    except LawFailure as failure:
+        period = ControlPeriod(setup, 1)
+        period.record_failure(0, 0.0, q0.copy(), qd0.copy(), setup.z0.copy())
+        return period.result(1, success=False, status=2, mode="continuous", control_period=None, substeps=None,
+                             nfev=0, spec=spec,
+                             message=f"controller returned a non-finite output at t = 0 s ({failure.text})")
     calls = [0]
     zero_n = np.zeros(n)
 
