@@ -154,3 +154,9 @@ def test_checked_forward_dynamics_refuses_an_overflow_the_kernel_returns():
     with np.errstate(all="ignore"):
         raw = robot.kernel().forward(np.zeros(2), np.zeros(2), np.full(2, 1e308))
     assert not np.all(np.isfinite(raw))  # the kernel stays unchecked (the fast path)
+
+
+def test_a_padded_mass_is_refused_as_urdfdom_would(tmp_path):
+    """urdfdom drops an inertial whose mass reads ' 1 ' (and M becomes singular): say so up front."""
+    with pytest.raises(ValueError, match=r"link 'arm' mass: expected a finite number, got ' 1 '"):
+        build(tmp_path, one_joint_urdf(mass=" 1 "))

@@ -37,6 +37,9 @@ __all__ = ["from_urdf"]
 _INERTIA_RTOL = 1e-5
 _MOVING = ("revolute", "prismatic", "continuous", "floating", "planar")
 _NUMBER = re.compile(r"\s*[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?\s*$")
+# urdfdom reads a link's mass and inertia with a strict float parser: " 1 " is refused there (the
+# inertial silently dropped), so torquelab refuses it too instead of reporting a singular M later
+_STRICT_NUMBER = re.compile(r"[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?$")
 
 
 class _EntityDeclared(Exception):
@@ -66,9 +69,9 @@ def _parse_xml(data: bytes, path: str) -> ET.Element:
     return builder.close()
 
 
-def _number(text: str, where: str) -> float:
-    """A finite decimal number as URDF writes it (no 'nan', 'inf', '1_0')."""
-    if not _NUMBER.match(text):
+def _number(text: str, where: str, strict: bool = False) -> float:
+    """A finite decimal number as URDF writes it (no 'nan', 'inf', '1_0'; no spaces where ``strict``)."""
+    if not (_STRICT_NUMBER if strict else _NUMBER).match(text):
         raise ValueError(f"{where}: expected a finite number, got {text!r}")
     value = float(text)
     if not math.isfinite(value):
@@ -99,14 +102,15 @@ def _check_inertial(link: ET.Element, where: str) -> None:
     mass_el = inertial.find("mass")
     mass = 0.0
     if mass_el is not None and "value" in mass_el.attrib:
-        mass = _number(mass_el.attrib["value"], f"{where} mass")
+        mass = _number(mass_el.attrib["value"], f"{where} mass", strict=True)
         if mass < 0:
             raise ValueError(f"{where} mass: expected a number >= 0 [kg], got {mass:g}")
     inertia_el = inertial.find("inertia")
     if inertia_el is None:
         return
     keys = ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")
-    v = {k: _number(inertia_el.attrib[k], f"{where} inertia {k}") if k in inertia_el.attrib else 0.0 for k in keys}
+    v = {k: _number(inertia_el.attrib[k], f"{where} inertia {k}", strict=True) if k in inertia_el.attrib else 0.0
+         for k in keys}
     inertia = np.array([[v["ixx"], v["ixy"], v["ixz"]], [v["ixy"], v["iyy"], v["iyz"]], [v["ixz"], v["iyz"], v["izz"]]])
     if mass == 0.0:
         if np.any(inertia != 0.0):
