@@ -25,3 +25,17 @@ def without_gravity(robot):
     model = robot.pinocchio_model()
     model.gravity = pin.Motion.Zero()
     return tl.Robot(model, name=f"{robot.name}-no-gravity", actuators=robot.actuators)
+
+
+# Test modules import these from here, not from conftest: a second conftest.py (tests/experiment)
+# would shadow the module name 'conftest'.
+ROBOT_NAMES = tuple(tl.robots.names())
+
+
+def random_state(robot, rng, scale=1.0):
+    """A random (q, qd, qdd) inside the joint limits where the robot has them."""
+    lo, hi = robot.position_limits
+    lo = np.where(np.isfinite(lo), lo, -np.pi)
+    hi = np.where(np.isfinite(hi), hi, np.pi)
+    q = rng.uniform(lo, hi)
+    return q, scale * rng.uniform(-1, 1, robot.n), scale * rng.uniform(-1, 1, robot.n)

@@ -4,7 +4,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from conftest import ROBOT_NAMES, random_state
+from shared_helpers import ROBOT_NAMES, random_state
 
 # Central differences have truncation error O(h^2 |M'''|) and round-off
 # O(eps |M| / h); h = 1e-5 balances them near 1e-10 for O(1) entries, so 1e-7

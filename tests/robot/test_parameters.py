@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 import torquelab as tl
-from conftest import ROBOT_NAMES, random_state
+from shared_helpers import ROBOT_NAMES, random_state
 
 EXACT = 1e-9
 

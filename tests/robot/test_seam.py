@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import torquelab as tl
-from conftest import ROBOT_NAMES, random_state
+from shared_helpers import ROBOT_NAMES, random_state
 
 # The kernel calls the same Pinocchio algorithms as the checked methods, on the
 # same numbers: results must agree to the last bit.

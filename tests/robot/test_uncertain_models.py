@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 import torquelab as tl
-from conftest import ROBOT_NAMES, random_state
+from shared_helpers import ROBOT_NAMES, random_state
 from torquelab.robot._uncertain import inertia_problem, is_lumped
 
 EXACT = 1e-9  # relative: the identities below are exact up to round-off in sums of ~100 terms
