@@ -2,8 +2,8 @@
 
 from __future__ import annotations
 
+import io
 import os
-import tempfile
 
 import numpy as np
 
@@ -71,7 +71,7 @@ def _plane(points: np.ndarray):
     return None
 
 
-def animate(result, robot, path: str | os.PathLike, *, frames: int = 60, fps: int = 15, dpi: int = 72) -> str:
+def animate(result, robot, path: str | os.PathLike, *, frames: int = 30, fps: int = 10, dpi: int = 75) -> str:
     """Write a GIF of the arm along ``result`` with the tool's reference path.
 
     Planar arms (every frame origin in one plane over the run) are drawn in
@@ -98,7 +98,6 @@ def animate(result, robot, path: str | os.PathLike, *, frames: int = 60, fps: in
     str
         The path written.
     """
-    from matplotlib.animation import PillowWriter
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
@@ -116,13 +115,13 @@ def animate(result, robot, path: str | os.PathLike, *, frames: int = 60, fps: in
     step = max(1, len(result.t) // 400)  # the reference path: at most about 400 points
     ref = arm_points(robot, result.q_des[::step])[:, -1] if result.reference_kind == "joint" else None
     plane = _plane(pts)
-    fig = Figure(figsize=(4.5, 4.5), layout="constrained")
+    fig = Figure(figsize=(4.5, 4.5))  # a fixed layout: constrained layout would be redone for every frame
     FigureCanvasAgg(fig)
     if plane is not None:
         centre, basis = plane
         P = (pts - centre) @ basis.T
         R = None if ref is None else (ref - centre) @ basis.T
-        ax = fig.add_subplot()
+        ax = fig.add_axes((0.17, 0.12, 0.78, 0.78))
         ax.set_aspect("equal")
         reach = np.abs(P).max() * 1.15 + 1e-6
         ax.set_xlim(-reach, reach)
@@ -139,7 +138,7 @@ def animate(result, robot, path: str | os.PathLike, *, frames: int = 60, fps: in
             arm.set_data(P[k, :, 0], P[k, :, 1])
             trail.set_data(P[: k + 1, -1, 0], P[: k + 1, -1, 1])
     else:
-        ax = fig.add_subplot(projection="3d")
+        ax = fig.add_axes((0.02, 0.02, 0.92, 0.9), projection="3d")
         lo, hi = pts.reshape(-1, 3).min(axis=0), pts.reshape(-1, 3).max(axis=0)
         mid, half = (lo + hi) / 2, (hi - lo).max() / 2 * 1.1 + 1e-6
         ax.set_xlim(mid[0] - half, mid[0] + half)
@@ -157,17 +156,33 @@ def animate(result, robot, path: str | os.PathLike, *, frames: int = 60, fps: in
             arm.set_data_3d(pts[k, :, 0], pts[k, :, 1], pts[k, :, 2])
             trail.set_data_3d(pts[: k + 1, -1, 0], pts[: k + 1, -1, 1], pts[: k + 1, -1, 2])
     ax.legend(fontsize="x-small", loc="upper right")
-    title = fig.suptitle("")
-    path = os.fspath(path)
-    folder = os.path.dirname(os.path.abspath(path))
-    with tempfile.TemporaryDirectory(dir=folder, prefix=".torquelab-gif-") as tmp:
-        scratch = os.path.join(tmp, "a.gif")
-        writer = PillowWriter(fps=fps)
-        with writer.saving(fig, scratch, dpi):
-            for k in range(len(idx)):
-                draw(k)
-                title.set_text(f"t = {result.t[idx[k]]:.2f} s")
-                writer.grab_frame()
-        with open(scratch, "rb") as fh:
-            data = fh.read()
-    return atomic_write(path, lambda fh: fh.write(data))
+    title = fig.text(0.5, 0.96, "", ha="center", va="top")
+    for artist in (arm, trail, title):
+        artist.set_animated(True)  # left out of the background, drawn per frame
+    images = _frames(fig, (arm, trail, title), draw, lambda k: title.set_text(f"t = {result.t[idx[k]]:.2f} s"),
+                     len(idx), dpi)
+    buf = io.BytesIO()
+    images[0].save(buf, format="GIF", save_all=True, append_images=images[1:], duration=int(1000 / fps), loop=0)
+    data = buf.getvalue()
+    return atomic_write(os.fspath(path), lambda fh: fh.write(data))
+
+
+def _frames(fig, animated, draw, label, count: int, dpi: int):
+    """The frames as PIL images: the static background is drawn once, each frame only adds the
+    animated artists on it (blitting; what matplotlib's PillowWriter would redraw whole every frame)."""
+    from PIL import Image
+
+    fig.set_dpi(dpi)
+    canvas = fig.canvas
+    canvas.draw()
+    background = canvas.copy_from_bbox(fig.bbox)
+    images = []
+    for k in range(count):
+        canvas.restore_region(background)
+        draw(k)
+        label(k)
+        for artist in animated:
+            fig.draw_artist(artist)
+        rgba = np.asarray(canvas.buffer_rgba())
+        images.append(Image.fromarray(rgba[..., :3].copy()).quantize(colors=64, method=Image.Quantize.MEDIANCUT))
+    return images

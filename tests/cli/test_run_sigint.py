@@ -1,0 +1,47 @@
+"""Ctrl-C on a real `torquelab run` process: what was simulated is written, marked incomplete, exit 130."""
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+
+import numpy as np
+import yaml
+
+import torquelab as tl
+
+START_TIMEOUT_S = 120  # python and torquelab's imports on a loaded machine
+LONG = {"robot": {"name": "planar2"}, "initial": {"q": [0.0, 0.0]},
+        "controller": {"name": "PDGravity", "kp": [100.0, 50.0], "kd": [20.0, 8.0]},
+        "reference": {"kind": "sinusoid", "amplitude": [0.3, 0.2], "frequency": [0.5, 0.5]},
+        "duration": 300.0}  # 300 000 samples: far more than run before the signal
+
+
+def test_sigint_writes_the_partial_run_and_exits_130(tmp_path):
+    exp = tmp_path / "long.yaml"
+    exp.write_text(yaml.safe_dump(LONG))
+    out = tmp_path / "out"
+    proc = subprocess.Popen([sys.executable, "-m", "torquelab.cli.main", "run", str(exp), "-o", str(out), "--no-plots"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            env={**os.environ, "MPLBACKEND": "Agg"})
+    try:
+        first = proc.stdout.readline()  # printed just before the simulation starts
+        assert "running" in first, first + proc.stderr.read()
+        time.sleep(1.0)
+        proc.send_signal(signal.SIGINT)
+        rest, err = proc.communicate(timeout=START_TIMEOUT_S)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode == 130, err
+    assert "Traceback" not in err
+    res = tl.Result.load(out / "result.npz")
+    assert res.status == 5 and not res.success and "interrupted (Ctrl-C)" in res.message
+    assert 0 < res.t[-1] < LONG["duration"] and np.all(np.isfinite(res.u))
+    info = json.loads((out / "metrics.json").read_text())
+    assert info["complete"] is False and "interrupted" in info["failure"]
+    assert "did not complete" in (out / "report.html").read_text()
+    assert "interrupted" in rest
+    assert not [p for p in os.listdir(out) if p.startswith(".torquelab-tmp-")]  # no temp file left behind
