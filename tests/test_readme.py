@@ -13,13 +13,26 @@ def blocks(lang):
     return re.findall(rf"```{lang}\n(.*?)```", README, flags=re.S)
 
 
-def test_exactly_two_commands_install_and_run_demo_and_tests():
+def test_exactly_two_commands_install_and_run_an_experiment_and_tests():
     shell = blocks("sh")
     assert len(shell) == 2
-    demo, tests = (b.strip() for b in shell)
-    assert "\n" not in demo and "\n" not in tests
-    assert demo.endswith("torquelab demo") and "pip install ." in demo
+    first, tests = (b.strip() for b in shell)
+    assert "\n" not in first and "\n" not in tests
+    match = re.fullmatch(r"python3 -m venv \.venv && \.venv/bin/pip install \. && \.venv/bin/torquelab run (\S+\.yaml)",
+                         first)
+    assert match, first
+    assert (ROOT / match.group(1)).is_file()  # a gallery file, which tests/cli/test_run_commands.py runs
     assert "'.[test]'" in tests and tests.endswith("pytest")
+
+
+def test_the_readme_opens_with_what_torquelab_is():
+    intro = README.split("```")[0]
+    assert "torquelab is a Python library" in intro
+
+
+def test_every_gallery_experiment_is_referenced():
+    for path in sorted((ROOT / "examples" / "experiments").glob("*.yaml")):
+        assert f"examples/experiments/{path.name}" in README, path.name
 
 
 def test_ci_runs_the_readme_test_command():
