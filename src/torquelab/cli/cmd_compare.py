@@ -66,10 +66,11 @@ def run(args) -> int:
     from .._io import atomic_write
     from ..experiment import build, load
     from ..experiment._report import compare_report
-    from ..experiment._run import METRIC_COLUMNS, _dump_yaml, figures, simulate_built, summary_row, write_figures, write_run
+    from ..experiment._run import METRIC_COLUMNS, _dump_yaml, figures, summary_row, write_figures, write_run
     from ..experiment._wrappers import StopRequest
     from ..experiment._build import resolved
-    from .cmd_run import EXIT_FAILED, EXIT_INTERRUPTED, EXIT_OK, format_table, interruptible, output_folder, progress_bar
+    from .cmd_run import (EXIT_FAILED, EXIT_INTERRUPTED, EXIT_OK, format_table, interruptible, output_folder, progress_bar,
+                          simulate_or_explain)
 
     ex, data = load(args.experiment, args.overrides)
     name = ex.name or os.path.splitext(os.path.basename(args.experiment))[0]
@@ -90,7 +91,7 @@ def run(args) -> int:
                 if stop.requested:
                     break
                 with progress_bar(ex.duration, f"{name} ({built.label})") as update:
-                    res = simulate_built(built, stop=stop, progress=update)
+                    res = simulate_or_explain(built, stop, update, args.experiment)
                 info = write_run(os.path.join(out, _folder(built.label)), built, res, plots=not args.no_plots)
                 results[built.label] = res
                 summary.append(summary_row(built.label, res))

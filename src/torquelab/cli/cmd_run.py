@@ -113,9 +113,22 @@ def format_table(columns, rows) -> str:
     return "\n".join([line(columns), line(["-" * w for w in widths])] + [line(r) for r in body])
 
 
+def simulate_or_explain(built, stop, update, source: str):
+    """simulate_built, with a refusal of the simulator (a log too large for memory) naming the file."""
+    from ..experiment import ExperimentError
+    from ..experiment._run import simulate_built
+
+    try:
+        return simulate_built(built, stop=stop, progress=update)
+    except ExperimentError:
+        raise
+    except ValueError as exc:
+        raise ExperimentError(f"{source}: {' '.join(str(exc).split())}") from None
+
+
 def run(args) -> int:
     from ..experiment import build, load
-    from ..experiment._run import METRIC_COLUMNS, simulate_built, write_run
+    from ..experiment._run import METRIC_COLUMNS, write_run
     from ..experiment._wrappers import StopRequest
 
     ex, _ = load(args.experiment, args.overrides)
@@ -130,7 +143,7 @@ def run(args) -> int:
     try:
         with interruptible(stop):
             with progress_bar(ex.duration, f"{name} ({built.label})") as update:
-                result = simulate_built(built, stop=stop, progress=update)
+                result = simulate_or_explain(built, stop, update, args.experiment)
             info = write_run(out, built, result, animate=args.animate, plots=not args.no_plots)
     except KeyboardInterrupt:
         print(f"torquelab run: interrupted again while writing {out}/; the files there are whole "

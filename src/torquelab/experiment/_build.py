@@ -274,8 +274,11 @@ def _robot(block: S.RobotBlock, source_dir: str, source: str):
     except ExperimentError:
         raise
     except (ValueError, TypeError, OSError) as exc:
-        where = "robot.name" if "name:" in str(exc)[:6] else "robot"
-        raise ExperimentError(f"{source}: {where}: {' '.join(str(exc).split()).removeprefix('name: ')}") from None
+        text = " ".join(str(exc).split())
+        if block.urdf is not None:
+            raise ExperimentError(f"{source}: robot.urdf: {text.removeprefix('path: ')}") from None
+        where = "robot.name" if text.startswith("name:") else "robot"
+        raise ExperimentError(f"{source}: {where}: {text.removeprefix('name: ')}") from None
     if block.actuators is not None:
         motors = [Actuator(**a.model_dump()) for a in block.actuators]
         if len(motors) == 1:
