@@ -19,6 +19,20 @@ so ``V = 1/2 r'Mr + e' Lambda K e + 1/2 theta_tilde' Gamma theta_tilde`` has
 symmetric; Lambda K symmetric) — :func:`torquelab.analysis.slotine_li_lyapunov`.
 It needs no acceleration measurement.
 
+**Projection** (``SlotineLi(..., projection=True, control_period=T)``): the
+estimate is kept physically consistent at every sample, as a discrete state
+update ``theta_next = Pi(theta_hat + T theta_hat')``. ``Pi`` projects each
+link's 10 parameters onto the set of realisable rigid bodies — its 4x4
+pseudo-inertia ``J = [[tr(I_o)/2 1 - I_o, m c], [(m c)', m]]`` positive
+semi-definite (Wensing, Kim & Slotine 2017: exactly the parameters some
+non-negative mass distribution has) — by clipping J's negative eigenvalues,
+the nearest such J in the Frobenius norm, and clips the armature, damping and
+Coulomb estimates at zero. Both sets are convex, so ``Pi`` never moves an
+estimate away from the true parameters in that norm; the Lyapunov argument
+holds exactly when Gamma is a multiple of the identity in the same
+coordinates, approximately otherwise. A model whose own data is not
+realisable (Corke's lumped Puma links 1 and 3) is projected at the first sample.
+
 **Adaptive inverse dynamics.** ``u = M_hat(q) a + N_hat(q, qd) = Y(q, qd, qd, a) theta_hat``,
 ``a = qdd_des - Kp e - Kd edot``. On the plant ``M_hat (qdd - a) = Y(q, qd, qdd) theta_tilde``,
 so with x = [e; edot], ``A' P + P A = -Q``:
@@ -49,6 +63,40 @@ def _gamma_inverse(gamma: np.ndarray) -> np.ndarray:
     return np.linalg.inv(gamma)
 
 
+def project_physical(theta: np.ndarray, n: int) -> np.ndarray:
+    """The nearest physically consistent parameter vector (see the module docstring), shape (13 n,).
+
+    Parameters
+    ----------
+    theta : ndarray, shape (13 n,)
+        As ``Robot.parameters``.
+    n : int
+        Number of joints.
+
+    Returns
+    -------
+    ndarray, shape (13 n,)
+    """
+    out = np.array(theta, dtype=float)
+    for k in range(n):
+        m, hx, hy, hz, ixx, ixy, iyy, ixz, iyz, izz = out[10 * k : 10 * k + 10]
+        I_o = np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
+        h = np.array([hx, hy, hz])
+        J = np.zeros((4, 4))
+        J[:3, :3] = 0.5 * np.trace(I_o) * np.eye(3) - I_o
+        J[:3, 3] = J[3, :3] = h
+        J[3, 3] = m
+        w, V = np.linalg.eigh(J)
+        if w[0] >= 0.0:
+            continue
+        J = (V * np.maximum(w, 0.0)) @ V.T
+        S = J[:3, :3]
+        I_o = np.trace(S) * np.eye(3) - S  # inverts S = tr(I)/2 1 - I, since tr(S) = tr(I)/2
+        out[10 * k : 10 * k + 10] = [J[3, 3], *J[:3, 3], I_o[0, 0], I_o[0, 1], I_o[1, 1], I_o[0, 2], I_o[1, 2], I_o[2, 2]]
+    np.maximum(out[10 * n :], 0.0, out=out[10 * n :])
+    return out
+
+
 class SlotineLi(Controller):
     """Slotine and Li's adaptive law: ``u = Y(q, qd, v, vdot) theta_hat - K r``, ``theta_hat' = -Gamma^-1 Y' r``.
 
@@ -66,12 +114,32 @@ class SlotineLi(Controller):
     gamma : float, array_like (13 n,) or (13 n, 13 n)
         Gamma, symmetric positive definite: the adaptation is Gamma^-1, so a
         larger Gamma adapts more slowly.
+    projection : bool
+        Keep the estimate physically consistent (see the module docstring):
+        the state is then updated at the samples (``state_update =
+        "discrete"``), so the law needs ``control_period``. Default False.
+    control_period : float, optional
+        T [s] of the run, required with ``projection``; the simulator refuses
+        a run at another period.
     """
 
     @strict_kwargs
-    def __init__(self, model, *, lam, kd, gamma) -> None:
+    def __init__(self, model, *, lam, kd, gamma, projection=False, control_period=None) -> None:
         model = check_robot(model, "model")
         n = model.n
+        if not isinstance(projection, (bool, np.bool_)):
+            raise ValueError(f"projection: expected True or False, got {projection!r}")
+        self.projection = bool(projection)
+        if self.projection:
+            if control_period is None:
+                raise ValueError("control_period: the projected law updates its estimate at each sample; "
+                                 "give the run's control period")
+            self.control_period = check_finite_scalar(control_period, "control_period", positive=True)
+            self.state_update = "discrete"
+        elif control_period is not None:
+            raise ValueError("control_period: only with projection=True (the plain law is continuous)")
+        else:
+            self.control_period = None
         self.model = model
         self._kernel = model.kernel()
         self.n = n
@@ -85,8 +153,9 @@ class SlotineLi(Controller):
             arr.setflags(write=False)
 
     def initial_state(self) -> np.ndarray:
-        """theta_hat(0) = ``model.parameters``, shape (13 n,)."""
-        return self.model.parameters
+        """theta_hat(0) = ``model.parameters`` (projected with ``projection``), shape (13 n,)."""
+        theta = self.model.parameters
+        return project_physical(theta, self.n) if self.projection else theta
 
     def controller(self, t, q, qd, ref, z):
         e, ed = q - ref.q, qd - ref.qd
@@ -95,7 +164,13 @@ class SlotineLi(Controller):
         r = ed + self.lam @ e
         Y = self._kernel.reference_regressor(q, qd, v, vdot)
         with np.errstate(over="ignore", invalid="ignore"):  # an estimate that overflows stops the run, named
-            return Y @ z - self.kd @ r, -self._gamma_inv @ (Y.T @ r)
+            u, z_dot = Y @ z - self.kd @ r, -self._gamma_inv @ (Y.T @ r)
+        if not self.projection:
+            return u, z_dot
+        step = z + self.control_period * z_dot
+        if not np.all(np.isfinite(step)):
+            return u, step  # the run stops and names the entry
+        return u, project_physical(step, self.n)
 
     def __repr__(self) -> str:
         return f"SlotineLi(model={self.model.name!r}, n={self.n})"

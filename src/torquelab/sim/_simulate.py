@@ -156,6 +156,10 @@ def simulate(
             raise ValueError(f"{name}: only for the continuous-time mode (control_period=None); "
                              "sampled-data runs log every control instant and integrate with fixed RK4 steps")
     T = check_finite_scalar(control_period, "control_period", positive=True)
+    law_period = getattr(setup.controller, "control_period", None)
+    if law_period is not None and abs(law_period - T) > 1e-12 * T:  # a discrete law built for another period
+        raise ValueError(f"control_period: {T:g} s, but {type(setup.controller).__name__} was built for "
+                         f"control_period = {law_period:g} s")
     substeps = 1 if substeps is None else check_int(substeps, "substeps", minimum=1)
     N = max(1, math.ceil(t_final / T - 1e-9))
     _check_memory(N + 1, n, setup.n_z, "control_period", T)
