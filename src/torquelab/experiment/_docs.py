@@ -127,8 +127,6 @@ def schema_markdown() -> str:
     str
         Markdown.
     """
-    from ..control import available
-
     out = [INTRO, *_section("Top level", S.Experiment)]
     for name, cls in (("robot", S.RobotBlock), ("robot.actuators[i]", S.ActuatorBlock),
                       ("robot.payload", S.PayloadBlock), ("model", S.ModelBlock),
@@ -136,13 +134,11 @@ def schema_markdown() -> str:
                       ("integrator", S.IntegratorBlock), ("measurement", S.MeasurementBlock)):
         out += _section(f"`{name}`" if " " not in name else f"`{name.split(' ')[0]}` {name.split(' ', 1)[1]}", cls)
     out += ["### Controller parameters", "",
-            "Besides the fields above, a controller block takes its law's constructor arguments (the",
-            "controller's model, its actuators and VoltageDrive's inner law come from the experiment):", "",
-            "| law | parameters |", "|---|---|"]
-    for law, cls in available().items():
-        params = ", ".join(f"`{p}`" for p in S._law_parameters(cls)) or "none"
-        out.append(f"| `{law}` | {params} |")
-    out += ["", "Their units are in `docs/controllers.md` and in each law's docstring.", ""]
+            "Besides the fields above, a controller block takes its law's constructor arguments by name",
+            "(`kp`, `kd`, `ki`, `u_max`, ...; `docs/controllers.md` lists every law's signature, and",
+            "`torquelab controllers` their names). The controller's model, its actuators and VoltageDrive's",
+            "inner law come from the experiment (`model`, `robot.actuators`, `torque_controller`). A name",
+            "that is not one of the law's parameters is refused, listing the ones it has.", ""]
     out += ["## `reference` (one of, by `kind`)", ""]
     for cls in S.REFERENCE_BLOCKS:
         out += _section(f"`kind: {_kind(cls)}`", cls, "###")
