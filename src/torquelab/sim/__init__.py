@@ -4,8 +4,9 @@
 (``simulate(**from_spec(spec))``), and ``Result.rerun()`` runs it again.
 """
 
+from ._batch import BatchResult, batch_memory, simulate_batch
 from ._result import STATUS, Result
 from ._simulate import simulate
 from ._spec import from_spec
 
-__all__ = ["Result", "STATUS", "from_spec", "simulate"]
+__all__ = ["BatchResult", "Result", "STATUS", "batch_memory", "from_spec", "simulate", "simulate_batch"]

@@ -42,7 +42,7 @@ import math
 import numpy as np
 from numba import njit
 
-__all__ = ["workspace", "rnea", "aba", "sampled_loop"]
+__all__ = ["workspace", "rnea", "aba", "sampled_loop", "batch_loop"]
 
 # law codes, reference codes and anti-windup codes of sampled_loop
 LAW_CONSTANT, LAW_PD, LAW_PD_GRAVITY, LAW_PID, LAW_COMPUTED_TORQUE = 0, 1, 2, 3, 4
@@ -534,3 +534,89 @@ def sampled_loop(plant, law_model, code, gains, aw, pid_limited, drive, volt_gai
     for j in range(n_z):
         z_out[j] = z[j]
     return status, last, steps
+
+
+@njit(cache=True, nogil=True)
+def batch_loop(models, plant_of, law_model_of, law_of, ref_of,
+               codes, gains, aws, pid_limited, drive, volt_gain, lo, hi, limited, vel_lim,
+               ref_kind, ref_q, breaks, n_breaks, stacked, hold, sine,
+               K, T, substeps, max_speed, q0, qd0, z0, keep_all, dec,
+               t_log, q_log, qd_log, u_log, uc_log, z_log, rq_log, rqd_log, rqdd_log,
+               status, last, steps, q_end, v_end, z_end, law_u, law_z,
+               rms, max_err, sat, vel_first):
+    """N sampled runs of :func:`sampled_loop`, one rollout after another, and their metrics.
+
+    Rollout ``i`` runs the plant ``models[*][plant_of[i]]`` under law
+    ``law_of[i]`` (its own model ``models[*][law_model_of[i]]``) on reference
+    ``ref_of[i]``, from ``q0[i], qd0[i]``: the very call ``simulate``'s fast
+    path makes, so its samples are those of ``simulate``. The plant-side arrays
+    (``volt_gain, lo, hi, limited, vel_lim``) are indexed by ``plant_of``, the
+    law's (``codes, gains, aws, pid_limited, drive, z0``) by ``law_of``, the
+    reference's by ``ref_of`` (``breaks[r, :n_breaks[r]]``, ``stacked[r, :n_breaks[r] - 1]``:
+    a polynomial's zero-padded higher coefficients add exact zeros).
+
+    With ``keep_all`` the samples go straight into the (N, K, n) logs; else
+    into the (K, n) scratch logs ``[0]`` of each log tuple, and every
+    ``dec``-th sample (0, dec, 2 dec, ...) is copied into the (N, ceil(K / dec), n)
+    logs ``[1]``; ``dec = 0``: only metrics are kept (the logs ``[1]`` are dummies).
+    Rows after a rollout's last sample are left as the caller filled them.
+
+    Rollouts are the outer loop (measured faster than lock-step, time outer:
+    one rollout's workspace stays in the first-level cache; benchmarks/batch.py).
+    Per rollout, over its samples 0..last: ``rms`` and ``max_err`` of
+    ``e = q - q_des`` per joint, ``sat`` the fraction of samples where the
+    limits changed the command (and it was finite), ``vel_first`` the first
+    sample where |qd_j| passed the plant's velocity limit (-1: never).
+    """
+    N = plant_of.shape[0]
+    for i in range(N):
+        p, m, law, r = plant_of[i], law_model_of[i], law_of[i], ref_of[i]
+        plant = (models[0][p], models[1][p], models[2][p], models[3][p], models[4][p], models[5][p],
+                 models[6][p], models[7][p], models[8][p], models[9][p])
+        lmodel = (models[0][m], models[1][m], models[2][m], models[3][m], models[4][m], models[5][m],
+                  models[6][m], models[7][m], models[8][m], models[9][m])
+        if keep_all:
+            ql, qdl, ul, ucl, zl = q_log[1][i], qd_log[1][i], u_log[1][i], uc_log[1][i], z_log[1][i]
+            rql, rqdl, rqddl = rq_log[1][i], rqd_log[1][i], rqdd_log[1][i]
+        else:
+            ql, qdl, ul, ucl, zl = q_log[0], qd_log[0], u_log[0], uc_log[0], z_log[0]
+            rql, rqdl, rqddl = rq_log[0], rqd_log[0], rqdd_log[0]
+        nb = n_breaks[r]
+        st, la, sp = sampled_loop(
+            plant, lmodel, codes[law], gains[law], aws[law], pid_limited[law], drive[law], volt_gain[p],
+            ref_kind[r], ref_q[r], breaks[r, :nb], stacked[r, :nb - 1], hold[r], sine[r],
+            lo[p], hi[p], limited[p], K, T, substeps, max_speed, q0[i], qd0[i], z0[law],
+            t_log, ql, qdl, ul, ucl, zl, rql, rqdl, rqddl,
+            q_end[i], v_end[i], z_end[i], law_u[i], law_z[i])
+        status[i], last[i], steps[i] = st, la, sp
+        cnt = la + 1
+        n = ql.shape[1]
+        for j in range(n):
+            s2, mx, ns, first = 0.0, 0.0, 0, -1
+            for k in range(cnt):
+                e = ql[k, j] - rql[k, j]
+                s2 += e * e
+                ae = abs(e)
+                if ae > mx or ae != ae:
+                    mx = ae
+                x = ul[k, j]
+                if x != ucl[k, j] and math.isfinite(x):
+                    ns += 1
+                if first < 0 and abs(qdl[k, j]) > vel_lim[p, j]:
+                    first = k
+            rms[i, j] = math.sqrt(s2 / cnt)
+            max_err[i, j] = mx
+            sat[i, j] = ns / cnt
+            vel_first[i, j] = first
+        if keep_all or dec == 0:  # everything is in place, or only metrics are kept
+            continue
+        n_z = zl.shape[1]
+        row = 0
+        for k in range(0, cnt, dec):
+            for j in range(n):
+                q_log[1][i, row, j], qd_log[1][i, row, j] = ql[k, j], qdl[k, j]
+                u_log[1][i, row, j], uc_log[1][i, row, j] = ul[k, j], ucl[k, j]
+                rq_log[1][i, row, j], rqd_log[1][i, row, j], rqdd_log[1][i, row, j] = rql[k, j], rqdl[k, j], rqddl[k, j]
+            for j in range(n_z):
+                z_log[1][i, row, j] = zl[k, j]
+            row += 1

@@ -25,7 +25,7 @@ from ..trajectory import reference_fields
 from ._result import Result
 from ._task import TaskRun, singular_note
 
-__all__ = ["Setup", "ControlPeriod", "LawFailure", "rk4_hold"]
+__all__ = ["Setup", "ControlPeriod", "LawFailure", "limit_notes", "rk4_hold"]
 
 
 class LawFailure(Exception):
@@ -235,16 +235,23 @@ class ControlPeriod:
         notes = []
         if res.sigma_min is not None and (note := singular_note(res.t, res.sigma_min)):
             notes.append(note)
-        for i, frac in enumerate(res.saturation_fraction):
-            if frac > 0:
-                notes.append(f"{plant.joint_names[i]} was at its {plant.torque_limit_kinds[i]} limit "
-                             f"{100 * frac:.3g} % of the time")
-        for i in np.nonzero(res.velocity_exceeded)[0]:
-            notes.append(f"{plant.joint_names[i]} exceeded its velocity limit {plant.velocity_limits[i]:g} "
-                         f"first at t = {res.velocity_exceeded_at[i]:g} s")
+        notes += limit_notes(plant, res.saturation_fraction, res.velocity_exceeded_at)
         if notes:
             object.__setattr__(res, "message", res.message + "; " + "; ".join(notes))
         return res
+
+
+def limit_notes(plant: Any, saturation_fraction: np.ndarray, velocity_exceeded_at: np.ndarray) -> list[str]:
+    """The message's notes on a run's limits: saturation per joint, first velocity-limit excursion (nan: none)."""
+    notes = []
+    for i, frac in enumerate(saturation_fraction):
+        if frac > 0:
+            notes.append(f"{plant.joint_names[i]} was at its {plant.torque_limit_kinds[i]} limit "
+                         f"{100 * frac:.3g} % of the time")
+    for i in np.nonzero(~np.isnan(velocity_exceeded_at))[0]:
+        notes.append(f"{plant.joint_names[i]} exceeded its velocity limit {plant.velocity_limits[i]:g} "
+                     f"first at t = {velocity_exceeded_at[i]:g} s")
+    return notes
 
 
 def rk4_hold(forward, q: np.ndarray, v: np.ndarray, u: np.ndarray, h: float, steps: int):

@@ -1,0 +1,614 @@
+"""Batched rollouts: N sampled-data runs of built-in laws in one compiled call.
+
+``simulate_batch(plants, controllers, references, *, q0s, ...)`` runs N
+rollouts on one time grid: each may have its own plant (a payload, a
+perturbed model: ``with_parameters``), its own law of one built-in class
+(other gains, another model), its own built-in joint reference and initial
+state. Each rollout is exactly the call that :func:`torquelab.simulate`'s
+fast path makes (``_compiled.sampled_loop``), made from one compiled loop
+over the rollouts (``_compiled.batch_loop``), so rollout ``i`` of a batch has
+the samples, status and message of ``simulate`` of rollout ``i``.
+
+A failed rollout (blow-up, non-finite command) stops and keeps its samples;
+the others go on. What is kept is asked for: every sample (``keep="all"``),
+every k-th (``"decimate"``) or only per-rollout metrics (``"metrics"``), and
+the memory that takes is checked before anything runs.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field, fields
+from types import MappingProxyType
+from typing import Any
+
+import numpy as np
+
+from .._validation import check_finite_scalar, check_int, strict_kwargs
+from ..control import VoltageDrive, output_problems
+from ..robot import Robot
+from ._fast import _law_arrays, _numba_available, _reference_arrays, model_arrays
+from ._loop import LawFailure, Setup, blow_up, limit_notes, nonfinite_states
+from ._result import Result
+from ._simulate import _LONG_SATURATION, _MAX_LOG_BYTES, _likely_cause
+from ._spec import run_spec
+
+__all__ = ["BatchResult", "simulate_batch", "batch_memory"]
+
+_KEEP = ("all", "decimate", "metrics")
+_LAWS = "PD, PDGravity, PID, ComputedTorque, ConstantTorque, or VoltageDrive over one of them"
+_REFERENCES = "Setpoint, PiecewisePolynomial or Sinusoid"
+
+
+def _samples(t_final: float, T: float) -> int:
+    """Control instants of a run, as ``simulate`` counts them (the first at or after t_final is the last)."""
+    return max(1, math.ceil(t_final / T - 1e-9)) + 1
+
+
+def batch_memory(n_rollouts: int, n: int, t_final: float, *, control_period: float = 1e-3,
+                 keep: str = "all", decimate: int | None = None, n_states: int = 0) -> int:
+    """Bytes a :func:`simulate_batch` run will hold: its kept samples, metrics and one rollout's scratch log.
+
+    Parameters
+    ----------
+    n_rollouts : int
+        N, the number of rollouts.
+    n : int
+        Joints of the robot.
+    t_final : float
+        End time [s].
+    control_period : float
+        Sampling period [s].
+    keep : {"all", "decimate", "metrics"}
+        What is kept (see :func:`simulate_batch`).
+    decimate : int, optional
+        With ``keep="decimate"``: every how many samples one is kept.
+    n_states : int
+        The law's state size (PID: n).
+
+    Returns
+    -------
+    int
+        Bytes (float64 samples: q, qd, u, u_commanded, reference q, qd, qdd, z).
+    """
+    N = check_int(n_rollouts, "n_rollouts", minimum=1)
+    n = check_int(n, "n", minimum=1)
+    n_z = check_int(n_states, "n_states", minimum=0)
+    T = check_finite_scalar(control_period, "control_period", positive=True)
+    K = _samples(check_finite_scalar(t_final, "t_final", positive=True), T)
+    keep, dec = _check_keep(keep, decimate)
+    row = 7 * n + n_z  # one sample of one rollout
+    per_rollout = 8 * (8 * n + n_z) + 64  # metrics, final state, status
+    if keep == "all":
+        return 8 * (N * K * row + K) + N * per_rollout
+    scratch = 8 * K * (row + 1)
+    kept = 0 if keep == "metrics" else 8 * (N * _kept(K, dec) * row + _kept(K, dec))
+    return kept + scratch + N * per_rollout
+
+
+def _kept(K: int, dec: int) -> int:
+    return (K - 1) // dec + 1
+
+
+def _check_keep(keep: Any, decimate: Any) -> tuple[str, int]:
+    if not isinstance(keep, str) or keep not in _KEEP:
+        raise ValueError(f"keep: expected one of {list(_KEEP)}, got {keep!r:.40}")
+    if keep == "decimate":
+        if decimate is None:
+            raise ValueError("decimate: keep='decimate' needs decimate=k (keep every k-th sample), got None")
+        return keep, check_int(decimate, "decimate", minimum=1)
+    if decimate is not None:
+        raise ValueError(f"decimate: only with keep='decimate', got decimate={decimate!r:.40} with keep={keep!r}")
+    return keep, 1
+
+
+def _per_rollout(value: Any, name: str, N: int, what: str) -> list:
+    """``value`` repeated N times, or the N entries of a sequence of them."""
+    if isinstance(value, (list, tuple)):
+        if len(value) != N:
+            raise ValueError(f"{name}: expected one {what} or a sequence of N = {N} (the rows of q0s), "
+                             f"got a sequence of {len(value)}")
+        return list(value)
+    if isinstance(value, Sequence) and not isinstance(value, str) and not callable(value):
+        return _per_rollout(list(value), name, N, what)
+    return [value] * N
+
+
+def _rollout_matrix(value: Any, name: str, N: int | None, n: int | None) -> np.ndarray:
+    try:
+        arr = np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name}: expected an (N, n) array of real numbers, got {type(value).__name__}") from None
+    if np.iscomplexobj(np.asarray(value)) or np.asarray(value).dtype == bool:
+        raise ValueError(f"{name}: expected real numbers, got dtype {np.asarray(value).dtype}")
+    want = f"({'N' if N is None else N}, {'n' if n is None else n})"
+    if arr.ndim != 2 or (N is not None and arr.shape[0] != N) or (n is not None and arr.shape[1] != n) \
+            or arr.shape[0] < 1:
+        raise ValueError(f"{name}: expected shape {want} (one row per rollout), got shape {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        bad = np.argwhere(~np.isfinite(arr))[0]
+        raise ValueError(f"{name}: expected finite values, got {arr[tuple(bad)]} at row {bad[0]}, column {bad[1]}")
+    return arr
+
+
+@strict_kwargs
+def simulate_batch(
+    plants: Any,
+    controllers: Any,
+    references: Any,
+    *,
+    q0s: Any,
+    qd0s: Any = None,
+    t_final: float,
+    control_period: float = 1e-3,
+    substeps: int = 1,
+    max_speed: float = 1e3,
+    keep: str = "all",
+    decimate: int | None = None,
+) -> "BatchResult":
+    """Run N sampled-data rollouts of built-in laws on one time grid, in one compiled loop.
+
+    Rollout ``i`` is ``simulate(plants[i], controllers[i], references[i],
+    t_final=t_final, q0=q0s[i], qd0=qd0s[i], control_period=...,
+    substeps=..., max_speed=...)`` on its fast path: the same samples, status
+    and message (tests/sim/test_batch.py checks it on every kept field).
+
+    Parameters
+    ----------
+    plants : Robot or sequence of N Robot
+        One plant for every rollout, or one per rollout sharing the joint
+        structure (same joints, types and tree; other inertial parameters,
+        payloads, friction or actuators: ``with_parameters``, ``perturbed``).
+    controllers : Controller or sequence of N Controller
+        One built-in law (PD, PDGravity, PID, ComputedTorque, ConstantTorque,
+        or VoltageDrive over one of them), or N of the same class (other
+        gains, other models). A user's law is not compiled: run it with
+        :func:`torquelab.simulate`.
+    references : reference or sequence of N references
+        Built-in joint references (Setpoint, PiecewisePolynomial, Sinusoid).
+    q0s : array_like, shape (N, n)
+        Initial joint positions, one row per rollout; its rows set N.
+    qd0s : array_like, shape (N, n), optional
+        Initial joint velocities; default zero.
+    t_final : float
+        End time [s], > 0 (the first control instant at or after it is the last).
+    control_period : float
+        Sampling period T [s] (default 1 ms). The continuous-time mode is not
+        batched: use :func:`torquelab.simulate` with ``control_period=None``.
+    substeps : int
+        RK4 steps per control period, >= 1.
+    max_speed : float
+        A joint speed above this [rad/s or m/s] is a blow-up of that rollout.
+    keep : {"all", "decimate", "metrics"}
+        Every sample; every ``decimate``-th sample (0, k, 2k, ...); or only
+        per-rollout metrics (RMS and max error per joint, saturation
+        fraction, velocity-limit excursions, status). Metrics are over every
+        simulated sample whatever is kept.
+    decimate : int, optional
+        k >= 1, with ``keep="decimate"`` only.
+
+    Returns
+    -------
+    BatchResult
+        Arrays with a leading rollout axis; ``batch[i]`` is rollout i's Result.
+
+    Raises
+    ------
+    ValueError
+        For bad arguments; N that disagree; plants of different joint
+        structure; controllers of different classes; a law, reference or
+        robot the compiled loop does not cover (a user's law, a task-space law
+        or reference, a joint that is not 1-dof revolute or prismatic); or a
+        batch whose kept samples would need more than 4 GiB (say how much,
+        before anything runs).
+    """
+    keep, dec = _check_keep(keep, decimate)
+    if control_period is None:
+        raise ValueError("control_period: simulate_batch runs sampled-data rollouts only (a period T > 0); "
+                         "for the continuous-time mode run each with torquelab.simulate(control_period=None)")
+    T = check_finite_scalar(control_period, "control_period", positive=True)
+    t_final = check_finite_scalar(t_final, "t_final", positive=True)
+    substeps = check_int(substeps, "substeps", minimum=1)
+    max_speed = check_finite_scalar(max_speed, "max_speed", positive=True)
+    q0s = _rollout_matrix(q0s, "q0s", None, None)
+    N, n = q0s.shape
+    plant_list = _per_rollout(plants, "plants", N, "Robot")
+    law_list = _per_rollout(controllers, "controllers", N, "controller")
+    ref_list = _per_rollout(references, "references", N, "reference")
+    qd0s = np.zeros((N, n)) if qd0s is None else _rollout_matrix(qd0s, "qd0s", N, n)
+    if not _numba_available():
+        raise ValueError("simulate_batch: needs numba (pip install numba); without it run each with torquelab.simulate")
+    K = _samples(t_final, T)
+    plan = _Plan(plant_list, law_list, ref_list, n, K, T)
+    need = batch_memory(N, n, t_final, control_period=T, keep=keep, decimate=dec if keep == "decimate" else None,
+                        n_states=plan.n_z)
+    if need > _MAX_LOG_BYTES:
+        hint = "keep='decimate' or keep='metrics'" if keep == "all" else "a larger decimate or keep='metrics'" \
+            if keep == "decimate" else "fewer rollouts per call or a shorter t_final"
+        raise ValueError(f"keep: {N} rollouts of {K} samples would need {need / 2**30:.3g} GiB "
+                         f"(at most {_MAX_LOG_BYTES / 2**30:g} GiB); use {hint}")
+    options = {"t_final": t_final, "control_period": T, "substeps": substeps, "max_speed": max_speed}
+    return plan.run(q0s, qd0s, K, T, substeps, max_speed, keep, dec, options)
+
+
+class _Plan:
+    """The batch's unique robots, laws and references as stacked arrays, and each rollout's index into them."""
+
+    def __init__(self, plants: list, laws: list, refs: list, n: int, K: int, T: float) -> None:
+        N = len(plants)
+        setups: dict[tuple[int, int, int], Setup] = {}
+        self.setups: list[Setup] = []
+        for i in range(N):
+            key = (id(plants[i]), id(laws[i]), id(refs[i]))
+            if key not in setups:
+                if not isinstance(plants[i], Robot):
+                    raise ValueError(f"plants: entry {i} is a {type(plants[i]).__name__}, expected a Robot")
+                try:
+                    setup = Setup(plants[i], laws[i], refs[i])
+                except ValueError as exc:
+                    text = str(exc)
+                    for one, many in (("plant:", "plants:"), ("controller:", "controllers:"),
+                                      ("reference:", "references:")):
+                        if text.startswith(one):
+                            text = many + text[len(one):]
+                    raise ValueError(f"{text} (rollout {i})") from None
+                if setup.n != n:
+                    raise ValueError(f"q0s: has {n} columns, but the plant {setup.plant.name!r} of rollout {i} "
+                                     f"has {setup.n} joints")
+                setup.check_first(0.0)
+                setups[key] = setup
+            self.setups.append(setups[key])
+        models: dict[int, tuple] = {}
+        model_index: dict[int, int] = {}
+
+        def model_of(robot, what: str, i: int) -> int:
+            if id(robot) not in model_index:
+                arrays = model_arrays(robot)
+                if arrays is None:
+                    raise ValueError(f"{what}: {robot.name!r} of rollout {i} has a joint the compiled loop does not "
+                                     "cover (only 1-dof revolute and prismatic joints); run it with torquelab.simulate")
+                model_index[id(robot)] = len(models)
+                models[len(models)] = arrays
+            return model_index[id(robot)]
+
+        first = self.setups[0]
+        law_cls = _law_class(first.controller)
+        self.plant_of = np.empty(N, dtype=np.int64)
+        self.law_model_of = np.empty(N, dtype=np.int64)
+        self.law_of = np.empty(N, dtype=np.int64)
+        self.ref_of = np.empty(N, dtype=np.int64)
+        laws_seen: dict[tuple[int, int], int] = {}
+        refs_seen: dict[int, int] = {}
+        law_rows, ref_rows = [], []
+        for i, s in enumerate(self.setups):
+            p = model_of(s.plant, "plants", i)
+            structure, here = models[0][:2], models[p][:2]
+            if any(not np.array_equal(a, b) for a, b in zip(structure, here)):
+                raise ValueError(f"plants: rollout {i}'s {s.plant.name!r} has another joint structure (joint tree or "
+                                 f"types) than rollout 0's {first.plant.name!r}; a batch shares one structure")
+            if _law_class(s.controller) != law_cls:
+                raise ValueError(f"controllers: rollout {i} runs a {_law_name(s.controller)}, rollout 0 a "
+                                 f"{_law_name(first.controller)}; a batch runs one class of law (other gains or "
+                                 "models are fine)")
+            key = (id(s.controller), p)
+            if key not in laws_seen:
+                law = _law_arrays(s.controller, n, models[p]) if s.update == "continuous" and s.kind == "joint" else None
+                if law is None:
+                    raise ValueError(f"controllers: {_law_name(s.controller)} (rollout {i}) is not a built-in law the "
+                                     f"compiled batch runs ({_LAWS}, on a joint reference); a user's or task-space "
+                                     "law runs with torquelab.simulate, one rollout at a time")
+                law_model = law[5]
+                m = p if law_model is models[p] else model_of(_law_model(s.controller), "controllers", i)
+                laws_seen[key] = len(law_rows)
+                law_rows.append((law, m, s))
+            self.law_of[i] = laws_seen[key]
+            self.law_model_of[i] = law_rows[laws_seen[key]][1]
+            self.plant_of[i] = p
+            if id(s.reference) not in refs_seen:
+                ref = _reference_arrays(s.reference, n, (K - 1) * T)
+                if ref is None:
+                    raise ValueError(f"references: {type(s.reference).__name__} (rollout {i}) is not a built-in joint "
+                                     f"reference the compiled batch runs ({_REFERENCES}, a Sinusoid whose phase "
+                                     "needs no reduction); run it with torquelab.simulate")
+                refs_seen[id(s.reference)] = len(ref_rows)
+                ref_rows.append(ref)
+            self.ref_of[i] = refs_seen[id(s.reference)]
+        self.n, self.n_z = n, first.n_z
+        self.models = tuple(np.ascontiguousarray(np.stack([models[k][c] for k in range(len(models))]))
+                            for c in range(10))
+        plant_setups = {}
+        for s, p in zip(self.setups, self.plant_of):
+            plant_setups.setdefault(int(p), s)
+        P = len(models)
+        self.volt_gain, self.lo, self.hi = np.ones((P, n)), np.zeros((P, n)), np.zeros((P, n))
+        self.limited, self.vel_lim = np.zeros(P, dtype=bool), np.full((P, n), np.inf)
+        for p, s in plant_setups.items():
+            self.volt_gain[p] = 1.0 if s.gain is None else s.gain
+            self.lo[p], self.hi[p] = -s.u_lim, s.u_lim
+            self.limited[p] = s.limited
+            self.vel_lim[p] = s.plant.velocity_limits
+        L = len(law_rows)
+        self.codes = np.array([row[0][0] for row in law_rows], dtype=np.int64)
+        self.gains = np.ascontiguousarray(np.stack([row[0][1] for row in law_rows]))
+        self.aws = np.array([row[0][2] for row in law_rows], dtype=np.int64)
+        self.pid_limited = np.array([row[0][3] for row in law_rows], dtype=bool)
+        self.drive = np.array([row[0][4] for row in law_rows], dtype=bool)
+        self.z0 = np.ascontiguousarray(np.stack([row[2].z0 for row in law_rows]).reshape(L, self.n_z))
+        R = len(ref_rows)
+        nb = np.array([len(r[2]) for r in ref_rows], dtype=np.int64)
+        segs = max(int(r[3].shape[0]) for r in ref_rows)
+        d1 = max(int(r[3].shape[2]) for r in ref_rows)
+        self.ref_kind = np.array([r[0] for r in ref_rows], dtype=np.int64)
+        self.ref_q = np.ascontiguousarray(np.stack([r[1] for r in ref_rows]))
+        self.breaks = np.zeros((R, int(nb.max())))
+        self.stacked = np.zeros((R, segs, 3 * n, d1))  # zero higher coefficients add exact zeros
+        for k, r in enumerate(ref_rows):
+            self.breaks[k, :nb[k]] = r[2]
+            self.stacked[k, :r[3].shape[0], :, :r[3].shape[2]] = r[3]
+        self.n_breaks = nb
+        self.hold = np.ascontiguousarray(np.stack([r[4] for r in ref_rows]))
+        self.sine = np.ascontiguousarray(np.stack([r[5] for r in ref_rows]))
+
+    def run(self, q0s, qd0s, K, T, substeps, max_speed, keep, dec, options) -> "BatchResult":
+        from ._compiled import batch_loop
+
+        N, n, n_z = q0s.shape[0], self.n, self.n_z
+        keep_all = keep == "all"
+        rows = K if keep_all else (_kept(K, dec) if keep == "decimate" else 1)
+        shape_n = (N if keep != "metrics" else 1, rows, n)
+        scratch = (1, n) if keep_all else (K, n)
+        logs = [(np.empty(scratch), np.full(shape_n, np.nan)) for _ in range(4)]  # q, qd, u, u_commanded
+        z_log = (np.empty((scratch[0], n_z)), np.full(shape_n[:2] + (n_z,), np.nan))
+        refs = [(np.empty(scratch), np.full(shape_n, np.nan)) for _ in range(3)]
+        t = np.empty(K)
+        status, last, steps = np.empty(N, dtype=np.int64), np.empty(N, dtype=np.int64), np.empty(N, dtype=np.int64)
+        q_end, v_end, z_end = np.empty((N, n)), np.empty((N, n)), np.empty((N, n_z))
+        law_u, law_z = np.empty((N, n)), np.empty((N, n_z))
+        rms, max_err, sat = np.empty((N, n)), np.empty((N, n)), np.empty((N, n))
+        vel_first = np.empty((N, n), dtype=np.int64)
+        batch_loop(self.models, self.plant_of, self.law_model_of, self.law_of, self.ref_of,
+                   self.codes, self.gains, self.aws, self.pid_limited, self.drive, self.volt_gain, self.lo, self.hi,
+                   self.limited, self.vel_lim, self.ref_kind, self.ref_q, self.breaks, self.n_breaks, self.stacked,
+                   self.hold, self.sine, K, float(T), int(substeps), float(max_speed),
+                   np.ascontiguousarray(q0s), np.ascontiguousarray(qd0s), self.z0, keep_all,
+                   0 if keep == "metrics" else int(dec),
+                   t, *logs, z_log, *refs, status, last, steps, q_end, v_end, z_end, law_u, law_z,
+                   rms, max_err, sat, vel_first)
+        t = np.arange(K) * float(T)  # the loop's own k * T, the same for every rollout
+        vel_at = np.where(vel_first >= 0, vel_first * float(T), np.nan)
+        messages, success = [], status == 0
+        for i, s in enumerate(self.setups):
+            messages.append(self._message(s, int(status[i]), int(last[i]), K, T, max_speed, q0s[i], q_end[i],
+                                          v_end[i], z_end[i], law_u[i], law_z[i], sat[i], vel_at[i]))
+        samples = last + 1
+        kept = samples if keep_all else ((samples - 1) // dec + 1 if keep == "decimate" else np.zeros(N, np.int64))
+        arrays = {}
+        if keep != "metrics":
+            arrays = dict(q=logs[0][1], qd=logs[1][1], u=logs[2][1], u_commanded=logs[3][1], z=z_log[1],
+                          reference={"q": refs[0][1], "qd": refs[1][1], "qdd": refs[2][1]})
+        return BatchResult(
+            t=t if keep_all else (t[::dec] if keep == "decimate" else t[:0]), **arrays,
+            n_samples=samples, n_kept=kept, success=success, status=status, message=tuple(messages),
+            rms_error=rms, max_error=max_err, saturation_fraction=sat, velocity_exceeded_at=vel_at,
+            q_final=q_end, qd_final=v_end, z_final=z_end, nfev=4 * substeps * steps, keep=keep,
+            decimate=dec if keep == "decimate" else None, control_period=float(T), substeps=substeps,
+            rollouts=tuple(_Rollout.of(s, q0s[i], qd0s[i], options) for i, s in enumerate(self.setups)))
+
+    @staticmethod
+    def _message(s: Setup, status, last, K, T, max_speed, q0, q, v, z, law_u, law_z, sat, vel_at) -> str:
+        """Rollout's message, as ``simulate`` words it (FastRun.run, _sampled and ControlPeriod.result)."""
+        message = f"reached t = {(K - 1) * T:g} s"
+        if status == 1:
+            t = last * T
+            message = f"blow-up between t = {t:g} s and t = {t + T:g} s: {blow_up(q, v, z, max_speed, s.state_names)}"
+            message += _likely_cause(s, T, q0)
+        elif status == 2:
+            t = last * T
+            failure = LawFailure(t, "; ".join(output_problems((law_u, law_z), s.n, s.n_z))
+                                 + nonfinite_states(s.state_names, law_z, z))
+            message = f"controller returned a non-finite output at t = {t:g} s ({failure.text})"
+        notes = limit_notes(s.plant, sat, vel_at)
+        if notes:
+            message += "; " + "; ".join(notes)
+        if status == 0 and sat.max(initial=0.0) >= _LONG_SATURATION:
+            cause = _likely_cause(s, T, q0)
+            if cause:
+                message += "; the limits hold a loop that is unstable at this control period" + cause
+        return message
+
+
+def _law_class(law) -> tuple[type, ...]:
+    return (VoltageDrive, type(law.torque_controller)) if type(law) is VoltageDrive else (type(law),)
+
+
+def _law_name(law) -> str:
+    cls = _law_class(law)
+    return cls[0].__name__ if len(cls) == 1 else f"VoltageDrive over {cls[1].__name__}"
+
+
+def _law_model(law):
+    inner = law.torque_controller if type(law) is VoltageDrive else law
+    return inner.model
+
+
+@dataclass(frozen=True)
+class _Rollout:
+    """What rollout i's Result says about its plant, law and run (and the spec that reruns it)."""
+
+    input: str
+    voltage_gain: np.ndarray | None
+    torque_limits: np.ndarray
+    limit_kinds: tuple[str, ...]
+    velocity_limits: np.ndarray
+    joint_names: tuple[str, ...]
+    state_names: tuple[str, ...]
+    spec: dict[str, Any] | None = field(repr=False)
+
+    @classmethod
+    def of(cls, s: Setup, q0, qd0, options) -> "_Rollout":
+        p = s.plant
+        spec = run_spec(p, s.controller, s.reference, {**options, "q0": q0, "qd0": qd0})
+        return cls(s.output, p.voltage_gain, p.torque_limits, p.torque_limit_kinds, p.velocity_limits,
+                   p.joint_names, s.state_names, spec)
+
+
+def _readonly(value, dtype=np.float64):
+    arr = np.asarray(value, dtype=dtype)  # no copy: a batch's logs can be gigabytes
+    arr.flags.writeable = False
+    return arr
+
+
+def _rebuild_batch(values: dict[str, Any]) -> "BatchResult":
+    return BatchResult(**values)
+
+
+@dataclass(frozen=True, eq=False)
+class BatchResult:
+    """What :func:`simulate_batch` computed: N rollouts on one time grid, a leading rollout axis.
+
+    Attributes
+    ----------
+    t : ndarray, shape (T,)
+        Kept sample times [s] (every control instant, every ``decimate``-th,
+        or none for ``keep="metrics"``).
+    q, qd, u, u_commanded : ndarray, shape (N, T, n), or None
+        As in :class:`Result`, per rollout; rows after a rollout's last kept
+        sample (``n_kept[i]``) are NaN. None with ``keep="metrics"``.
+    z : ndarray, shape (N, T, n_z), or None
+        Controller states.
+    reference : mapping of str to ndarray (N, T, n), or None
+        ``"q", "qd", "qdd"``: each rollout's joint reference at ``t``.
+    n_samples : ndarray, shape (N,), int
+        Control instants each rollout simulated (fewer than the grid's when it failed).
+    n_kept : ndarray, shape (N,), int
+        Rows of the sample arrays that hold rollout i's samples.
+    success : ndarray, shape (N,), bool
+    status : ndarray, shape (N,), int
+        As ``Result.status`` (0 reached t_final, 1 blow-up, 2 non-finite command).
+    message : tuple of str
+        Per rollout, worded as ``simulate`` words it.
+    rms_error, max_error : ndarray, shape (N, n)
+        RMS and max of ``|q - q_des|`` per joint over every simulated sample.
+    saturation_fraction : ndarray, shape (N, n)
+        Fraction of the simulated samples at which the limits clipped joint j's command.
+    velocity_exceeded_at : ndarray, shape (N, n)
+        First sample time [s] at which |qd_j| passed the plant's velocity limit (nan: never).
+    q_final, qd_final, z_final : ndarray, shape (N, n), (N, n), (N, n_z)
+        The state where each rollout stopped (after its last step).
+    nfev : ndarray, shape (N,), int
+        Forward-dynamics evaluations per rollout.
+    keep : {"all", "decimate", "metrics"}
+    decimate : int or None
+    control_period : float
+        T [s].
+    substeps : int
+    """
+
+    t: np.ndarray
+    n_samples: np.ndarray
+    n_kept: np.ndarray
+    success: np.ndarray
+    status: np.ndarray
+    message: tuple[str, ...]
+    rms_error: np.ndarray
+    max_error: np.ndarray
+    saturation_fraction: np.ndarray
+    velocity_exceeded_at: np.ndarray
+    q_final: np.ndarray
+    qd_final: np.ndarray
+    z_final: np.ndarray
+    nfev: np.ndarray
+    keep: str
+    decimate: int | None
+    control_period: float
+    substeps: int
+    rollouts: tuple[_Rollout, ...] = field(repr=False)
+    q: np.ndarray | None = field(default=None, repr=False)
+    qd: np.ndarray | None = field(default=None, repr=False)
+    u: np.ndarray | None = field(default=None, repr=False)
+    u_commanded: np.ndarray | None = field(default=None, repr=False)
+    z: np.ndarray | None = field(default=None, repr=False)
+    reference: Any = field(default=None, repr=False)
+
+    def __post_init__(self) -> None:
+        set_ = object.__setattr__
+        for name in ("t", "rms_error", "max_error", "saturation_fraction", "velocity_exceeded_at", "q_final",
+                     "qd_final", "z_final", "q", "qd", "u", "u_commanded", "z"):
+            if getattr(self, name) is not None:
+                set_(self, name, _readonly(getattr(self, name)))
+        for name in ("n_samples", "n_kept", "status", "nfev"):
+            set_(self, name, _readonly(getattr(self, name), np.int64))
+        set_(self, "success", _readonly(self.success, bool))
+        if self.reference is not None:
+            set_(self, "reference", MappingProxyType({k: _readonly(v) for k, v in self.reference.items()}))
+
+    def __reduce__(self):
+        values = {f.name: getattr(self, f.name) for f in fields(self)}
+        if self.reference is not None:
+            values["reference"] = dict(self.reference)
+        return (_rebuild_batch, (values,))
+
+    def __len__(self) -> int:
+        return len(self.status)
+
+    @property
+    def n(self) -> int:
+        """Number of joints."""
+        return self.rms_error.shape[1]
+
+    @property
+    def saturated(self) -> np.ndarray:
+        """Shape (N, T, n) bool: the limits clipped joint j's command at kept sample k of rollout i."""
+        self._samples("saturated")
+        with np.errstate(invalid="ignore"):
+            return (self.u != self.u_commanded) & np.isfinite(self.u)
+
+    @property
+    def specs(self) -> tuple[dict[str, Any] | None, ...]:
+        """Each rollout's run spec: ``torquelab.simulate(**torquelab.sim.from_spec(batch.specs[i]))`` reruns it."""
+        return tuple(r.spec for r in self.rollouts)
+
+    def _samples(self, what: str) -> None:
+        if self.keep == "metrics":
+            raise ValueError(f"{what}: this batch kept only per-rollout metrics (keep='metrics'); "
+                             "run again with keep='all' or 'decimate', or rerun a rollout with "
+                             "torquelab.simulate(**torquelab.sim.from_spec(batch.specs[i]))")
+
+    def __iter__(self):
+        return (self[i] for i in range(len(self)))
+
+    def __getitem__(self, i: Any) -> Result:
+        """Rollout ``i`` as a :class:`Result` (its kept samples; for ``keep="decimate"`` every k-th one).
+
+        Parameters
+        ----------
+        i : int
+            Rollout index, ``-N <= i < N``.
+
+        Returns
+        -------
+        Result
+            With ``path="fast"``; equal to ``simulate`` of that rollout for ``keep="all"``.
+        """
+        if isinstance(i, bool) or not isinstance(i, (int, np.integer)):
+            raise TypeError(f"i: expected an int rollout index, got {type(i).__name__}")
+        N = len(self)
+        if not -N <= i < N:
+            raise IndexError(f"i: rollout {i} is out of range for a batch of {N}")
+        i = int(i) % N
+        self._samples(f"batch[{i}]")
+        r, k = self.rollouts[i], int(self.n_kept[i])
+        return Result(
+            t=self.t[:k], q=self.q[i, :k], qd=self.qd[i, :k], u=self.u[i, :k], u_commanded=self.u_commanded[i, :k],
+            z=self.z[i, :k], reference={name: arr[i, :k] for name, arr in self.reference.items()},
+            success=bool(self.success[i]), message=self.message[i], status=int(self.status[i]), mode="sampled",
+            control_period=self.control_period, substeps=self.substeps, nfev=int(self.nfev[i]), input=r.input,
+            reference_kind="joint", joint_names=r.joint_names, voltage_gain=r.voltage_gain,
+            torque_limits=r.torque_limits, limit_kinds=r.limit_kinds, velocity_limits=r.velocity_limits,
+            state_names=r.state_names, path="fast", spec=r.spec)
+
+    def __repr__(self) -> str:
+        ok = int(self.success.sum())
+        return (f"BatchResult(N={len(self)}, n={self.n}, keep={self.keep!r}, T={len(self.t)}, "
+                f"{ok} of {len(self)} reached t_final)")
