@@ -17,8 +17,8 @@ from .sim import Result, simulate
 
 __version__ = "0.1.0"
 
-__all__ = ["Actuator", "DHLink", "Result", "Robot", "analysis", "control", "plot", "robots", "simulate", "symbolic",
-           "trajectory", "__version__"]
+__all__ = ["Actuator", "DHLink", "Result", "Robot", "analysis", "control", "plot", "robots", "simulate", "sweep",
+           "symbolic", "trajectory", "__version__"]
 
 
 def __getattr__(name: str):
@@ -27,6 +27,10 @@ def __getattr__(name: str):
         import importlib
 
         return importlib.import_module(".symbolic", __name__)
+    if name == "sweep":  # pandas, pyarrow and the pool machinery: only when first used
+        from .experiment._sweep_api import sweep
+
+        return sweep
     raise AttributeError(f"module 'torquelab' has no attribute {name!r}")
 
 

@@ -90,7 +90,8 @@ def _default(field) -> str:
 
 
 _TYPES = {"reference": "block, by `kind`", "disturbances": "list of blocks, by `kind`",
-          "compare": "list of controller blocks or null", "torque_controller": "controller block or null"}
+          "compare": "list of controller blocks or null", "torque_controller": "controller block or null",
+          "sweep": "sweep block or null"}
 
 
 def _table(cls: type[BaseModel], fields=None) -> list[str]:

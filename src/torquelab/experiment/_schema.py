@@ -17,6 +17,8 @@ from typing import Annotated, Any, Literal, Union
 
 from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, model_validator
 
+from ._sweep import SweepBlock
+
 __all__ = [
     "Experiment", "RobotBlock", "ActuatorBlock", "PayloadBlock", "ModelBlock", "InitialBlock", "ControllerBlock",
     "IntegratorBlock", "MeasurementBlock", "REFERENCE_BLOCKS", "DISTURBANCE_BLOCKS", "METHODS",
@@ -347,6 +349,9 @@ class Experiment(_Block):
     disturbances: list[Disturbance] = Field(default_factory=list, description="joint torques added to the "
                                             "law's output, summed; `kind` selects a block below [-]")
     measurement: MeasurementBlock = Field(default_factory=MeasurementBlock, description="sensor model [-]")
+    sweep: SweepBlock | None = Field(None, description="`torquelab sweep`: many runs of this experiment, "
+                                     "grids and random draws over its fields (docs/sweeps.md); "
+                                     "`run` ignores it [-]")
 
     @model_validator(mode="after")
     def _modes(self):
