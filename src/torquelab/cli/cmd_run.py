@@ -81,10 +81,15 @@ def interruptible(stop):
 @contextmanager
 def progress_bar(duration: float, label: str):
     """A tqdm bar over simulated time, with the time left; a no-op callback when stderr is not a terminal."""
+    import shutil
+
     from tqdm import tqdm
 
+    # the terminal's size (80 x 20 where it reports none, as a bare pty does: tqdm would then print
+    # nothing); disable=None: no bar unless stderr is a terminal
+    size = shutil.get_terminal_size((80, 20))
     bar = tqdm(total=duration, unit="s", unit_scale=False, desc=label, file=sys.stderr, leave=False,
-               disable=None, bar_format="{desc}: {percentage:3.0f}%|{bar}| t = {n:.3g}/{total:g} s "
+               disable=None, ncols=min(size.columns, 120), nrows=size.lines, bar_format="{desc}: {percentage:3.0f}%|{bar}| t = {n:.3g}/{total:g} s "
                                         "[{elapsed}<{remaining}]")
     seen = [0.0]
 
