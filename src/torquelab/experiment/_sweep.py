@@ -143,10 +143,18 @@ class SweepBlock(_Block):
         for path, values in self.grid.items():
             if not values:
                 raise ValueError(f"grid.{path}: expected at least one value, got []")
-            seen = [json.dumps(v, sort_keys=True) for v in values]
+            try:
+                seen = [json.dumps(v, sort_keys=True, allow_nan=False) for v in values]
+            except ValueError:
+                raise ValueError(f"grid.{path}: expected finite values, got {values!r:.60}") from None
             if len(set(seen)) != len(seen):
                 raise ValueError(f"grid.{path}: a value is given twice ({values!r:.60}); runs must differ")
         if self.random is not None:
+            for path, spec in self.random.draws.items():
+                try:
+                    json.dumps(getattr(spec, "values", None), allow_nan=False)
+                except ValueError:
+                    raise ValueError(f"random.draws.{path}.values: expected finite values") from None
             both = set(self.grid) & set(self.random.draws)
             if both:
                 raise ValueError(f"random.draws: {sorted(both)[0]} is also in grid; a field is swept one way")
