@@ -161,3 +161,16 @@ def test_compare_figures_overlay_every_run():
         for ax in fig.axes:
             if ax.get_visible() and ax.get_ylabel():
                 assert "[" in ax.get_ylabel(), ax.get_ylabel()  # a unit on every axis
+
+
+def test_state_plots_say_the_unit_of_every_parameter_estimate():
+    from torquelab.plot._lyapunov import _unit
+
+    for name in tl.robots.load("puma560").parameter_names:
+        assert _unit(f"theta_hat[{name}]") in ("kg", "kg m", "kg m^2", "N m s/rad", "N m"), name
+    r = tl.robots.load("planar2")
+    res = tl.simulate(r, tl.control.PID(50, 20, 10), tl.trajectory.Setpoint([0.2, 0.1]), t_final=0.02, q0=[0, 0])
+    labels = [ax.get_ylabel() for ax in tl.plot.controller_state(res, units="rad s").axes if ax.get_visible()]
+    assert labels == ["z0 [rad s]", "z1 [rad s]"]
+    assert all(label.endswith("[-]") for label in
+               (ax.get_ylabel() for ax in tl.plot.controller_state(res).axes if ax.get_visible()))

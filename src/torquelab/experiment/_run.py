@@ -291,8 +291,13 @@ def write_run(folder: str, built: Built | None, result, *, animate: bool = False
         items.append(("lyapunov.png", f"Lyapunov function: {trace[0].name}",
                       plot.lyapunov({label: trace[0]}, units=trace[1])))
     if result.z.shape[1] and plots:
-        items.append(("controller_state.png", "Controller state z (a PID's integral of e is in rad s)",
-                      plot.controller_state({label: result})))
+        from ..control import PID, VoltageDrive
+
+        law = built.law.torque_controller if built is not None and isinstance(built.law, VoltageDrive) else \
+            (built.law if built is not None else None)
+        units = "rad s" if isinstance(law, PID) else None  # PID's state is the integral of e
+        items.append(("controller_state.png", "Controller state z, named by the law: integrals of e, "
+                      "parameter estimates", plot.controller_state({label: result}, units=units)))
     images = write_figures(folder, items)
     files += [name for name, _, _ in images]
     gif = None

@@ -44,6 +44,9 @@ class _Wrapper(Controller):
         self.n = getattr(inner, "n", None)
         self.n_states = n_states
         self.output, self.reference_kind, self.state_update = output, kind, update
+        names = getattr(inner, "state_names", None)
+        if names is not None:
+            self.state_names = names  # the law's names for its state (estimates, integrals) reach the Result
 
     def initial_state(self) -> np.ndarray:
         return np.asarray(self.inner.initial_state(), dtype=float)
