@@ -157,7 +157,7 @@ def failure_text(built: Built | None, result) -> str | None:
             check = sampling_stability(built.law, built.options["control_period"], plant=built.plant,
                                        q=built.options["q0"])
             if check.reasons:
-                text += " Likely cause: " + "; ".join(check.reasons) + "."
+                text = text.rstrip(".") + ". Likely cause: " + "; ".join(check.reasons) + "."
         except ValueError:
             pass
     return text

@@ -22,7 +22,8 @@ def _effort(runs, values, commanded, limits, ylabel: str, title: str | None, wha
             ax.set_visible(False)
             continue
         for k, (label, res) in enumerate(runs.items()):
-            ax.plot(res.t, values[label][:, i], color=color(k), linewidth=1.3, label=label or f"{what} applied")
+            ax.plot(res.t, values[label][:, i], color=color(k), linewidth=1.3, label=label or f"{what} applied",
+                    marker="o" if len(res.t) < 3 else None)
             if np.any(commanded[label][:, i] != values[label][:, i]):
                 ax.plot(res.t, commanded[label][:, i], color=color(k), linewidth=0.8, alpha=0.5,
                         linestyle="-.", label=f"{label} commanded".strip())
