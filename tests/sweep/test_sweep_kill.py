@@ -1,0 +1,86 @@
+"""Real signals: the sweep process killed part-way and resumed; a worker process killed mid-run; the report
+in a browser."""
+
+import collections
+import os
+import signal
+
+import pandas as pd
+import pytest
+
+from sweep_helpers import start_cli, trace_lines, wait_for, write_sweep
+
+RUNS = 8
+
+
+def _file(tmp_path):
+    return write_sweep(tmp_path, {"random": {"samples": RUNS, "seed": 1, "draws": {
+        "controller.bandwidth": {"dist": "uniform", "low": 6.0, "high": 12.0}}}}, duration=0.6)
+
+
+def test_a_sweep_killed_part_way_resumes_with_every_run_once_and_none_rerun(tmp_path):
+    path, out, trace = _file(tmp_path), tmp_path / "out", tmp_path / "trace"
+    proc = start_cli([path, "-o", out, "--workers", "1", "--no-report"], trace)
+    runs = out / "runs"
+    wait_for(lambda: runs.is_dir() and len(list(runs.glob("*.json"))) >= 2, "two recorded runs")
+    os.killpg(proc.pid, signal.SIGKILL)  # the sweep and its worker, with no chance to tidy up
+    proc.communicate(timeout=60)
+    before = {p.name: p.stat().st_mtime_ns for p in runs.glob("*.json")}
+    assert 2 <= len(before) < RUNS
+    started_before = len([e for e in trace_lines(trace) if e[0] == "start"])
+    proc = start_cli([path, "-o", out, "--workers", "1", "--no-report"], trace)
+    stdout, stderr = proc.communicate(timeout=120)
+    assert proc.returncode == 0, stderr
+    frame = pd.read_parquet(out / "results.parquet")
+    assert len(frame) == RUNS and frame["run_id"].is_unique and (frame["status"] == "ok").all()
+    assert {p.name: p.stat().st_mtime_ns for p in runs.glob("*.json") if p.name in before} == before
+    resumed = [e for e in trace_lines(trace) if e[0] == "start"][started_before:]
+    assert not ({e[1] for e in resumed} & {n[:-5] for n in before})  # no finished run ran again
+    assert len(resumed) == RUNS - len(before), resumed
+    assert f"{len(before)} found done" in stdout
+    assert not [p for p in out.rglob(".torquelab-tmp-*")]
+
+
+def test_a_worker_killed_mid_run_loses_and_duplicates_nothing(tmp_path):
+    path, out, trace = _file(tmp_path), tmp_path / "out", tmp_path / "trace"
+    proc = start_cli([path, "-o", out, "--workers", "2", "--no-report"], trace)
+
+    def running():
+        ends = {e[1] for e in trace_lines(trace) if e[0] == "end"}
+        starts = [e for e in trace_lines(trace) if e[0] == "start" and e[1] not in ends]
+        done = len(list((out / "runs").glob("*.json"))) if (out / "runs").is_dir() else 0
+        return starts[-1] if starts and done >= 1 else None
+
+    _, victim, pid = wait_for(running, "a run in progress")
+    os.kill(pid, signal.SIGKILL)
+    stdout, stderr = proc.communicate(timeout=120)
+    assert proc.returncode == 0, stderr
+    frame = pd.read_parquet(out / "results.parquet")
+    assert len(frame) == RUNS and frame["run_id"].is_unique
+    starts = collections.Counter(e[1] for e in trace_lines(trace) if e[0] == "start")
+    assert set(starts) == set(frame["run_id"])
+    if victim in set(e[1] for e in trace_lines(trace) if e[0] == "end" and e[2] == pid):
+        pytest.skip("the run finished before the signal landed")  # a race the test cannot close entirely
+    assert starts[victim] >= 2 and frame.set_index("run_id").loc[victim, "status"] == "ok"
+
+
+@pytest.mark.skipif(__import__("shutil").which("chromium") is None, reason="no chromium installed")
+def test_the_sweep_report_loads_in_a_browser(tmp_path):
+    import sys
+
+    sys.path.insert(0, os.path.join(os.path.dirname(__file__), "..", "cli"))
+    from test_run_report import browse  # the run report's harness
+
+    from torquelab.cli.main import main
+
+    path = write_sweep(tmp_path, {"grid": {"controller.bandwidth": [6.0, 12.0], "controller.damping_ratio":
+                                           [0.7, 1.0]}, "metrics": ["max_error", "effort"]}, duration=0.3)
+    assert main(["sweep", str(path), "-o", str(tmp_path / "out"), "--workers", "2"]) == 0
+    page = tmp_path / "out" / "report.html"
+    text = page.read_text()
+    assert "http://" not in text and "https://" not in text and "torquelab run " in text
+    dom, console = browse(page)
+    assert console == []
+    assert dom.body.get("data-images") == "decoded" and dom.images == 2 + 2  # two parameters, two heat maps
+    for name in os.listdir(tmp_path / "out" / "experiments"):
+        assert (tmp_path / "out" / "runs" / name.replace(".yaml", ".json")).is_file()
