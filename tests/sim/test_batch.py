@@ -32,6 +32,7 @@ def assert_rollout(res, ref, rel=SAME):
     assert res.message == ref.message
     assert res.nfev == ref.nfev and np.array_equal(res.t, ref.t)
     assert res.state_names == ref.state_names and res.input == ref.input
+    assert ref.spec is None or res.spec == ref.spec  # a user's law (the general loop) has no spec
     for name in FIELDS:
         a, b = getattr(res, name), getattr(ref, name)
         assert a.shape == b.shape, name

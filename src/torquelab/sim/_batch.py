@@ -30,6 +30,7 @@ from ._fast import _law_arrays, _numba_available, _reference_arrays, model_array
 from ._loop import LawFailure, Setup, blow_up, limit_notes, nonfinite_states
 from ._batch_result import BatchResult, Rollout
 from ._simulate import _LONG_SATURATION, _MAX_LOG_BYTES, _likely_cause
+from ._spec import run_spec
 
 __all__ = ["BatchResult", "simulate_batch", "batch_memory"]
 
@@ -392,7 +393,16 @@ class _Plan:
             rms_error=rms, max_error=max_err, saturation_fraction=sat, velocity_exceeded_at=vel_at,
             q_final=q_end, qd_final=v_end, z_final=z_end, nfev=4 * substeps * steps, keep=keep,
             decimate=dec if keep == "decimate" else None, control_period=float(T), substeps=substeps,
-            rollouts=tuple(Rollout.of(s, q0s[i], qd0s[i], options) for i, s in enumerate(self.setups)))
+            rollouts=self._rollouts(q0s, qd0s, options))
+
+    def _rollouts(self, q0s, qd0s, options) -> tuple[Rollout, ...]:
+        templates: dict[int, dict | None] = {}
+        out = []
+        for i, s in enumerate(self.setups):
+            if id(s) not in templates:  # one spec per distinct (plant, law, reference)
+                templates[id(s)] = run_spec(s.plant, s.controller, s.reference, {})
+            out.append(Rollout.of(s, q0s[i].copy(), qd0s[i].copy(), options, templates[id(s)]))
+        return tuple(out)
 
     @staticmethod
     def _message(s: Setup, status, last, K, T, max_speed, q0, q, v, z, law_u, law_z, sat, vel_at) -> str:

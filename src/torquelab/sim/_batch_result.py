@@ -2,21 +2,28 @@
 
 from __future__ import annotations
 
+import copy
 from dataclasses import dataclass, field, fields
 from types import MappingProxyType
 from typing import Any
 
 import numpy as np
 
+from .._spec import jsonable
 from ._result import Result
-from ._spec import run_spec
 
 __all__ = ["BatchResult", "Rollout"]
 
 
 @dataclass(frozen=True, eq=False)
 class Rollout:
-    """What rollout i's Result says about its plant, law and run (and the spec that reruns it)."""
+    """What rollout i's Result says about its plant and law, and what its run spec is made of.
+
+    ``template`` is the spec of the rollout's (plant, law, reference), shared
+    by the rollouts that run them (a spec costs ~1 ms to describe: once per
+    distinct triple, not per rollout); :attr:`spec` puts this rollout's
+    options into a fresh copy of it.
+    """
 
     input: str
     voltage_gain: np.ndarray | None
@@ -25,14 +32,21 @@ class Rollout:
     velocity_limits: np.ndarray
     joint_names: tuple[str, ...]
     state_names: tuple[str, ...]
-    spec: dict[str, Any] | None = field(repr=False)
+    template: dict[str, Any] | None = field(repr=False)
+    options: dict[str, Any] = field(repr=False)
 
     @classmethod
-    def of(cls, s, q0, qd0, options) -> "Rollout":
+    def of(cls, s, q0, qd0, options, template) -> "Rollout":
         p = s.plant
-        spec = run_spec(p, s.controller, s.reference, {**options, "q0": q0, "qd0": qd0})
         return cls(s.output, p.voltage_gain, p.torque_limits, p.torque_limit_kinds, p.velocity_limits,
-                   p.joint_names, s.state_names, spec)
+                   p.joint_names, s.state_names, template, {**options, "q0": q0, "qd0": qd0})
+
+    @property
+    def spec(self) -> dict[str, Any] | None:
+        """The run spec of this rollout (a new dict at each call), or None where a part cannot be described."""
+        if self.template is None:
+            return None
+        return {**copy.deepcopy(self.template), "options": jsonable(self.options)}
 
 
 def _readonly(value, dtype=np.float64):
