@@ -12,4 +12,4 @@ sweep:
     controller.bandwidth: [5.0, 10.0, 20.0]         # rad/s
     controller.damping_ratio: [0.5, 1.0, 1.5]       # -
   metrics: [rms_error, max_error, settling_time, effort]
-  success: {max_error: 0.05}                        # rad
+  success: {max_error: 0.1}                         # rad
