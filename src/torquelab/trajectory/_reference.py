@@ -9,7 +9,7 @@ import numpy as np
 
 from .._validation import check_finite_scalar, check_vector
 
-__all__ = ["Reference", "Trajectory", "Setpoint", "REFERENCE_FIELDS", "reference_fields"]
+__all__ = ["Described", "Reference", "Trajectory", "Setpoint", "REFERENCE_FIELDS", "reference_fields"]
 
 # What a reference of each kind gives at an instant, and each value's shape
 # (n = number of joints). The simulator logs exactly these, per sample.
@@ -58,7 +58,45 @@ class Reference:
     qdd: np.ndarray
 
 
-class Trajectory:
+class Described:
+    """What every torquelab reference shares: a JSON description that rebuilds it.
+
+    :class:`Trajectory` (joint references) and the task references derive from it.
+    """
+
+    def spec(self) -> dict | None:
+        """A JSON description that rebuilds this reference, or None when none can.
+
+        ``{"class": name, "parameters": {...}}`` for torquelab's own
+        references (``builtin_references()``); None for a user's own.
+
+        Returns
+        -------
+        dict or None
+        """
+        from .. import _spec
+
+        return _spec.describe_or_none(self, builtin_references())
+
+    @staticmethod
+    def from_spec(spec) -> "Described":
+        """Build the reference a :meth:`spec` describes (nothing in it is executed).
+
+        Parameters
+        ----------
+        spec : mapping
+            As returned by :meth:`spec`.
+
+        Returns
+        -------
+        Trajectory or TaskTrajectory
+        """
+        from .. import _spec
+
+        return _spec.build(spec, builtin_references(), "reference")
+
+
+class Trajectory(Described):
     """Base class of joint references: ``traj(t)`` returns a :class:`Reference`.
 
     Subclasses set ``n`` (number of joints) and ``duration`` [s] and implement
@@ -71,37 +109,6 @@ class Trajectory:
     n: int
     duration: float
     kind: str = "joint"
-
-    def spec(self) -> dict | None:
-        """A JSON description that rebuilds this reference, or None when none can.
-
-        ``{"class": name, "parameters": {...}}`` for torquelab's own
-        references (Setpoint, PiecewisePolynomial, Sinusoid); None for others.
-
-        Returns
-        -------
-        dict or None
-        """
-        from .. import _spec
-
-        return _spec.describe_or_none(self, builtin_references())
-
-    @staticmethod
-    def from_spec(spec) -> "Trajectory":
-        """Build the reference a :meth:`spec` describes (nothing in it is executed).
-
-        Parameters
-        ----------
-        spec : mapping
-            As returned by :meth:`spec`.
-
-        Returns
-        -------
-        Trajectory
-        """
-        from .. import _spec
-
-        return _spec.build(spec, builtin_references(), "reference")
 
     def __call__(self, t: float) -> Reference:
         """Return the :class:`Reference` at time ``t`` [s] (a finite real number)."""

@@ -32,6 +32,7 @@ import pinocchio as pin
 
 from .._validation import check_finite_scalar, check_vector, strict_kwargs
 from ..robot import check_pose, check_rotation
+from ._reference import Described
 
 __all__ = ["TaskReference", "TaskTrajectory", "Circle", "Line", "PoseWaypoints", "circle", "line", "pose_waypoints"]
 
@@ -59,7 +60,7 @@ class TaskReference:
     acceleration: np.ndarray
 
 
-class TaskTrajectory:
+class TaskTrajectory(Described):
     """Base class of task references: ``ref(t)`` returns a :class:`TaskReference`.
 
     Subclasses set ``duration`` [s] and implement :meth:`evaluate`.
@@ -71,36 +72,6 @@ class TaskTrajectory:
     def __init__(self) -> None:
         # a user's own task reference sets duration and implements evaluate()
         self.duration = math.inf
-
-    def spec(self) -> dict | None:
-        """A JSON description that rebuilds this reference, or None when none can.
-
-        Returns
-        -------
-        dict or None
-        """
-        from .. import _spec
-        from ._reference import builtin_references
-
-        return _spec.describe_or_none(self, builtin_references())
-
-    @staticmethod
-    def from_spec(spec) -> "TaskTrajectory":
-        """Build the reference a :meth:`spec` describes (nothing in it is executed).
-
-        Parameters
-        ----------
-        spec : mapping
-            As returned by :meth:`spec`.
-
-        Returns
-        -------
-        TaskTrajectory
-        """
-        from .. import _spec
-        from ._reference import builtin_references
-
-        return _spec.build(spec, builtin_references(), "reference")
 
     def __call__(self, t: float) -> TaskReference:
         """Return the :class:`TaskReference` at time ``t`` [s] (a finite real number)."""
