@@ -133,7 +133,7 @@ def simulate_or_explain(built, stop, update, source: str):
 
 def run(args) -> int:
     from ..experiment import build, load
-    from ..experiment._run import METRIC_COLUMNS, write_run
+    from ..experiment._run import metric_columns, write_run
     from ..experiment._wrappers import StopRequest
 
     ex, _ = load(args.experiment, args.overrides)
@@ -154,7 +154,7 @@ def run(args) -> int:
         print(f"torquelab run: interrupted again while writing {out}/; the files there are whole "
               "(each written atomically) but some may be missing", file=sys.stderr)
         return EXIT_INTERRUPTED
-    columns = [f"{c} [{u}]" if u else c for c, u in METRIC_COLUMNS]
+    columns = metric_columns(result)
     print(f"{len(result.t)} samples of t = 0 to {result.t[-1]:g} s" if len(result.t) else "no samples")
     if info["metrics"]:
         print(format_table(columns, info["metrics"]))

@@ -30,7 +30,7 @@ def add_arguments(parser) -> None:
 
 def run(args) -> int:
     from ..experiment import build, load
-    from ..experiment._run import EXPERIMENT_FILE, METRIC_COLUMNS, RESULT_FILE, write_run
+    from ..experiment._run import EXPERIMENT_FILE, RESULT_FILE, metric_columns, write_run
     from ..sim import Result
     from .cmd_demo import _output_folder
     from .cmd_run import format_table
@@ -55,7 +55,7 @@ def run(args) -> int:
     out = args.output or folder
     _output_folder(out)
     info = write_run(out, built, result, animate=args.animate, plots=not args.no_plots)
-    columns = [f"{c} [{u}]" if u else c for c, u in METRIC_COLUMNS]
+    columns = metric_columns(result)
     if info["metrics"]:
         print(format_table(columns, info["metrics"]))
     print(result.message if result.success else info["failure"])

@@ -334,7 +334,26 @@ def _reference(block, robot, q0: np.ndarray, source: str):
     def vec(name, value):
         return _joints(value, robot, f"reference.{name}", source)
 
+    def xyz(name, value):
+        arr = np.asarray(value, dtype=float)
+        if arr.shape != (3,) or not np.all(np.isfinite(arr)):
+            raise ExperimentError(f"{source}: reference.{name}: expected 3 finite numbers, got {value!r}")
+        return arr
+
     try:
+        if kind in ("circle", "line"):
+            start = robot.frame_pose(q0)  # the tool's pose at initial.q: the path starts there
+            if kind == "line":
+                from ..robot import rotation_exp
+
+                end = start.copy()
+                end[:3, 3] += xyz("offset", block.offset)
+                end[:3, :3] = rotation_exp(xyz("rotation", block.rotation)) @ start[:3, :3]
+                return tr.line(start, end, block.duration)
+            probe = tr.circle(np.zeros(3), block.radius, xyz("normal", block.normal), block.period,
+                              rotation=start[:3, :3])
+            center = start[:3, 3] - probe(0.0).pose[:3, 3]  # so that the circle starts at the tool
+            return tr.circle(center, block.radius, xyz("normal", block.normal), block.period, rotation=start[:3, :3])
         if kind == "setpoint":
             return tr.Setpoint(j("q", block.q))
         if kind in ("cubic", "quintic", "minimum_jerk"):
@@ -382,7 +401,11 @@ def _law(block: S.ControllerBlock, model, q0: np.ndarray, where: str, source: st
         return law, {"torque_controller": {"name": inner_block.name, **inner_gains}}
     missing = [p for p in params if p not in given]
     defaults: dict[str, Any] = {}
-    if missing and block.name in ("PD", "PDGravity", "PID", "ComputedTorque", "ConstantTorque"):
+    if missing and block.name in ("TaskSpaceInverseDynamics", "OperationalSpace"):
+        # task-space gains multiply accelerations, as computed torque's: the error obeys e'' + K1 e' + K0 e = 0
+        omega, zeta = block.bandwidth, block.damping_ratio
+        defaults = {"kp": omega**2, "kd": 2.0 * zeta * omega}
+    elif missing and block.name in ("PD", "PDGravity", "PID", "ComputedTorque", "ConstantTorque"):
         try:
             defaults = default_gains(block.name, model, q0, bandwidth=block.bandwidth,
                                      damping_ratio=block.damping_ratio)
@@ -467,8 +490,13 @@ def build(experiment: S.Experiment, *, source: str = "experiment", source_dir: s
     reference = _reference(ex.reference, plant, q0, source)
     law, gains = _law(block, model, q0, "controller", source)
     n_states, output, kind, update = check_protocol(law)
-    if kind != getattr(reference, "kind", "joint"):
-        raise ExperimentError(f"{source}: reference: {block.name} takes {kind!r} references, got a joint one")
+    ref_kind = getattr(reference, "kind", "joint")
+    if kind != ref_kind:
+        raise ExperimentError(f"{source}: reference: {block.name} takes {kind!r} references, got a {ref_kind!r} "
+                              f"one (reference.kind {ex.reference.kind!r})")
+    if (ex.reference.kind == "circle" and ex.reference.start_on_path and not np.any(qd0)):
+        # start on the circle at its speed: the least-squares joint rates of the path's twist at t = 0
+        qd0 = np.linalg.lstsq(plant.jacobian(q0, kind="geometric"), reference(0.0).velocity, rcond=None)[0]
     run = law
     T = ex.control_period
     if ex.measurement.q_noise != 0.0 or ex.measurement.qd_noise != 0.0 or ex.measurement.encoder_counts:

@@ -107,9 +107,9 @@ def run_report(name: str, description: str, result, rows: list[list[Any]], failu
     -------
     str
     """
-    from ._run import METRIC_COLUMNS
+    from ._run import metric_columns
 
-    columns = [f"{c} [{u}]" if u else c for c, u in METRIC_COLUMNS]
+    columns = metric_columns(result)
     parts = [f"<h1>{escape(name)}</h1>"]
     if description:
         parts.append(f'<p class="description">{escape(description)}</p>')

@@ -84,6 +84,15 @@ def _fmt(x: float, spec: str = ".3g") -> str:
 
 METRIC_COLUMNS = (("joint", ""), ("rms e", "rad"), ("max |e|", "rad"), ("final e", "rad"), ("settle", "s"),
                   ("overshoot", "rad"), ("peak |u|", "N m"), ("saturated", "%"))
+# a task-space run's rows are the tool's position error [m] and orientation error [rad], each row says which
+TASK_METRIC_COLUMNS = (("tool error", ""), ("rms e", "m | rad"), ("max |e|", "m | rad"), ("final e", "m | rad"),
+                       ("settle", "s"), ("overshoot", "m | rad"), ("peak |u|", "N m"), ("saturated", "%"))
+
+
+def metric_columns(result) -> list[str]:
+    """The headers of :func:`metrics_rows` for this run, units included."""
+    cols = TASK_METRIC_COLUMNS if result.reference_kind == "task" else METRIC_COLUMNS
+    return [f"{c} [{u}]" if u else c for c, u in cols]
 
 
 def metrics_rows(result) -> list[list[Any]]:
@@ -102,8 +111,10 @@ def metrics_rows(result) -> list[list[Any]]:
     """
     from ..analysis import tracking_metrics
 
-    if result.reference_kind != "joint" or len(result.t) == 0:
+    if len(result.t) == 0:
         return []
+    if result.reference_kind == "task":
+        return _task_rows(result)
     finite = np.all(np.isfinite(result.u), axis=1) & np.all(np.isfinite(result.q), axis=1)
     if not finite.all():  # a failed sample at the end: measure what came before
         K = int(np.argmin(finite))  # the first sample that is not finite
@@ -116,6 +127,21 @@ def metrics_rows(result) -> list[list[Any]]:
     return [[name, float(m.rms_error[i]), float(m.max_error[i]), float(m.final_error[i]), float(m.settling_time[i]),
              float(m.overshoot[i]), float(m.peak_torque[i]), float(sat[i])]
             for i, name in enumerate(result.joint_names)]
+
+
+def _task_rows(result) -> list[list[Any]]:
+    """A task-space run: one row for the tool's position error [m], one for its orientation error [rad]."""
+    finite = np.all(np.isfinite(result.q), axis=1)
+    K = len(finite) if finite.all() else int(np.argmin(finite))
+    if K == 0:
+        return []
+    peak = float(np.nanmax(np.abs(result.u[:K]))) if np.isfinite(result.u[:K]).any() else math.nan
+    sat = float(100 * np.mean(np.any(result.saturated[:K], axis=1)))
+    rows = []
+    for label, err in (("position [m]", result.position_error[:K]), ("orientation [rad]", result.orientation_error[:K])):
+        rows.append([label, float(np.sqrt(np.mean(err**2))), float(np.max(err)), float(err[-1]), math.nan, math.nan,
+                     peak, sat])
+    return rows
 
 
 def _head(result, K: int):
@@ -195,6 +221,10 @@ def figures(runs: dict[str, Any]) -> list[tuple[str, str, Any]]:
     if first.reference_kind == "joint":
         out.append(("tracking.png", "Joint positions with the reference, and the error e = q - q_des",
                     plot.tracking(runs)))
+    else:
+        label, res = next(iter(runs.items()))
+        out.append(("task_path.png", f"The tool's path in 3-D beside the reference ({label})", plot.task_path(res)))
+        out.append(("task_errors.png", f"Position and orientation error of the tool ({label})", plot.task_errors(res)))
     out.append(("torques.png", "Joint torques applied and commanded; the plant's limits dotted, saturation "
                 "shaded", plot.torques(runs)))
     if first.voltage_gain is not None:
@@ -315,7 +345,7 @@ def write_run(folder: str, built: Built | None, result, *, animate: bool = False
     name = (built.experiment.name if built is not None else None) or "run"
     info = {"name": name, "controller": label, "complete": bool(result.success),
             "status": result.status, "message": result.message, "failure": failure,
-            "columns": [f"{c} [{u}]" if u else c for c, u in METRIC_COLUMNS], "metrics": rows}
+            "columns": metric_columns(result), "metrics": rows}
     blob = json.dumps(info, indent=1, allow_nan=True).encode()
     atomic_write(os.path.join(folder, "metrics.json"), lambda fh: fh.write(blob))
     files.append("metrics.json")

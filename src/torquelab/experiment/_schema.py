@@ -258,7 +258,30 @@ class SinusoidRef(_Block):
     phase: Numbers = Field(0.0, description="phase at t = 0 [rad]")
 
 
-REFERENCE_BLOCKS = (SetpointRef, CubicRef, QuinticRef, MinimumJerkRef, TrapezoidalRef, ViaPointsRef, SinusoidRef)
+class CircleRef(_Block):
+    """A circle for the tool (task-space laws): through the tool's position at initial.q, orientation held."""
+
+    kind: Literal["circle"] = Field(description="task-space circle at constant speed [-]")
+    radius: float = Field(gt=0, description="radius [m]")
+    period: float = Field(gt=0, description="time of one turn [s]")
+    normal: Numbers = Field([0.0, 0.0, 1.0], description="normal of the circle's plane, world frame; the motion is "
+                            "counter-clockwise about it [-]")
+    start_on_path: bool = Field(True, description="when initial.qd is left at 0, start at the circle's speed "
+                                "(qd0 = J^+ v(0)) instead of at rest [-]")
+
+
+class LineRef(_Block):
+    """A straight line and an orientation geodesic (task-space laws), from the tool's pose at initial.q."""
+
+    kind: Literal["line"] = Field(description="task-space line, rest to rest [-]")
+    offset: Numbers = Field(description="end position minus start position, world frame [m]")
+    rotation: Numbers = Field([0.0, 0.0, 0.0], description="end orientation as a rotation vector applied to the "
+                              "start's, world frame (axis times angle) [rad]")
+    duration: float = Field(gt=0, description="time of the move; held at the end after it [s]")
+
+
+REFERENCE_BLOCKS = (SetpointRef, CubicRef, QuinticRef, MinimumJerkRef, TrapezoidalRef, ViaPointsRef, SinusoidRef,
+                    CircleRef, LineRef)
 Reference = Annotated[Union[REFERENCE_BLOCKS], Field(discriminator="kind")]  # type: ignore[valid-type]
 
 
