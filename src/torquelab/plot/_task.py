@@ -10,6 +10,8 @@ __all__ = ["task_path", "task_errors", "singular_values"]
 
 
 def _runs(results) -> dict:
+    # not _style.as_runs: task plots overlay tools of different robots (ur5 beside panda), so runs
+    # need not share a number of joints, only a task frame
     runs = dict(results) if isinstance(results, Mapping) else {"": results}
     if not runs:
         raise ValueError("results: expected at least one Result, got none")
