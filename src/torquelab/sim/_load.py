@@ -36,6 +36,15 @@ def _expect(header: dict, key: str, types, allow_none: bool = False):
     return value
 
 
+def _npy_header(fh, what: str):
+    """(shape, fortran_order, dtype) from a .npy member's own header, before any data is read."""
+    version = np.lib.format.read_magic(fh)
+    readers = {(1, 0): np.lib.format.read_array_header_1_0, (2, 0): np.lib.format.read_array_header_2_0}
+    if version not in readers:
+        raise _Bad(f"{what} has an unknown .npy version {version}")
+    return readers[version](fh)
+
+
 def _read_member(zf: zipfile.ZipFile, name: str, shape: tuple[int, ...], dtype=np.float64) -> np.ndarray:
     try:
         info = zf.getinfo(name + ".npy")
@@ -45,13 +54,7 @@ def _read_member(zf: zipfile.ZipFile, name: str, shape: tuple[int, ...], dtype=n
     if info.file_size > _MAX_MEMBER or info.file_size < expected:
         raise _Bad(f"array {name!r} holds {info.file_size} bytes, expected {expected} and a header")
     with zf.open(info) as fh:
-        version = np.lib.format.read_magic(fh)
-        if version == (1, 0):
-            got_shape, fortran, got_dtype = np.lib.format.read_array_header_1_0(fh)
-        elif version == (2, 0):
-            got_shape, fortran, got_dtype = np.lib.format.read_array_header_2_0(fh)
-        else:
-            raise _Bad(f"array {name!r} has an unknown .npy version {version}")
+        got_shape, fortran, got_dtype = _npy_header(fh, f"array {name!r}")
         if got_dtype != np.dtype(dtype) or tuple(got_shape) != tuple(shape) or got_dtype.hasobject:
             raise _Bad(f"array {name!r} is {got_dtype} {tuple(got_shape)}, expected {np.dtype(dtype)} {tuple(shape)}")
         raw = fh.read(expected + 1)
@@ -76,11 +79,7 @@ def load_result(cls, path: Any, fmt: str, arrays: tuple[str, ...], max_header: i
             if info.file_size > max_header:
                 raise _Bad(f"header of {info.file_size} bytes is larger than {max_header}")
             with zf.open(info) as fh:
-                version = np.lib.format.read_magic(fh)
-                reader = {(1, 0): np.lib.format.read_array_header_1_0, (2, 0): np.lib.format.read_array_header_2_0}
-                if version not in reader:
-                    raise _Bad(f"header has an unknown .npy version {version}")
-                shape, _, dtype = reader[version](fh)
+                shape, _, dtype = _npy_header(fh, "header")
                 if shape != () or dtype.kind != "U":
                     raise _Bad("header is not a text scalar")
                 raw = fh.read(max_header)
