@@ -49,8 +49,7 @@ import numpy as np
 import pinocchio as pin
 
 from .._validation import check_finite_scalar, check_gain, check_matrix, check_vector
-from ..robot import check_robot, euler_motion, euler_rate_matrix, rotation_to_euler
-from ..robot import EULER_CONVENTIONS
+from ..robot import EULER_CONVENTIONS, check_robot, euler_motion, euler_rate_matrix
 from ._base import Controller
 
 __all__ = ["_TaskLaw", "left_jacobian", "left_jacobian_dot"]

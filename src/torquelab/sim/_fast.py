@@ -25,7 +25,6 @@ run equals the general one to round-off amplified by the closed loop.
 
 from __future__ import annotations
 
-from typing import Any
 
 import numpy as np
 

@@ -19,6 +19,7 @@ from typing import Any
 
 import numpy as np
 
+from .._validation import check_vector
 from ..control import check_protocol, output_problems, sized
 from ..robot import check_robot
 from ..trajectory import reference_fields
@@ -61,7 +62,6 @@ class Setup:
         n_ref = getattr(reference, "n", None)
         if kind == "joint" and n_ref is not None and n_ref != n:
             raise ValueError(f"reference: has {n_ref} joints, but the plant {plant.name!r} has {n}")
-        from .._validation import check_vector
 
         self.plant, self.controller, self.reference = plant, controller, reference
         self.kernel = plant.kernel()
