@@ -10,16 +10,27 @@ compare these kernels with on every built-in robot): spatial vectors are
 ``(linear, angular)``, each body's quantities are expressed in its own joint
 frame, ``liMi = jointPlacement * joint_motion(q)`` maps joint ``i``'s frame into
 its parent's, and gravity enters as the base acceleration ``a_0 = (-g, 0)``.
-A model is the tuple ``(parent, jtype, axis, rot, trans, inertia, armature,
-a0, damping, coulomb)`` built by ``torquelab.sim._fast.model_arrays``:
+A model is the tuple ``(parent, jtype, frame, rot, trans, inertia, armature,
+a0, damping, coulomb)`` built by ``torquelab.sim._fast.model_arrays``, in which
+every joint frame is turned (by the constant rotation ``frame``, Q e_z = axis)
+so that the joint moves about or along its own z axis: ``S = e_5`` (revolute)
+or ``e_2`` (prismatic), so ``U = IA S`` is a column of ``IA`` and ``S^T f`` an
+entry of ``f``; the joint-space quantities are those of Pinocchio's model:
 
 - ``parent`` (n,) int64: the parent joint's index, -1 for the base;
-- ``jtype`` (n,) int64: 0 revolute, 1 prismatic, about/along the unit ``axis`` (n, 3);
-- ``rot`` (n, 3, 3), ``trans`` (n, 3): the joint placements at q = 0;
-- ``inertia`` (n, 6, 6): each body's spatial inertia in its joint frame;
+- ``jtype`` (n,) int64: 0 revolute about z, 1 prismatic along z;
+- ``frame`` (n, 3, 3): Q of each joint (not read by the kernels);
+- ``rot`` (n, 3, 3), ``trans`` (n, 3): the turned joint placements at q = 0,
+  ``Q_parent^T P Q`` and ``Q_parent^T t``;
+- ``inertia`` (n, 21): each body's spatial inertia in its turned joint frame,
+  packed (the upper triangle row by row, see ``_sym_times``);
 - ``armature`` (n,): rotor inertia added to M's diagonal;
 - ``a0`` (6,): the base acceleration (-g, 0);
 - ``damping``, ``coulomb`` (n,): B's diagonal and F_c.
+
+Every 6-vector and packed inertia is read into scalars and written back once:
+numba cannot prove that arrays do not alias, so array-and-loop code reloads
+its operands after every store (measured 2x slower on panda's ABA).
 
 The derivations are Featherstone's (Rigid Body Dynamics Algorithms, ch. 5 and
 7) in Pinocchio's local-frame form:
@@ -57,253 +68,311 @@ _DYNAMICS = {"cache": True, "nogil": True, "fastmath": {"contract"}}
 
 @njit(cache=True, nogil=True)
 def workspace(n):
-    """Scratch arrays for :func:`rnea` and :func:`aba` on a model of ``n`` joints."""
+    """Scratch arrays for :func:`rnea` and :func:`aba` on a model of ``n`` joints.
+
+    ``(R, p, V, A, F, IA, Cb, U, D, uu)``: the joint poses, velocities,
+    accelerations, forces (RNEA) or bias forces (ABA), packed articulated
+    inertias (n, 21), bias accelerations, ``U = IA S``, ``D`` and ``u``.
+    """
     return (np.empty((n, 3, 3)), np.empty((n, 3)), np.empty((n, 6)), np.empty((n, 6)), np.empty((n, 6)),
-            np.empty((n, 6, 6)), np.empty((n, 6)), np.empty((n, 6)), np.empty(n), np.empty(n),
-            np.empty((6, 6)), np.empty(6), np.empty(6))
+            np.empty((n, 21)), np.empty((n, 6)), np.empty((n, 6)), np.empty(n), np.empty(n))
 
 
 @njit(**_DYNAMICS)
 def _placement(model, ws, q):
-    """liMi of every joint at q into ws[0] (R) and ws[1] (p)."""
-    parent, jtype, axis, rot, trans = model[0], model[1], model[2], model[3], model[4]
+    """liMi of every joint at q into ws[0] (R) and ws[1] (p): R = P Rz(q), p = t (revolute), p = t + q P e_z."""
+    jtype, rot, trans = model[1], model[3], model[4]
     R, p = ws[0], ws[1]
-    n = parent.shape[0]
+    n = jtype.shape[0]
     for i in range(n):
-        ux, uy, uz = axis[i, 0], axis[i, 1], axis[i, 2]
         P = rot[i]
         if jtype[i] == 0:
-            # Rodrigues: R_j = c I + (1 - c) u u^T + s [u]x
             s, c = math.sin(q[i]), math.cos(q[i])
-            t = 1.0 - c
-            j00, j01, j02 = c + t * ux * ux, t * ux * uy - s * uz, t * ux * uz + s * uy
-            j10, j11, j12 = t * ux * uy + s * uz, c + t * uy * uy, t * uy * uz - s * ux
-            j20, j21, j22 = t * ux * uz - s * uy, t * uy * uz + s * ux, c + t * uz * uz
             for r in range(3):
-                a0, a1, a2 = P[r, 0], P[r, 1], P[r, 2]
-                R[i, r, 0] = a0 * j00 + a1 * j10 + a2 * j20
-                R[i, r, 1] = a0 * j01 + a1 * j11 + a2 * j21
-                R[i, r, 2] = a0 * j02 + a1 * j12 + a2 * j22
+                a, b = P[r, 0], P[r, 1]
+                R[i, r, 0] = c * a + s * b
+                R[i, r, 1] = c * b - s * a
+                R[i, r, 2] = P[r, 2]
                 p[i, r] = trans[i, r]
         else:
             d = q[i]
             for r in range(3):
                 R[i, r, 0], R[i, r, 1], R[i, r, 2] = P[r, 0], P[r, 1], P[r, 2]
-                p[i, r] = trans[i, r] + d * (P[r, 0] * ux + P[r, 1] * uy + P[r, 2] * uz)
+                p[i, r] = trans[i, r] + d * P[r, 2]
 
 
 @njit(**_DYNAMICS)
 def _act_inv(R, p, i, m, out):
     """out = liMi^-1 m for a motion vector m (6,) in the parent's frame: (R^T (v - p x w), R^T w)."""
-    vx = m[0] - (p[i, 1] * m[5] - p[i, 2] * m[4])
-    vy = m[1] - (p[i, 2] * m[3] - p[i, 0] * m[5])
-    vz = m[2] - (p[i, 0] * m[4] - p[i, 1] * m[3])
-    for r in range(3):
-        out[r] = R[i, 0, r] * vx + R[i, 1, r] * vy + R[i, 2, r] * vz
-        out[3 + r] = R[i, 0, r] * m[3] + R[i, 1, r] * m[4] + R[i, 2, r] * m[5]
+    m0, m1, m2, m3, m4, m5 = m[0], m[1], m[2], m[3], m[4], m[5]
+    p0, p1, p2 = p[i, 0], p[i, 1], p[i, 2]
+    vx = m0 - (p1 * m5 - p2 * m4)
+    vy = m1 - (p2 * m3 - p0 * m5)
+    vz = m2 - (p0 * m4 - p1 * m3)
+    r00, r01, r02 = R[i, 0, 0], R[i, 0, 1], R[i, 0, 2]
+    r10, r11, r12 = R[i, 1, 0], R[i, 1, 1], R[i, 1, 2]
+    r20, r21, r22 = R[i, 2, 0], R[i, 2, 1], R[i, 2, 2]
+    out[0] = r00 * vx + r10 * vy + r20 * vz
+    out[1] = r01 * vx + r11 * vy + r21 * vz
+    out[2] = r02 * vx + r12 * vy + r22 * vz
+    out[3] = r00 * m3 + r10 * m4 + r20 * m5
+    out[4] = r01 * m3 + r11 * m4 + r21 * m5
+    out[5] = r02 * m3 + r12 * m4 + r22 * m5
 
 
 @njit(**_DYNAMICS)
-def _act_force(R, p, i, f, out):
-    """out += liMi f for a force f (6,) in joint i's frame: (R f, R n + p x R f)."""
-    fx = R[i, 0, 0] * f[0] + R[i, 0, 1] * f[1] + R[i, 0, 2] * f[2]
-    fy = R[i, 1, 0] * f[0] + R[i, 1, 1] * f[1] + R[i, 1, 2] * f[2]
-    fz = R[i, 2, 0] * f[0] + R[i, 2, 1] * f[1] + R[i, 2, 2] * f[2]
-    nx = R[i, 0, 0] * f[3] + R[i, 0, 1] * f[4] + R[i, 0, 2] * f[5]
-    ny = R[i, 1, 0] * f[3] + R[i, 1, 1] * f[4] + R[i, 1, 2] * f[5]
-    nz = R[i, 2, 0] * f[3] + R[i, 2, 1] * f[4] + R[i, 2, 2] * f[5]
+def _act_force(R, p, i, f0, f1, f2, n0, n1, n2, out):
+    """out += liMi f for a force f = (f, n) in joint i's frame: (R f, R n + p x R f)."""
+    r00, r01, r02 = R[i, 0, 0], R[i, 0, 1], R[i, 0, 2]
+    r10, r11, r12 = R[i, 1, 0], R[i, 1, 1], R[i, 1, 2]
+    r20, r21, r22 = R[i, 2, 0], R[i, 2, 1], R[i, 2, 2]
+    p0, p1, p2 = p[i, 0], p[i, 1], p[i, 2]
+    fx = r00 * f0 + r01 * f1 + r02 * f2
+    fy = r10 * f0 + r11 * f1 + r12 * f2
+    fz = r20 * f0 + r21 * f1 + r22 * f2
     out[0] += fx
     out[1] += fy
     out[2] += fz
-    out[3] += nx + (p[i, 1] * fz - p[i, 2] * fy)
-    out[4] += ny + (p[i, 2] * fx - p[i, 0] * fz)
-    out[5] += nz + (p[i, 0] * fy - p[i, 1] * fx)
+    out[3] += r00 * n0 + r01 * n1 + r02 * n2 + (p1 * fz - p2 * fy)
+    out[4] += r10 * n0 + r11 * n1 + r12 * n2 + (p2 * fx - p0 * fz)
+    out[5] += r20 * n0 + r21 * n1 + r22 * n2 + (p0 * fy - p1 * fx)
 
 
 @njit(**_DYNAMICS)
-def _cross_motion(v, jtype, ux, uy, uz, qd, out):
-    """out += v x (S qd): the bias acceleration of a 1-dof joint (S = (0, u) revolute, (u, 0) prismatic)."""
-    sx, sy, sz = ux * qd, uy * qd, uz * qd
-    if jtype == 0:  # (v, w) x (0, s) = (v x s, w x s)
-        out[0] += v[1] * sz - v[2] * sy
-        out[1] += v[2] * sx - v[0] * sz
-        out[2] += v[0] * sy - v[1] * sx
-        out[3] += v[4] * sz - v[5] * sy
-        out[4] += v[5] * sx - v[3] * sz
-        out[5] += v[3] * sy - v[4] * sx
-    else:  # (v, w) x (s, 0) = (w x s, 0)
-        out[0] += v[4] * sz - v[5] * sy
-        out[1] += v[5] * sx - v[3] * sz
-        out[2] += v[3] * sy - v[4] * sx
+def _sym_times(I, v0, v1, v2, v3, v4, v5):
+    """I v for a packed symmetric 6 x 6 row I (21,) (the map of tools/gen_inertia_transform.py)."""
+    return (I[0] * v0 + I[1] * v1 + I[2] * v2 + I[3] * v3 + I[4] * v4 + I[5] * v5,
+            I[1] * v0 + I[6] * v1 + I[7] * v2 + I[8] * v3 + I[9] * v4 + I[10] * v5,
+            I[2] * v0 + I[7] * v1 + I[11] * v2 + I[12] * v3 + I[13] * v4 + I[14] * v5,
+            I[3] * v0 + I[8] * v1 + I[12] * v2 + I[15] * v3 + I[16] * v4 + I[17] * v5,
+            I[4] * v0 + I[9] * v1 + I[13] * v2 + I[16] * v3 + I[18] * v4 + I[19] * v5,
+            I[5] * v0 + I[10] * v1 + I[14] * v2 + I[17] * v3 + I[19] * v4 + I[20] * v5)
 
 
 @njit(**_DYNAMICS)
-def _inertia_bias(I, v, h, out):
-    """out = v x* (I v) (h: scratch (6,)): (w x f, w x n + v x f) with (f, n) = I v."""
-    for r in range(6):
-        acc = 0.0
-        for c in range(6):
-            acc += I[r, c] * v[c]
-        h[r] = acc
-    out[0] = v[4] * h[2] - v[5] * h[1]
-    out[1] = v[5] * h[0] - v[3] * h[2]
-    out[2] = v[3] * h[1] - v[4] * h[0]
-    out[3] = v[4] * h[5] - v[5] * h[4] + (v[1] * h[2] - v[2] * h[1])
-    out[4] = v[5] * h[3] - v[3] * h[5] + (v[2] * h[0] - v[0] * h[2])
-    out[5] = v[3] * h[4] - v[4] * h[3] + (v[0] * h[1] - v[1] * h[0])
+def _bias_force(I, v, out):
+    """out = v x* (I v): (w x f, w x n + v x f) with (f, n) = I v."""
+    v0, v1, v2, v3, v4, v5 = v[0], v[1], v[2], v[3], v[4], v[5]
+    h0, h1, h2, h3, h4, h5 = _sym_times(I, v0, v1, v2, v3, v4, v5)
+    out[0] = v4 * h2 - v5 * h1
+    out[1] = v5 * h0 - v3 * h2
+    out[2] = v3 * h1 - v4 * h0
+    out[3] = v4 * h5 - v5 * h4 + (v1 * h2 - v2 * h1)
+    out[4] = v5 * h3 - v3 * h5 + (v2 * h0 - v0 * h2)
+    out[5] = v3 * h4 - v4 * h3 + (v0 * h1 - v1 * h0)
 
 
 @njit(**_DYNAMICS)
-def _sandwich(R, i, M, r0, c0, out, o0, o1):
-    """out[o0:o0+3, o1:o1+3] = R M[r0:r0+3, c0:c0+3] R^T (as R (M R^T): 54 multiply-adds)."""
-    for a in range(3):
-        m0, m1, m2 = M[r0 + a, c0], M[r0 + a, c0 + 1], M[r0 + a, c0 + 2]
-        for c in range(3):  # (M R^T)[a, c]
-            out[o0 + a, o1 + c] = m0 * R[i, c, 0] + m1 * R[i, c, 1] + m2 * R[i, c, 2]
-    for c in range(3):
-        t0, t1, t2 = out[o0, o1 + c], out[o0 + 1, o1 + c], out[o0 + 2, o1 + c]
-        for r in range(3):
-            out[o0 + r, o1 + c] = R[i, r, 0] * t0 + R[i, r, 1] * t1 + R[i, r, 2] * t2
-
-
-@njit(**_DYNAMICS)
-def _inertia_to_parent(R, p, i, Ia, Y, out):
-    """out += X^T Ia X with X = [[R^T, -R^T P], [0, R^T]] (liMi.actInv as a matrix, P = [p]x).
-
-    With Ia = [[A, B], [B^T, C]] and A' = R A R^T, B' = R B R^T, C' = R C R^T
-    (Y holds them), X^T Ia X = [[A', B' - A' P], [P A' + B'^T, C' + P B' - B'^T P - P A' P]];
-    A' is symmetric, so A' P = -(P A')^T, and with Q = P A', W = P B':
-    the upper right block is B' + Q^T, the lower right C' + W + W^T + P Q^T.
-    """
-    _sandwich(R, i, Ia, 0, 0, Y, 0, 0)  # A'
-    _sandwich(R, i, Ia, 0, 3, Y, 0, 3)  # B'
-    _sandwich(R, i, Ia, 3, 3, Y, 3, 3)  # C'
-    px, py, pz = p[i, 0], p[i, 1], p[i, 2]
-    for c in range(3):  # Q = P A' into Y[3:6, 0:3], W = P B' stays in registers below
-        x, y, z = Y[0, c], Y[1, c], Y[2, c]
-        Y[3, c], Y[4, c], Y[5, c] = py * z - pz * y, pz * x - px * z, px * y - py * x
-    for r in range(3):
-        for c in range(3):
-            out[r, c] += Y[r, c]
-            top = Y[r, 3 + c] + Y[3 + c, r]  # B' + Q^T
-            out[r, 3 + c] += top
-            out[3 + c, r] += top
-    for c in range(3):  # W = P B' (columns p x B'[:, c]) and S = P Q^T (columns p x Q[c, :])
-        x, y, z = Y[0, 3 + c], Y[1, 3 + c], Y[2, 3 + c]
-        w0, w1, w2 = py * z - pz * y, pz * x - px * z, px * y - py * x
-        x, y, z = Y[3 + c, 0], Y[3 + c, 1], Y[3 + c, 2]
-        s0, s1, s2 = py * z - pz * y, pz * x - px * z, px * y - py * x
-        out[3, 3 + c] += w0 + s0
-        out[4, 3 + c] += w1 + s1
-        out[5, 3 + c] += w2 + s2
-        out[3 + c, 3] += w0
-        out[3 + c, 4] += w1
-        out[3 + c, 5] += w2
-    for r in range(3):
-        for c in range(3):
-            out[3 + r, 3 + c] += Y[3 + r, 3 + c]
+def _inertia_to_parent(R, p, i, m, out, k):
+    """out[k] += X^T Ia X, Ia the packed (21,) m, X = liMi.actInv as a matrix (tools/gen_inertia_transform.py)."""
+    r0, r1, r2 = R[i, 0, 0], R[i, 0, 1], R[i, 0, 2]
+    r3, r4, r5 = R[i, 1, 0], R[i, 1, 1], R[i, 1, 2]
+    r6, r7, r8 = R[i, 2, 0], R[i, 2, 1], R[i, 2, 2]
+    p0, p1, p2 = p[i, 0], p[i, 1], p[i, 2]
+    m0, m1, m2, m3, m4, m5, m6 = m[0], m[1], m[2], m[3], m[4], m[5], m[6]
+    m7, m8, m9, m10, m11, m12, m13 = m[7], m[8], m[9], m[10], m[11], m[12], m[13]
+    m14, m15, m16, m17, m18, m19, m20 = m[14], m[15], m[16], m[17], m[18], m[19], m[20]
+    # --- generated by tools/gen_inertia_transform.py ---
+    x0 = m0*r0 + m1*r1 + m2*r2
+    x1 = m1*r0 + m6*r1 + m7*r2
+    x2 = m11*r2 + m2*r0 + m7*r1
+    x3 = r0*x0 + r1*x1 + r2*x2
+    x4 = r3*x0 + r4*x1 + r5*x2
+    x5 = r6*x0 + r7*x1 + r8*x2
+    x6 = m0*r6 + m1*r7 + m2*r8
+    x7 = m1*r6 + m6*r7 + m7*r8
+    x8 = m11*r8 + m2*r6 + m7*r7
+    x9 = r0*x6 + r1*x7 + r2*x8
+    x10 = m0*r3 + m1*r4 + m2*r5
+    x11 = m1*r3 + m6*r4 + m7*r5
+    x12 = m11*r5 + m2*r3 + m7*r4
+    x13 = r0*x10 + r1*x11 + r2*x12
+    x14 = m12*r2 + m3*r0 + m8*r1
+    x15 = m13*r2 + m4*r0 + m9*r1
+    x16 = m10*r1 + m14*r2 + m5*r0
+    x17 = r0*x14 + r1*x15 + r2*x16
+    x18 = p2*x3
+    x19 = p0*x9
+    x20 = r3*x14 + r4*x15 + r5*x16
+    x21 = p0*x13 - p1*x3
+    x22 = r6*x14 + r7*x15 + r8*x16
+    x23 = r3*x10 + r4*x11 + r5*x12
+    x24 = r6*x10 + r7*x11 + r8*x12
+    x25 = r3*x6 + r4*x7 + r5*x8
+    x26 = p1*x25 - p2*x23
+    x27 = m12*r5 + m3*r3 + m8*r4
+    x28 = m13*r5 + m4*r3 + m9*r4
+    x29 = m10*r4 + m14*r5 + m5*r3
+    x30 = r0*x27 + r1*x28 + r2*x29
+    x31 = p2*x4
+    x32 = p0*x25
+    x33 = r3*x27 + r4*x28 + r5*x29
+    x34 = p0*x23 - p1*x4
+    x35 = r6*x27 + r7*x28 + r8*x29
+    x36 = r6*x6 + r7*x7 + r8*x8
+    x37 = p1*x36 - p2*x24
+    x38 = m12*r8 + m3*r6 + m8*r7
+    x39 = m13*r8 + m4*r6 + m9*r7
+    x40 = m10*r7 + m14*r8 + m5*r6
+    x41 = r0*x38 + r1*x39 + r2*x40
+    x42 = p2*x5
+    x43 = p0*x36
+    x44 = r3*x38 + r4*x39 + r5*x40
+    x45 = p0*x24 - p1*x5
+    x46 = r6*x38 + r7*x39 + r8*x40
+    x47 = m15*r0 + m16*r1 + m17*r2
+    x48 = m16*r0 + m18*r1 + m19*r2
+    x49 = m17*r0 + m19*r1 + m20*r2
+    x50 = 2*p1
+    x51 = 2*p2
+    x52 = -x42 + x43
+    x53 = m15*r3 + m16*r4 + m17*r5
+    x54 = m16*r3 + m18*r4 + m19*r5
+    x55 = m17*r3 + m19*r4 + m20*r5
+    x56 = 2*p0
+    out[k, 0] += x3
+    out[k, 1] += x4
+    out[k, 2] += x5
+    out[k, 3] += p1*x9 - p2*x13 + x17
+    out[k, 4] += x18 - x19 + x20
+    out[k, 5] += x21 + x22
+    out[k, 6] += x23
+    out[k, 7] += x24
+    out[k, 8] += x26 + x30
+    out[k, 9] += x31 - x32 + x33
+    out[k, 10] += x34 + x35
+    out[k, 11] += x36
+    out[k, 12] += x37 + x41
+    out[k, 13] += x42 - x43 + x44
+    out[k, 14] += x45 + x46
+    out[k, 15] += p1*x37 - p2*x26 + r0*x47 + r1*x48 + r2*x49 - x30*x51 + x41*x50
+    out[k, 16] += -p0*x41 + p1*x44 - p1*x52 + p2*x17 - p2*x33 + p2*(-x31 + x32) + r3*x47 + r4*x48 + r5*x49
+    out[k, 17] += p0*x30 - p1*x17 + p1*x45 + p1*x46 - p2*x34 - p2*x35 + r6*x47 + r7*x48 + r8*x49
+    out[k, 18] += p0*x52 - p2*(-x18 + x19) + r3*x53 + r4*x54 + r5*x55 + x20*x51 - x44*x56
+    out[k, 19] += p0*x33 - p0*x45 - p0*x46 - p1*x20 + p2*x21 + p2*x22 + r6*x53 + r7*x54 + r8*x55
+    out[k, 20] += p0*x34 - p1*x21 + r6*(m15*r6 + m16*r7 + m17*r8) + r7*(m16*r6 + m18*r7 + m19*r8) + r8*(m17*r6 + m19*r7 + m20*r8) - x22*x50 + x35*x56
+    # --- end of generated code ---
 
 
 @njit(**_DYNAMICS)
 def rnea(model, ws, q, qd, qdd, out):
     """out = M(q) qdd + C(q, qd) qd + g(q) (rigid bodies and armature; no B, no Coulomb)."""
-    parent, jtype, axis, inertia, armature, a0 = model[0], model[1], model[2], model[5], model[6], model[7]
-    R, p, V, A, F, h = ws[0], ws[1], ws[2], ws[3], ws[4], ws[11]
+    parent, jtype, inertia, armature, a0 = model[0], model[1], model[5], model[6], model[7]
+    R, p, V, A, F = ws[0], ws[1], ws[2], ws[3], ws[4]
     n = parent.shape[0]
     _placement(model, ws, q)
-    zero = ws[12]
-    for r in range(6):
-        zero[r] = 0.0
     for i in range(n):
         k = parent[i]
         v, a = V[i], A[i]
         if k < 0:
-            _act_inv(R, p, i, zero, v)
+            for r in range(6):
+                v[r] = 0.0
             _act_inv(R, p, i, a0, a)
         else:
             _act_inv(R, p, i, V[k], v)
             _act_inv(R, p, i, A[k], a)
-        ux, uy, uz = axis[i, 0], axis[i, 1], axis[i, 2]
-        off = 3 if jtype[i] == 0 else 0
-        v[off] += ux * qd[i]
-        v[off + 1] += uy * qd[i]
-        v[off + 2] += uz * qd[i]
-        a[off] += ux * qdd[i]
-        a[off + 1] += uy * qdd[i]
-        a[off + 2] += uz * qdd[i]
-        _cross_motion(v, jtype[i], ux, uy, uz, qd[i], a)
+        w = qd[i]
+        # a += v x (S qd) + S qdd with S = e_5 (revolute about z) or e_2 (prismatic along z)
+        if jtype[i] == 0:
+            a[0] += v[1] * w
+            a[1] -= v[0] * w
+            a[3] += v[4] * w
+            a[4] -= v[3] * w
+            a[5] += qdd[i]
+            v[5] += w
+        else:
+            a[0] += v[4] * w
+            a[1] -= v[3] * w
+            a[2] += qdd[i]
+            v[2] += w
         f = F[i]
-        _inertia_bias(inertia[i], v, h, f)
         I = inertia[i]
-        for r in range(6):
-            acc = 0.0
-            for c in range(6):
-                acc += I[r, c] * a[c]
-            f[r] += acc
+        _bias_force(I, v, f)
+        h0, h1, h2, h3, h4, h5 = _sym_times(I, a[0], a[1], a[2], a[3], a[4], a[5])
+        f[0] += h0
+        f[1] += h1
+        f[2] += h2
+        f[3] += h3
+        f[4] += h4
+        f[5] += h5
     for i in range(n - 1, -1, -1):
         f = F[i]
-        off = 3 if jtype[i] == 0 else 0
-        out[i] = axis[i, 0] * f[off] + axis[i, 1] * f[off + 1] + axis[i, 2] * f[off + 2] + armature[i] * qdd[i]
+        out[i] = (f[5] if jtype[i] == 0 else f[2]) + armature[i] * qdd[i]
         k = parent[i]
         if k >= 0:
-            _act_force(R, p, i, f, F[k])
+            _act_force(R, p, i, f[0], f[1], f[2], f[3], f[4], f[5], F[k])
 
 
 @njit(**_DYNAMICS)
 def aba(model, ws, q, qd, tau, out):
     """out = M(q)^-1 (tau - C(q, qd) qd - g(q)) (rigid bodies and armature; no B, no Coulomb)."""
-    parent, jtype, axis, inertia, armature, a0 = model[0], model[1], model[2], model[5], model[6], model[7]
-    R, p, V, A, PA, IA, Cb, U = ws[0], ws[1], ws[2], ws[3], ws[4], ws[5], ws[6], ws[7]
-    D, uu, Y, h, tmp = ws[8], ws[9], ws[10], ws[11], ws[12]
+    parent, jtype, inertia, armature, a0 = model[0], model[1], model[5], model[6], model[7]
+    R, p, V, A, PA, IA, Cb, U, D, uu = ws[0], ws[1], ws[2], ws[3], ws[4], ws[5], ws[6], ws[7], ws[8], ws[9]
     n = parent.shape[0]
     _placement(model, ws, q)
-    for r in range(6):
-        tmp[r] = 0.0
     for i in range(n):
         k = parent[i]
-        v = V[i]
+        v, c = V[i], Cb[i]
         if k < 0:
-            _act_inv(R, p, i, tmp, v)
+            for r in range(6):
+                v[r] = 0.0
         else:
             _act_inv(R, p, i, V[k], v)
-        ux, uy, uz = axis[i, 0], axis[i, 1], axis[i, 2]
-        off = 3 if jtype[i] == 0 else 0
-        v[off] += ux * qd[i]
-        v[off + 1] += uy * qd[i]
-        v[off + 2] += uz * qd[i]
-        c = Cb[i]
-        for r in range(6):
-            c[r] = 0.0
-        _cross_motion(v, jtype[i], ux, uy, uz, qd[i], c)
-        for r in range(6):  # explicit loops: a slice assignment costs seconds of compile time
-            for s in range(6):
-                IA[i, r, s] = inertia[i, r, s]
-        _inertia_bias(inertia[i], v, h, PA[i])
+        w = qd[i]
+        # c = v x (S qd) (computed with v before the joint's own S qd, which it is parallel to)
+        if jtype[i] == 0:
+            c[0], c[1], c[2], c[3], c[4], c[5] = v[1] * w, -v[0] * w, 0.0, v[4] * w, -v[3] * w, 0.0
+            v[5] += w
+        else:
+            c[0], c[1], c[2], c[3], c[4], c[5] = v[4] * w, -v[3] * w, 0.0, 0.0, 0.0, 0.0
+            v[2] += w
+        I, Ia = inertia[i], IA[i]
+        for r in range(21):
+            Ia[r] = I[r]
+        _bias_force(I, v, PA[i])
     for i in range(n - 1, -1, -1):
-        ux, uy, uz = axis[i, 0], axis[i, 1], axis[i, 2]
-        off = 3 if jtype[i] == 0 else 0
-        Ia, pa, Ui = IA[i], PA[i], U[i]
-        for r in range(6):
-            Ui[r] = Ia[r, off] * ux + Ia[r, off + 1] * uy + Ia[r, off + 2] * uz
-        Di = ux * Ui[off] + uy * Ui[off + 1] + uz * Ui[off + 2] + armature[i]
-        ui = tau[i] - (ux * pa[off] + uy * pa[off + 1] + uz * pa[off + 2])
+        m, pa, Ui = IA[i], PA[i], U[i]
+        if jtype[i] == 0:  # U = IA e_5: the packed column 5
+            u0, u1, u2, u3, u4, u5 = m[5], m[10], m[14], m[17], m[19], m[20]
+            Di, ui = u5 + armature[i], tau[i] - pa[5]
+        else:  # U = IA e_2
+            u0, u1, u2, u3, u4, u5 = m[2], m[7], m[11], m[12], m[13], m[14]
+            Di, ui = u2 + armature[i], tau[i] - pa[2]
+        Ui[0], Ui[1], Ui[2], Ui[3], Ui[4], Ui[5] = u0, u1, u2, u3, u4, u5
         D[i], uu[i] = Di, ui
         k = parent[i]
         if k < 0:
             continue
         # Ia <- IA - U U^T / D; pa <- pA + Ia c + U u / D (both in joint i's frame)
         inv = 1.0 / Di
-        for r in range(6):
-            for s in range(6):
-                Ia[r, s] -= Ui[r] * Ui[s] * inv
+        g0, g1, g2, g3, g4, g5 = u0 * inv, u1 * inv, u2 * inv, u3 * inv, u4 * inv, u5 * inv
+        m[0] -= g0 * u0
+        m[1] -= g0 * u1
+        m[2] -= g0 * u2
+        m[3] -= g0 * u3
+        m[4] -= g0 * u4
+        m[5] -= g0 * u5
+        m[6] -= g1 * u1
+        m[7] -= g1 * u2
+        m[8] -= g1 * u3
+        m[9] -= g1 * u4
+        m[10] -= g1 * u5
+        m[11] -= g2 * u2
+        m[12] -= g2 * u3
+        m[13] -= g2 * u4
+        m[14] -= g2 * u5
+        m[15] -= g3 * u3
+        m[16] -= g3 * u4
+        m[17] -= g3 * u5
+        m[18] -= g4 * u4
+        m[19] -= g4 * u5
+        m[20] -= g5 * u5
         c = Cb[i]
-        for r in range(6):
-            acc = 0.0
-            for s in range(6):
-                acc += Ia[r, s] * c[s]
-            tmp[r] = pa[r] + acc + Ui[r] * (ui * inv)
-        _act_force(R, p, i, tmp, PA[k])
-        _inertia_to_parent(R, p, i, Ia, Y, IA[k])
+        h0, h1, h2, h3, h4, h5 = _sym_times(m, c[0], c[1], c[2], c[3], c[4], c[5])
+        s = ui * inv
+        _act_force(R, p, i, pa[0] + h0 + u0 * s, pa[1] + h1 + u1 * s, pa[2] + h2 + u2 * s,
+                   pa[3] + h3 + u3 * s, pa[4] + h4 + u4 * s, pa[5] + h5 + u5 * s, PA[k])
+        _inertia_to_parent(R, p, i, m, IA, k)
     for i in range(n):
         k = parent[i]
         a = A[i]
@@ -318,10 +387,10 @@ def aba(model, ws, q, qd, tau, out):
             acc += Ui[r] * a[r]
         qdd = (uu[i] - acc) / D[i]
         out[i] = qdd
-        off = 3 if jtype[i] == 0 else 0
-        a[off] += axis[i, 0] * qdd
-        a[off + 1] += axis[i, 1] * qdd
-        a[off + 2] += axis[i, 2] * qdd
+        if jtype[i] == 0:
+            a[5] += qdd
+        else:
+            a[2] += qdd
 
 
 @njit(cache=True, nogil=True)

@@ -51,6 +51,34 @@ def _numba_available() -> bool:
     return True
 
 
+# entry (r, c), r <= c, of a symmetric 6 x 6 matrix in the packed (21,) rows of the compiled kernels
+_UPPER = np.triu_indices(6)
+
+
+def _packed(M: np.ndarray) -> np.ndarray:
+    """The upper triangle of a symmetric 6 x 6 matrix, row by row (21,)."""
+    return np.ascontiguousarray(0.5 * (M + M.T)[_UPPER])
+
+
+def _z_frame(u: np.ndarray) -> np.ndarray:
+    """A rotation Q whose third column is the unit axis u (so the joint turns about z of the frame F Q).
+
+    Axis-aligned axes get a signed permutation (exact: no round-off enters the
+    model); others a Gram-Schmidt completion.
+    """
+    u = np.asarray(u, dtype=float)
+    u = u / np.linalg.norm(u)
+    j = int(np.argmax(np.abs(u)))
+    if abs(abs(u[j]) - 1.0) == 0.0:
+        a = np.zeros(3)
+        a[(j + 1) % 3] = 1.0
+    else:
+        a = np.eye(3)[int(np.argmin(np.abs(u)))]
+        a = a - (a @ u) * u
+        a /= np.linalg.norm(a)
+    return np.column_stack([a, np.cross(u, a), u])
+
+
 def model_arrays(robot) -> tuple | None:
     """The compiled kernels' model tuple of a Robot (see ``_compiled``), or None when a joint is not covered.
 
@@ -64,8 +92,8 @@ def model_arrays(robot) -> tuple | None:
         return None
     parent = np.empty(n, dtype=np.int64)
     jtype = np.empty(n, dtype=np.int64)
-    axis, rot, trans = np.empty((n, 3)), np.empty((n, 3, 3)), np.empty((n, 3))
-    inertia, armature = np.empty((n, 6, 6)), np.empty(n)
+    frame, rot, trans = np.empty((n, 3, 3)), np.empty((n, 3, 3)), np.empty((n, 3))
+    inertia, armature = np.empty((n, 21)), np.empty(n)
     arm = np.asarray(model.armature, dtype=float)
     for i in range(1, n + 1):
         joint = model.joints[i]
@@ -80,18 +108,23 @@ def model_arrays(robot) -> tuple | None:
             jtype[i - 1] = 0 if name == "JointModelRevoluteUnaligned" else 1
         else:
             return None
-        parent[i - 1] = model.parents[i] - 1
-        axis[i - 1] = u
+        k = model.parents[i] - 1
+        parent[i - 1] = k
+        Q = _z_frame(u)
+        Qp = frame[k] if k >= 0 else np.eye(3)
         placement = model.jointPlacements[i]
-        rot[i - 1] = placement.rotation
-        trans[i - 1] = placement.translation
-        inertia[i - 1] = model.inertias[i].matrix()
+        frame[i - 1] = Q
+        rot[i - 1] = Qp.T @ placement.rotation @ Q
+        trans[i - 1] = Qp.T @ placement.translation
+        X = np.zeros((6, 6))
+        X[:3, :3] = X[3:, 3:] = Q
+        inertia[i - 1] = _packed(X.T @ model.inertias[i].matrix() @ X)
         armature[i - 1] = arm[i - 1]
     a0 = np.zeros(6)
     a0[:3] = -np.asarray(model.gravity.linear, dtype=float)
     damping = np.array(np.diag(robot.damping), dtype=float)
     coulomb = np.array(robot.coulomb, dtype=float)
-    arrays = (parent, jtype, axis, rot, trans, inertia, armature, a0, damping, coulomb)
+    arrays = (parent, jtype, frame, rot, trans, inertia, armature, a0, damping, coulomb)
     if not all(np.all(np.isfinite(a)) for a in arrays[2:]):
         return None
     return arrays
