@@ -134,3 +134,29 @@ def test_an_unsupported_joint_is_not_compiled():
     model.appendBodyToJoint(jid, pin.Inertia.FromSphere(1.0, 0.1), pin.SE3.Identity())
     robot = tl.Robot(model, name="translation")
     assert _fast.model_arrays(robot) is None
+
+
+def test_reference_regressor_kernels_equal_the_kernel(robot):
+    """Y(q, qd, v, a) theta and Y' r of the compiled passivity kernels equal Kernel.reference_regressor's.
+
+    An independent path: the kernel builds Y from three Pinocchio regressor
+    calls; the compiled side never forms Y (three RNEA motions, one backward
+    pass, and r' tau = sum_i rho_i' f_i per body). theta is random (not the
+    robot's own parameters), so the inertias built from it are checked too.
+    """
+    rng = np.random.default_rng(11)
+    kernel = robot.kernel()
+    arrays = _fast.model_arrays(robot)
+    ws = _compiled.workspace(robot.n)
+    n = robot.n
+    theta = rng.normal(size=13 * n)
+    out, w = np.empty(n), np.empty(13 * n)
+    for _ in range(STATES):
+        q, qd, v, a, r = (rng.uniform(-2, 2, n) for _ in range(5))
+        qd[0] = 0.0  # sign(0) = 0 in both
+        Y = kernel.reference_regressor(q, qd, v, a)
+        _compiled.passivity_kinematics(arrays, ws, q, qd, v, a, r)
+        _compiled.passivity_torque(arrays, ws, theta, qd, v, a, out)
+        assert _rel(out, Y @ theta) < REL
+        _compiled.passivity_transpose(arrays, ws, qd, v, a, r, w)
+        assert _rel(w, Y.T @ r) < REL
