@@ -138,6 +138,33 @@ def test_pid_states_limits_and_voltage_drive():
         assert_rollout(batch[i], tl.simulate(puma, drives[i], ref, t_final=0.3, q0=q0))
 
 
+def test_robust_and_adaptive_laws_on_wrong_models():
+    """Robust inverse dynamics, passivity-based robust and Slotine-Li, each on rollouts of other payloads.
+
+    Every rollout is simulate of that rollout (the same compiled loop); one of
+    each is also the general loop (Pinocchio, the regressor formed explicitly).
+    """
+    puma = tl.robots.load("puma560")
+    q0 = np.zeros(6)
+    ref = tl.trajectory.sinusoid(np.full(6, 0.2), 0.8, offset=q0)
+    plants = [puma, puma.with_payload(1.0), puma.with_payload(2.0)]
+    families = [
+        [tl.control.RobustInverseDynamics(puma, kp=kp, kd=2 * np.sqrt(kp), rho=2.0, epsilon=0.3)
+         for kp in (100.0, 150.0, 225.0)],
+        [tl.control.PassivityBasedRobust(puma, lam=lam, kd=15.0, rho=0.05, epsilon=2.0) for lam in (5.0, 8.0, 10.0)],
+        [tl.control.SlotineLi(puma, lam=8.0, kd=15.0, gamma=g) for g in (50.0, 100.0, 400.0)],
+    ]
+    for laws in families:
+        batch = simulate_batch(plants, laws, ref, q0s=np.stack([q0] * 3), t_final=0.3)
+        assert batch.success.all()
+        for i in range(3):
+            assert_rollout(batch[i], tl.simulate(plants[i], laws[i], ref, t_final=0.3, q0=q0))
+        slow = tl.simulate(plants[1], general(laws[1]), ref, t_final=0.3, q0=q0)
+        assert slow.path == "general"
+        assert_rollout(batch[1], slow, rel=GENERAL)
+        assert np.abs(batch.u[0] - batch.u[2]).max() > 1e-3  # the rollouts differ
+
+
 def test_metrics_are_those_of_the_samples():
     """rms/max error, saturation and first velocity excursion from the samples by NumPy, an independent path."""
     ur5 = tl.robots.load("ur5")
@@ -312,9 +339,12 @@ def test_laws_the_compiled_loop_does_not_cover_are_refused():
     with pytest.raises(ValueError, match="references: the controller TaskSpaceInverseDynamics takes 'task'"):
         simulate_batch(ur5, task, line, q0s=np.zeros((1, 6)), t_final=0.01)
     del pose
-    slotine = tl.control.SlotineLi(ur5, lam=5.0, kd=10.0, gamma=1.0)
+    projected = tl.control.SlotineLi(ur5, lam=5.0, kd=10.0, gamma=1.0, projection=True, control_period=1e-3)
     with pytest.raises(ValueError, match="controllers: SlotineLi .* is not a built-in law the compiled batch runs"):
-        simulate_batch(ur5, slotine, line, q0s=np.zeros((1, 6)), t_final=0.01)
+        simulate_batch(ur5, projected, line, q0s=np.zeros((1, 6)), t_final=0.01, control_period=1e-3)
+    adaptive = tl.control.AdaptiveInverseDynamics(ur5, kp=100.0, kd=20.0, gamma=1.0)
+    with pytest.raises(ValueError, match="controllers: AdaptiveInverseDynamics .* is not a built-in law"):
+        simulate_batch(ur5, adaptive, line, q0s=np.zeros((1, 6)), t_final=0.01)
 
 
 def test_an_uncovered_joint_is_refused(monkeypatch):

@@ -20,7 +20,8 @@ import numpy as np
 import pytest
 
 import torquelab as tl
-from torquelab.control import PD, PID, ComputedTorque, ConstantTorque, PDGravity, VoltageDrive
+from torquelab.control import (PD, PID, ComputedTorque, ConstantTorque, PassivityBasedRobust, PDGravity,
+                               RobustInverseDynamics, SlotineLi, VoltageDrive)
 from torquelab.sim import _fast
 
 REL = 1e-9
@@ -74,7 +75,9 @@ def _laws(robot, q0):
 
     An unstable sampled loop (e.g. kd T / M_ii > 2, see analysis.sampling_stability)
     rings chaotically at its limits and amplifies round-off: no two evaluation
-    orders agree there, so the comparison uses stable loops.
+    orders agree there, so the comparison uses stable loops. The passivity-based robust law's
+    boundary layer is a gain rho / epsilon on Y Y' r (large on the panda's light wrist), so it is kept
+    small; its pure switching form (gain rho / |w| as w -> 0) chatters by design and is left out.
     """
     m = np.diag(robot.mass_matrix(q0))
     lim = np.where(np.isfinite(robot.torque_limits), robot.torque_limits, 50.0)
@@ -88,6 +91,10 @@ def _laws(robot, q0):
         "PID-none": PID(kp, ki, kd, u_max=0.3 * lim, anti_windup="none"),
         "ComputedTorque": ComputedTorque.from_bandwidth(robot, 15.0),
         "scalar-PD": PD(kp=float(kp.min()), kd=float(kd.min())),
+        "RobustInverseDynamics": RobustInverseDynamics(robot, kp=225.0, kd=30.0, rho=2.0, epsilon=0.5),
+        "RobustInverseDynamics-switching": RobustInverseDynamics(robot, kp=225.0, kd=30.0, rho=0.5),
+        "PassivityBasedRobust": PassivityBasedRobust(robot, lam=10.0, kd=kd, rho=0.01, epsilon=1.0),
+        "SlotineLi": SlotineLi(robot, lam=10.0, kd=kd, gamma=200.0),
     }
 
 
@@ -99,6 +106,11 @@ def test_every_law_on_every_robot_equals_the_general_loop(robots, name):
             tl.trajectory.sinusoid(np.full(robot.n, 0.2), 1.5, offset=q0)]
     for i, (label, law) in enumerate(_laws(robot, q0).items()):
         ref = refs[i % len(refs)]
+        if label.startswith(("Passivity", "Slotine")):
+            # Their regressor's Coulomb column, sign(qd), makes these laws jump where a joint's velocity is 0:
+            # a reference that comes to rest (a setpoint reached, the quintic's end) lets round-off pick the
+            # sign, so they are compared on the sinusoid, whose velocities cross 0 in one sample.
+            ref = refs[2]
         both(robot, law, ref, t_final=0.4, q0=q0, control_period=2e-3, substeps=2)
 
 
@@ -124,6 +136,13 @@ def test_via_points_model_mismatch_and_friction(robots):
     both(friction, ComputedTorque.from_bandwidth(puma, 12.0), ref, t_final=0.8, q0=np.zeros(6),
          control_period=1e-3)
     both(friction, PDGravity(puma, kp=80.0, kd=15.0), ref, t_final=0.8, q0=np.full(6, 0.1), control_period=1e-3)
+    # the robust and adaptive laws on the wrong model, with matrix gains
+    lam = np.diag(np.linspace(8.0, 12.0, 6)) + 0.5
+    K = np.diag(np.full(6, 15.0))
+    for law in (RobustInverseDynamics(puma, kp=np.diag(np.full(6, 150.0)) + 5.0, kd=25.0, rho=3.0, epsilon=0.2),
+                PassivityBasedRobust(puma, lam=lam, kd=K, rho=0.5, epsilon=2.0),
+                SlotineLi(puma, lam=lam, kd=K, gamma=np.linspace(50.0, 500.0, 78))):
+        both(friction, law, ref, t_final=0.8, q0=np.full(6, 0.05), control_period=1e-3)
 
 
 def test_voltage_drive_and_saturation(robots):
@@ -210,6 +229,10 @@ def test_fallbacks_take_the_general_loop(robots, monkeypatch):
     drive = VoltageDrive(general(PD(kp=50.0, kd=5.0)), puma.actuators)
     assert tl.simulate(puma, drive, tl.trajectory.Setpoint(np.zeros(6)), t_final=0.05, q0=np.zeros(6)).path \
         == "general"
+    # Slotine-Li with its projected (discrete) update
+    projected = SlotineLi(robot, lam=5.0, kd=2.0, gamma=100.0, projection=True, control_period=1e-3)
+    assert tl.simulate(robot, projected, ref, t_final=0.1, q0=[0.0, 0.0], control_period=1e-3).path == "general"
+    assert tl.simulate(robot, SlotineLi(robot, lam=5.0, kd=2.0, gamma=100.0), ref, **opts).path == "fast"
     # numba missing
     monkeypatch.setattr(_fast, "_numba_available", lambda: False)
     assert tl.simulate(robot, law, ref, **opts).path == "general"

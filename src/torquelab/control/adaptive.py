@@ -149,8 +149,13 @@ class SlotineLi(Controller):
         self._gamma_inv = _gamma_inverse(self.gamma)
         self.n_states = 13 * n
         self.state_names = tuple(f"theta_hat[{x}]" for x in model.parameter_names)
-        for arr in (self.lam, self.kd, self.gamma):
+        for arr in (self.lam, self.kd, self.gamma, self._gamma_inv):
             arr.setflags(write=False)
+
+    @property
+    def gamma_inverse(self) -> np.ndarray:
+        """Gamma^-1, shape (13 n, 13 n): the matrix the update ``theta_hat' = -Gamma^-1 Y' r`` applies (read-only)."""
+        return self._gamma_inv
 
     def initial_state(self) -> np.ndarray:
         """theta_hat(0) = ``model.parameters`` (projected with ``projection``), shape (13 n,)."""

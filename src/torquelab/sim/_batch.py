@@ -35,7 +35,8 @@ from ._spec import run_spec
 __all__ = ["BatchResult", "simulate_batch", "batch_memory"]
 
 _KEEP = ("all", "decimate", "metrics")
-_LAWS = "PD, PDGravity, PID, ComputedTorque, ConstantTorque, or VoltageDrive over one of them"
+_LAWS = ("PD, PDGravity, PID, ComputedTorque, ConstantTorque, RobustInverseDynamics, PassivityBasedRobust, "
+         "SlotineLi (projection=False), or VoltageDrive over one of them")
 _REFERENCES = "Setpoint, PiecewisePolynomial or Sinusoid"
 
 
@@ -162,8 +163,9 @@ def simulate_batch(
         payloads, friction or actuators: ``with_parameters``, ``perturbed``).
     controllers : Controller or sequence of N Controller
         One built-in law (PD, PDGravity, PID, ComputedTorque, ConstantTorque,
-        or VoltageDrive over one of them), or N of the same class (other
-        gains, other models). A user's law is not compiled: run it with
+        RobustInverseDynamics, PassivityBasedRobust, SlotineLi without
+        ``projection``, or VoltageDrive over one of them), or N of the same
+        class (other gains, other models). A user's law is not compiled: run it with
         :func:`torquelab.simulate`.
     references : reference or sequence of N references
         Built-in joint references (Setpoint, PiecewisePolynomial, Sinusoid).
@@ -298,7 +300,7 @@ class _Plan:
                     raise ValueError(f"controllers: {_law_name(s.controller)} (rollout {i}) is not a built-in law the "
                                      f"compiled batch runs ({_LAWS}, on a joint reference); a user's or task-space "
                                      "law runs with torquelab.simulate, one rollout at a time")
-                law_model = law[5]
+                law_model = law[6]
                 m = p if law_model is models[p] else model_of(_law_model(s.controller), "controllers", i)
                 laws_seen[key] = len(law_rows)
                 law_rows.append((law, m, s))
@@ -331,9 +333,13 @@ class _Plan:
         L = len(law_rows)
         self.codes = np.array([row[0][0] for row in law_rows], dtype=np.int64)
         self.gains = np.ascontiguousarray(np.stack([row[0][1] for row in law_rows]))
-        self.aws = np.array([row[0][2] for row in law_rows], dtype=np.int64)
-        self.pid_limited = np.array([row[0][3] for row in law_rows], dtype=bool)
-        self.drive = np.array([row[0][4] for row in law_rows], dtype=bool)
+        width = max(row[0][2].shape[0] for row in law_rows)
+        self.extras = np.zeros((L, width))  # zero-padded: a law reads only its own layout's entries
+        for k, row in enumerate(law_rows):
+            self.extras[k, :row[0][2].shape[0]] = row[0][2]
+        self.aws = np.array([row[0][3] for row in law_rows], dtype=np.int64)
+        self.pid_limited = np.array([row[0][4] for row in law_rows], dtype=bool)
+        self.drive = np.array([row[0][5] for row in law_rows], dtype=bool)
         self.z0 = np.ascontiguousarray(np.stack([row[2].z0 for row in law_rows]).reshape(L, self.n_z))
         R = len(ref_rows)
         nb = np.array([len(r[2]) for r in ref_rows], dtype=np.int64)
@@ -368,7 +374,7 @@ class _Plan:
         rms, max_err, sat = np.empty((N, n)), np.empty((N, n)), np.empty((N, n))
         vel_first = np.empty((N, n), dtype=np.int64)
         batch_loop(self.models, self.plant_of, self.law_model_of, self.law_of, self.ref_of,
-                   self.codes, self.gains, self.aws, self.pid_limited, self.drive, self.volt_gain, self.lo, self.hi,
+                   self.codes, self.gains, self.extras, self.aws, self.pid_limited, self.drive, self.volt_gain, self.lo, self.hi,
                    self.limited, self.vel_lim, self.ref_kind, self.ref_q, self.breaks, self.n_breaks, self.stacked,
                    self.hold, self.sine, K, float(T), int(substeps), float(max_speed),
                    np.ascontiguousarray(q0s), np.ascontiguousarray(qd0s), self.z0, keep_all,

@@ -57,6 +57,7 @@ __all__ = ["workspace", "rnea", "aba", "sampled_loop", "batch_loop"]
 
 # law codes, reference codes and anti-windup codes of sampled_loop
 LAW_CONSTANT, LAW_PD, LAW_PD_GRAVITY, LAW_PID, LAW_COMPUTED_TORQUE = 0, 1, 2, 3, 4
+LAW_ROBUST, LAW_PASSIVITY_ROBUST, LAW_SLOTINE_LI = 5, 6, 7
 REF_SETPOINT, REF_PIECEWISE, REF_SINUSOID = 0, 1, 2
 AW_BACK_CALCULATION, AW_CLAMPING, AW_NONE = 0, 1, 2
 # sampled_loop's status codes (as Result.status)
@@ -649,10 +650,52 @@ def _reference(kind, t, ref_q, breaks, stacked, hold, sine, out):
 
 
 @njit(cache=True, nogil=True)
-def _law(code, t, q, v, z, ref, gains, aw, limited, lmodel, lws, u, zdot, scratch):
+def _matvec(M, o, rows, cols, x, out):
+    """out = M[o : o + rows cols] (a row-major rows x cols matrix) @ x."""
+    for j in range(rows):
+        acc = 0.0
+        b = o + j * cols
+        for c in range(cols):
+            acc += M[b + c] * x[c]
+        out[j] = acc
+
+
+@njit(cache=True, nogil=True)
+def _switch_scale(w, rho, epsilon):
+    """The factor of w in control.robust._switch: -rho / |w| outside the boundary layer, -rho / epsilon inside."""
+    acc = 0.0
+    for j in range(w.shape[0]):
+        acc += w[j] * w[j]
+    norm = math.sqrt(acc)
+    if norm > epsilon:
+        return -rho / norm
+    if epsilon > 0:
+        return -rho / epsilon
+    return 0.0
+
+
+@njit(cache=True, nogil=True)
+def _passivity_errors(n, q, v, ref, lam, e, ed, vr, vdot, r, tmp):
+    """e, edot, v_ref = qd_des - Lambda e, vdot = qdd_des - Lambda edot, r = edot + Lambda e (Lambda: extra[:n n])."""
+    for j in range(n):
+        e[j], ed[j] = q[j] - ref[0, j], v[j] - ref[1, j]
+    _matvec(lam, 0, n, n, e, tmp)
+    for j in range(n):
+        vr[j] = ref[1, j] - tmp[j]
+        r[j] = ed[j] + tmp[j]
+    _matvec(lam, 0, n, n, ed, tmp)
+    for j in range(n):
+        vdot[j] = ref[2, j] - tmp[j]
+
+
+@njit(cache=True, nogil=True)
+def _law(code, t, q, v, z, ref, gains, extra, aw, limited, lmodel, lws, u, zdot, scratch, wbuf):
     """The built-in law's (u, z_dot) into u (n,) and zdot (n_z,), in the operation order of its Python code.
 
     gains rows: kp, kd, ki, u_max, back-calculation gain 1 / (Ki T_t), u0, 1 / drive gain.
+    extra (flat, row-major matrices): RobustInverseDynamics ``kp, kd (n n), B'P (n x 2 n), rho, epsilon``;
+    PassivityBasedRobust ``Lambda, K (n n), theta_0 (13 n), rho, epsilon``; SlotineLi ``Lambda, K (n n),
+    Gamma^-1 (13 n x 13 n)``. scratch: (8, n), wbuf: (2, 13 n).
     """
     n = q.shape[0]
     kp, kd, ki, u_max, back, u0 = gains[0], gains[1], gains[2], gains[3], gains[4], gains[5]
@@ -672,6 +715,45 @@ def _law(code, t, q, v, z, ref, gains, aw, limited, lmodel, lws, u, zdot, scratc
         for j in range(n):
             scratch[0, j] = ref[2, j] - kp[j] * (q[j] - ref[0, j]) - kd[j] * (v[j] - ref[1, j])
         inverse(lmodel, lws, q, v, scratch[0], u)
+    elif code == LAW_ROBUST:
+        nn = n * n
+        e, ed, w, tmp = scratch[2], scratch[3], scratch[4], scratch[5]
+        for j in range(n):
+            e[j], ed[j] = q[j] - ref[0, j], v[j] - ref[1, j]
+        for j in range(n):  # w = B'P [e; edot]
+            acc = 0.0
+            b = 2 * nn + 2 * n * j
+            for c in range(n):
+                acc += extra[b + c] * e[c] + extra[b + n + c] * ed[c]
+            w[j] = acc
+        scale = _switch_scale(w, extra[4 * nn], extra[4 * nn + 1])
+        acc_v = scratch[6]
+        _matvec(extra, 0, n, n, e, tmp)
+        _matvec(extra, nn, n, n, ed, acc_v)
+        for j in range(n):
+            scratch[0, j] = ref[2, j] - tmp[j] - acc_v[j] + scale * w[j]
+        inverse(lmodel, lws, q, v, scratch[0], u)
+    elif code == LAW_PASSIVITY_ROBUST or code == LAW_SLOTINE_LI:
+        nn = n * n
+        e, ed, vr, vdot, r, tmp = scratch[0], scratch[1], scratch[2], scratch[3], scratch[4], scratch[5]
+        _passivity_errors(n, q, v, ref, extra, e, ed, vr, vdot, r, tmp)
+        w, theta = wbuf[0], wbuf[1]
+        passivity_kinematics(lmodel, lws, q, v, vr, vdot, r)
+        passivity_transpose(lmodel, lws, v, vr, vdot, r, w)
+        m = 13 * n
+        if code == LAW_PASSIVITY_ROBUST:
+            scale = _switch_scale(w, extra[2 * nn + m], extra[2 * nn + m + 1])
+            for j in range(m):
+                theta[j] = extra[2 * nn + j] + scale * w[j]
+            passivity_torque(lmodel, lws, theta, v, vr, vdot, u)
+        else:
+            passivity_torque(lmodel, lws, z, v, vr, vdot, u)
+            _matvec(extra, 2 * nn, m, m, w, zdot)
+            for j in range(m):
+                zdot[j] = -zdot[j]
+        _matvec(extra, nn, n, n, r, tmp)
+        for j in range(n):
+            u[j] = u[j] - tmp[j]
     else:  # PID
         for j in range(n):
             e = q[j] - ref[0, j]
@@ -691,7 +773,7 @@ def _law(code, t, q, v, z, ref, gains, aw, limited, lmodel, lws, u, zdot, scratc
 
 
 @njit(cache=True, nogil=True)
-def sampled_loop(plant, law_model, code, gains, aw, pid_limited, drive, volt_gain,
+def sampled_loop(plant, law_model, code, gains, extra, aw, pid_limited, drive, volt_gain,
                  ref_kind, ref_q, breaks, stacked, hold, sine,
                  lo, hi, limited, K, T, substeps, max_speed, q0, qd0, z0,
                  t_log, q_log, qd_log, u_log, uc_log, z_log, rq_log, rqd_log, rqdd_log,
@@ -709,7 +791,8 @@ def sampled_loop(plant, law_model, code, gains, aw, pid_limited, drive, volt_gai
     q, v, z = q0.copy(), qd0.copy(), z0.copy()
     ref = np.empty((3, n))
     u_cmd, u, zdot = np.empty(n), np.empty(n), np.empty(n_z)
-    scratch = np.empty((2, n))
+    scratch = np.empty((8, n))
+    wbuf = np.empty((2, 13 * n))
     a1, a2, a3, a4 = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
     q2, v2, q3, v3, q4, v4, tau = np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n), \
         np.empty(n), np.empty(n)
@@ -721,7 +804,7 @@ def sampled_loop(plant, law_model, code, gains, aw, pid_limited, drive, volt_gai
     for k in range(K):
         t = k * T
         _reference(ref_kind, t, ref_q, breaks, stacked, hold, sine, ref)
-        _law(code, t, q, v, z, ref, gains, aw, pid_limited, law_model, lws, u_cmd, zdot, scratch)
+        _law(code, t, q, v, z, ref, gains, extra, aw, pid_limited, law_model, lws, u_cmd, zdot, scratch, wbuf)
         if drive:
             for j in range(n):
                 u_cmd[j] = inv_drive[j] * u_cmd[j]
@@ -805,7 +888,7 @@ def sampled_loop(plant, law_model, code, gains, aw, pid_limited, drive, volt_gai
 
 @njit(cache=True, nogil=True)
 def batch_loop(models, plant_of, law_model_of, law_of, ref_of,
-               codes, gains, aws, pid_limited, drive, volt_gain, lo, hi, limited, vel_lim,
+               codes, gains, extras, aws, pid_limited, drive, volt_gain, lo, hi, limited, vel_lim,
                ref_kind, ref_q, breaks, n_breaks, stacked, hold, sine,
                K, T, substeps, max_speed, q0, qd0, z0, keep_all, dec,
                t_log, q_log, qd_log, u_log, uc_log, z_log, rq_log, rqd_log, rqdd_log,
@@ -818,7 +901,7 @@ def batch_loop(models, plant_of, law_model_of, law_of, ref_of,
     ``ref_of[i]``, from ``q0[i], qd0[i]``: the very call ``simulate``'s fast
     path makes, so its samples are those of ``simulate``. The plant-side arrays
     (``volt_gain, lo, hi, limited, vel_lim``) are indexed by ``plant_of``, the
-    law's (``codes, gains, aws, pid_limited, drive, z0``) by ``law_of``, the
+    law's (``codes, gains, extras, aws, pid_limited, drive, z0``) by ``law_of``, the
     reference's by ``ref_of`` (``breaks[r, :n_breaks[r]]``, ``stacked[r, :n_breaks[r] - 1]``:
     a polynomial's zero-padded higher coefficients add exact zeros).
 
@@ -850,7 +933,7 @@ def batch_loop(models, plant_of, law_model_of, law_of, ref_of,
             rql, rqdl, rqddl = rq_log[0], rqd_log[0], rqdd_log[0]
         nb = n_breaks[r]
         st, la, sp = sampled_loop(
-            plant, lmodel, codes[law], gains[law], aws[law], pid_limited[law], drive[law], volt_gain[p],
+            plant, lmodel, codes[law], gains[law], extras[law], aws[law], pid_limited[law], drive[law], volt_gain[p],
             ref_kind[r], ref_q[r], breaks[r, :nb], stacked[r, :nb - 1], hold[r], sine[r],
             lo[p], hi[p], limited[p], K, T, substeps, max_speed, q0[i], qd0[i], z0[law],
             t_log, ql, qdl, ul, ucl, zl, rql, rqdl, rqddl,

@@ -8,8 +8,11 @@ otherwise, so the run takes the general loop of ``_loop.py`` as before):
   revolute or prismatic joint (Pinocchio's RX, RY, RZ, PX, PY, PZ,
   RevoluteUnaligned, PrismaticUnaligned);
 - the law: exactly one of the classes PD, PDGravity, PID, ComputedTorque,
-  ConstantTorque, or VoltageDrive over one of those (a subclass, or an
-  instance whose ``controller`` was replaced, is a user's law);
+  ConstantTorque, RobustInverseDynamics, PassivityBasedRobust, SlotineLi
+  (without ``projection``, whose discrete update projects onto the physical
+  set), or VoltageDrive over one of those (a subclass, or an instance whose
+  ``controller`` was replaced, is a user's law); the task-space laws and
+  AdaptiveInverseDynamics take the general loop;
 - the reference: exactly Setpoint, PiecewisePolynomial or Sinusoid;
 - numba importable.
 
@@ -19,7 +22,9 @@ the torque held, the controller state's Euler step, the speed and finiteness
 checks); the messages are written here, by the same functions the general
 loop uses. What differs is the rigid-body dynamics (our RNEA and ABA in place
 of Pinocchio's, equal to round-off: tests/robot/test_compiled_dynamics.py) and
-the order of a few sums (a polynomial's Horner-free dot product), so a fast
+the order of a few sums (a polynomial's Horner-free dot product, matrix
+products as loops where NumPy calls BLAS, Y theta and Y' r without forming
+Y), so a fast
 run equals the general one to round-off amplified by the closed loop.
 """
 
@@ -28,7 +33,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..control import PD, PID, ComputedTorque, ConstantTorque, PDGravity, VoltageDrive
+from ..control import (PD, PID, ComputedTorque, ConstantTorque, PassivityBasedRobust, PDGravity,
+                       RobustInverseDynamics, SlotineLi, VoltageDrive)
 from ..trajectory import PiecewisePolynomial, Setpoint, Sinusoid
 from ..control import output_problems
 from ._loop import LawFailure, Setup, blow_up, nonfinite_states
@@ -37,7 +43,9 @@ __all__ = ["model_arrays", "plan", "FastRun"]
 
 _REVOLUTE = {"JointModelRX": (1.0, 0.0, 0.0), "JointModelRY": (0.0, 1.0, 0.0), "JointModelRZ": (0.0, 0.0, 1.0)}
 _PRISMATIC = {"JointModelPX": (1.0, 0.0, 0.0), "JointModelPY": (0.0, 1.0, 0.0), "JointModelPZ": (0.0, 0.0, 1.0)}
-_LAWS = (PD, PDGravity, PID, ComputedTorque, ConstantTorque)
+_LAWS = (PD, PDGravity, PID, ComputedTorque, ConstantTorque, RobustInverseDynamics, PassivityBasedRobust,
+         SlotineLi)
+_MODEL_LAWS = {PDGravity: 2, ComputedTorque: 4, RobustInverseDynamics: 5, PassivityBasedRobust: 6, SlotineLi: 7}
 _REFERENCES = (Setpoint, PiecewisePolynomial, Sinusoid)
 _ANTI_WINDUP = {"back_calculation": 0, "clamping": 1, "none": 2}
 _WRAP = 1e300  # |omega t| beyond this: the Sinusoid reduces t modulo its periods; not compiled
@@ -130,15 +138,26 @@ def model_arrays(robot) -> tuple | None:
     return arrays
 
 
+def _flat(*parts) -> np.ndarray:
+    return np.ascontiguousarray(np.concatenate([np.ravel(np.asarray(p, dtype=float)) for p in parts]))
+
+
 def _law_arrays(law, n: int, plant_arrays: tuple):
-    """(code, gains (7, n), anti-windup code, PID limited, drive, law model tuple) or None."""
+    """(code, gains (7, n), extra (flat), anti-windup code, PID limited, drive, law model tuple) or None.
+
+    ``extra`` holds the matrix gains and parameters of the robust and
+    passivity-based laws in the layout ``_compiled._law`` reads.
+    """
     drive = type(law) is VoltageDrive
     inner = law.torque_controller if drive else law
     cls = type(inner)
     if cls not in _LAWS or "controller" in vars(inner) or (drive and "controller" in vars(law)):
         return None
+    if cls is SlotineLi and inner.projection:
+        return None  # a discrete update with a projection (eigendecompositions): the general loop
     gains = np.zeros((7, n))
     gains[6] = 1.0 / law.gain if drive else 1.0  # as VoltageDrive computes it
+    extra = np.zeros(1)
     aw, limited, model = 0, False, plant_arrays
     if cls is ConstantTorque:
         code = 0
@@ -151,14 +170,23 @@ def _law_arrays(law, n: int, plant_arrays: tuple):
             gains[3] = inner.u_max
             gains[4] = 1.0 / (inner.ki * inner.tracking_time)  # as PID computes it
         aw = _ANTI_WINDUP[inner.anti_windup]
-    else:
-        code = {PD: 1, PDGravity: 2, ComputedTorque: 4}[cls]
+    elif cls is PD:
+        code = 1
         gains[0], gains[1] = inner.kp, inner.kd
-        if cls is not PD:
-            model = model_arrays(inner.model)
-            if model is None:
-                return None
-    return code, gains, aw, limited, drive, model
+    else:
+        code = _MODEL_LAWS[cls]
+        if cls in (PDGravity, ComputedTorque):
+            gains[0], gains[1] = inner.kp, inner.kd
+        elif cls is RobustInverseDynamics:
+            extra = _flat(inner.kp, inner.kd, inner.P[n:], [inner.rho, inner.epsilon])
+        elif cls is PassivityBasedRobust:
+            extra = _flat(inner.lam, inner.kd, inner.theta0, [inner.rho, inner.epsilon])
+        else:
+            extra = _flat(inner.lam, inner.kd, inner.gamma_inverse)
+        model = model_arrays(inner.model)
+        if model is None:
+            return None
+    return code, gains, extra, aw, limited, drive, model
 
 
 def _reference_arrays(reference, n: int, t_final: float):
@@ -215,14 +243,14 @@ class FastRun:
 
         s = self.setup
         n, n_z = s.n, s.n_z
-        code, gains, aw, pid_limited, drive, law_model = self.law
+        code, gains, extra, aw, pid_limited, drive, law_model = self.law
         gain = np.ones(n) if s.gain is None else np.array(s.gain, dtype=float)
         lo, hi = np.array(-s.u_lim, dtype=float), np.array(s.u_lim, dtype=float)
         q_out, v_out, z_out = np.empty(n), np.empty(n), np.empty(n_z)
         law_u, law_z = np.empty(n), np.empty(n_z)
         ref = period.ref
         status, last, steps = sampled_loop(
-            self.plant_arrays, law_model, code, gains, aw, pid_limited, drive, gain, *self.ref,
+            self.plant_arrays, law_model, code, gains, extra, aw, pid_limited, drive, gain, *self.ref,
             lo, hi, s.limited, K, float(T), int(substeps), float(max_speed),
             np.array(q0, dtype=float), np.array(qd0, dtype=float), np.array(s.z0, dtype=float),
             period.t, period.q, period.qd, period.u, period.u_cmd, period.z, ref["q"], ref["qd"], ref["qdd"],
