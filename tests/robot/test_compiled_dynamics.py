@@ -48,6 +48,8 @@ def every_joint_type() -> tl.Robot:
         model.appendBodyToJoint(jid, pin.Inertia(rng.uniform(0.5, 3.0), rng.uniform(-0.2, 0.2, 3),
                                                  L @ L.T + 0.1 * np.eye(3)), pin.SE3.Identity())
     model.gravity = pin.Motion(np.array([0.3, -1.2, -9.81]), np.zeros(3))
+    tool = pin.SE3(pin.rpy.rpyToMatrix(0.3, -0.7, 1.1), np.array([0.05, -0.1, 0.2]))
+    model.addFrame(pin.Frame("tool", 7, tool, pin.FrameType.OP_FRAME))  # on the unaligned revolute joint
     return tl.Robot(model, name="every-joint", joint_viscous=rng.uniform(0, 2, 8),
                     joint_coulomb=rng.uniform(0, 1, 8), joint_armature=rng.uniform(0, 0.5, 8))
 
@@ -160,3 +162,55 @@ def test_reference_regressor_kernels_equal_the_kernel(robot):
         assert _rel(out, Y @ theta) < REL
         _compiled.passivity_transpose(arrays, ws, qd, v, a, r, w)
         assert _rel(w, Y.T @ r) < REL
+
+
+def test_crba_and_frame_kinematics_equal_the_kernel(robot):
+    """The task-space laws' compiled M (CRBA) and frame kinematics against Pinocchio (Kernel.mass, .kinematics).
+
+    The frame is the robot's tool frame (the last joint's for the test trees),
+    given to the kernel in the joint's turned axes as the fast path does.
+    """
+    rng = np.random.default_rng(5)
+    kernel = robot.kernel()
+    arrays = _fast.model_arrays(robot)
+    ws = _compiled.workspace(robot.n)
+    n = robot.n
+    model = robot.pinocchio_model()
+    fid = robot.frame_id(None)
+    frame = model.frames[fid]
+    assert frame.parentJoint > 0, frame.name
+    joint = int(frame.parentJoint) - 1
+    Q = arrays[2][joint]
+    Rf, pf = Q.T @ frame.placement.rotation, Q.T @ frame.placement.translation
+    oR, op, pose, J, jdq, M = np.empty((n, 3, 3)), np.empty((n, 3)), np.empty((4, 4)), np.empty((6, n)), \
+        np.empty(6), np.empty((n, n))
+    for _ in range(STATES):
+        q, qd = rng.uniform(-2, 2, n), rng.uniform(-2, 2, n)
+        _compiled.crba(arrays, ws, q, M)
+        assert _rel(M, kernel.mass(q)) < REL
+        _compiled.frame_kinematics(arrays, ws, q, qd, joint, Rf, pf, oR, op, pose, J, jdq)
+        P, J_ref, a_ref = kernel.kinematics(q, qd, fid)
+        assert _rel(pose, P) < REL
+        assert _rel(J, J_ref) < REL
+        assert _rel(jdq, a_ref) < REL
+
+
+def test_log3_and_exp3_equal_pinocchio():
+    """Rotation vectors of random rotations, tiny ones and ones near a half turn (the three branches of log3)."""
+    rng = np.random.default_rng(9)
+    out, E = np.empty(3), np.empty((3, 3))
+    axes = rng.normal(size=(40, 3))
+    axes /= np.linalg.norm(axes, axis=1)[:, None]
+    angles = np.concatenate([rng.uniform(0, np.pi, 10), 10.0 ** rng.uniform(-9, -4, 10),
+                             np.pi - 10.0 ** rng.uniform(-7, -3, 10), [0.0, 1e-300, 0.05, np.pi - 1e-3] * 2 + [3.0, 1.0]])
+    for axis, angle in zip(axes, angles):
+        phi = angle * axis
+        _compiled.exp3(*phi, E)
+        R = pin.exp3(phi)
+        np.testing.assert_allclose(E, R, rtol=0, atol=1e-15)
+        _compiled.log3(R, out)
+        ref = pin.log3(R)
+        # near a half turn the rotation vector is ill-conditioned (d phi ~ dR / sin(theta)): compare the rotations
+        tol = 1e-12 if angle < np.pi - 1e-3 else 1e-7
+        np.testing.assert_allclose(out, ref, rtol=0, atol=tol)
+        np.testing.assert_allclose(pin.exp3(out), R, rtol=0, atol=1e-14)

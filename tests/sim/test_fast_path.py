@@ -254,3 +254,81 @@ def test_a_law_model_with_an_uncovered_joint_runs_the_general_loop(robots, monke
     monkeypatch.setattr(_fast, "model_arrays", lambda r: None if r is law.model else real(r))
     res = tl.simulate(tl.robots.load("planar2"), law, tl.trajectory.Setpoint([0.2, 0.1]), t_final=0.05, q0=[0, 0])
     assert res.path == "general"
+
+
+def _task_references(robot, q0):
+    """A circle through the tool's start (orientation held), a line with a turn, and three waypoints."""
+    P = robot.kernel().frame_pose(q0, robot.frame_id(None))
+    P2 = P.copy()
+    P2[:3, 3] += [0.04, 0.02, -0.03]
+    c, s = np.cos(0.4), np.sin(0.4)
+    P2[:3, :3] = np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]]) @ P[:3, :3]
+    return [tl.trajectory.circle(P[:3, 3] - np.array([0.03, 0.0, 0.0]), 0.03, [0.0, 0.0, 1.0], 1.0,
+                                 rotation=P[:3, :3]),
+            tl.trajectory.line(P, P2, 0.3),
+            tl.trajectory.pose_waypoints([P, P2, P], [0.0, 0.2, 0.35], profile="cubic")]
+
+
+@pytest.mark.parametrize("name", ["ur5", "panda"])
+def test_task_space_laws_equal_the_general_loop(robots, name):
+    """TaskSpaceInverseDynamics and OperationalSpace (geometric Jacobian) on circle, line and waypoints.
+
+    The compiled side has its own frame kinematics, CRBA, SO(3) log/exp and
+    left Jacobians (each checked against Pinocchio in test_compiled_dynamics);
+    here the closed loops agree with the general loop's, including the
+    position-only variant with a posture in the null space and matrix gains.
+    """
+    robot = robots[name]
+    q0 = np.array(robot.poses.get("ready", [0.3, -1.2, 1.5, -1.9, -0.8, 0.4]), dtype=float)
+    if name == "ur5":
+        q0 = np.array([0.3, -1.2, 1.5, -1.9, -0.8, 0.4])  # away from the wrist singularity
+    K0 = np.diag([400.0, 400.0, 400.0, 300.0, 300.0, 300.0]) + 10.0
+    laws = [tl.control.TaskSpaceInverseDynamics(robot, 400.0, 40.0),
+            tl.control.OperationalSpace(robot, K0, 40.0, damping=1e-3),
+            tl.control.TaskSpaceInverseDynamics(robot, 400.0, 40.0, position_only=True, posture=q0 + 0.1,
+                                                k_posture=16.0)]
+    for ref in _task_references(robot, q0):
+        for law in laws:
+            res = both(robot, law, ref, t_final=0.4, q0=q0, control_period=1e-3)
+            assert res.success and np.all(np.isfinite(res.position_error))
+
+
+def test_task_space_fallbacks(robots):
+    """The analytic (Euler-angle) variant and a user's task reference run the general loop."""
+    ur5 = robots["ur5"]
+    q0 = np.array([0.3, -1.2, 1.5, -1.9, -0.8, 0.4])
+    circle = _task_references(ur5, q0)[0]
+    analytic = tl.control.TaskSpaceInverseDynamics(ur5, 400.0, 40.0, jacobian="analytic")
+    assert tl.simulate(ur5, analytic, circle, t_final=0.05, q0=q0).path == "general"
+    assert tl.simulate(ur5, tl.control.TaskSpaceInverseDynamics(ur5, 400.0, 40.0), circle, t_final=0.05,
+                       q0=q0).path == "fast"
+
+    class Held(tl.trajectory.TaskTrajectory):
+        def evaluate(self, t):
+            return circle.evaluate(0.0)[0], np.zeros(6), np.zeros(6)
+
+    assert tl.simulate(ur5, tl.control.TaskSpaceInverseDynamics(ur5, 400.0, 40.0), Held(), t_final=0.05,
+                       q0=q0).path == "general"
+
+
+def test_the_compiled_filtered_pseudoinverse_equals_the_laws():
+    """Both branches of _compiled._filtered_pinv (Cholesky where no singular value is filtered, else the SVD)
+    against control._task._filtered_pinv: full rank, one singular value below the damping, rank deficient."""
+    from torquelab.control._task import _filtered_pinv
+    from torquelab.sim import _compiled
+
+    rng = np.random.default_rng(3)
+    for d in (3, 6):
+        U, _ = np.linalg.qr(rng.normal(size=(d, d)))
+        V, _ = np.linalg.qr(rng.normal(size=(7, 7)))
+        for s_min in (0.5, 3e-3, 0.0):
+            s = np.linspace(2.0, 1.0, d)
+            s[-1] = s_min
+            J = U @ np.diag(s) @ V[:d]
+            for damping in (1e-2, 0.0):
+                if s_min == 0.0 and damping == 0.0:
+                    continue  # 1 / (round-off) in both: no common answer
+                want = _filtered_pinv(J, damping)
+                got = _compiled._filtered_pinv(np.ascontiguousarray(J), damping)
+                # the Cholesky branch squares J's condition number (<= 2 / 3e-3 here): 1e-10 relative
+                np.testing.assert_allclose(got, want, rtol=0, atol=1e-10 * np.abs(want).max())

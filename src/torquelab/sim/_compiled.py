@@ -58,7 +58,8 @@ __all__ = ["workspace", "rnea", "aba", "sampled_loop", "batch_loop"]
 # law codes, reference codes and anti-windup codes of sampled_loop
 LAW_CONSTANT, LAW_PD, LAW_PD_GRAVITY, LAW_PID, LAW_COMPUTED_TORQUE = 0, 1, 2, 3, 4
 LAW_ROBUST, LAW_PASSIVITY_ROBUST, LAW_SLOTINE_LI = 5, 6, 7
-REF_SETPOINT, REF_PIECEWISE, REF_SINUSOID = 0, 1, 2
+LAW_TASK_INVERSE_DYNAMICS, LAW_OPERATIONAL_SPACE = 8, 9
+REF_SETPOINT, REF_PIECEWISE, REF_SINUSOID, REF_CIRCLE, REF_SEGMENTS = 0, 1, 2, 3, 4
 AW_BACK_CALCULATION, AW_CLAMPING, AW_NONE = 0, 1, 2
 # sampled_loop's status codes (as Result.status)
 OK, BLOW_UP, LAW_NONFINITE = 0, 1, 2
@@ -617,10 +618,445 @@ def forward(model, ws, q, qd, u, tau, out):
     aba(model, ws, q, qd, tau, out)
 
 
+@njit(**_DYNAMICS)
+def crba(model, ws, q, M):
+    """M (n, n) = the joint-space inertia matrix (rigid bodies and armature) by the composite-rigid-body algorithm.
+
+    Composite inertias ``IC_i = I_i + sum_children X^T IC_c X`` (the ABA's
+    inertia transform); ``F = IC_i S_i`` walks up the tree as a force:
+    ``M_ji = S_j^T F`` for joint j on the path to the base.
+    """
+    parent, jtype, inertia, armature = model[0], model[1], model[5], model[6]
+    R, p, IC, F = ws[0], ws[1], ws[5], ws[4]
+    n = parent.shape[0]
+    _placement(model, ws, q)
+    for i in range(n):
+        for r in range(21):
+            IC[i, r] = inertia[i, r]
+    for i in range(n - 1, -1, -1):
+        k = parent[i]
+        if k >= 0:
+            _inertia_to_parent(R, p, i, IC[i], IC, k)
+    for i in range(n):
+        for j in range(n):
+            M[i, j] = 0.0
+    for i in range(n):
+        m = IC[i]
+        f = F[i]
+        if jtype[i] == 0:
+            f[0], f[1], f[2], f[3], f[4], f[5] = m[5], m[10], m[14], m[17], m[19], m[20]
+        else:
+            f[0], f[1], f[2], f[3], f[4], f[5] = m[2], m[7], m[11], m[12], m[13], m[14]
+        M[i, i] = (f[5] if jtype[i] == 0 else f[2]) + armature[i]
+        j = i
+        while parent[j] >= 0:
+            k = parent[j]
+            g = F[k]  # scratch: F[k] is rebuilt when the loop reaches joint k
+            for r in range(6):
+                g[r] = 0.0
+            _act_force(R, p, j, f[0], f[1], f[2], f[3], f[4], f[5], g)
+            value = g[5] if jtype[k] == 0 else g[2]
+            M[k, i] = value
+            M[i, k] = value
+            for r in range(6):
+                f[r] = g[r]
+            j = k
+
+
+@njit(**_DYNAMICS)
+def frame_kinematics(model, ws, q, qd, joint, Rf, pf, oR, op, pose, J, jdq):
+    """Pose, world-aligned geometric Jacobian and classical Jdot qd of a frame on ``joint`` (Kernel.kinematics).
+
+    ``Rf`` (3, 3), ``pf`` (3,): the frame's placement in the joint's turned
+    frame; oR (n, 3, 3), op (n, 3): scratch for the joints' world poses.
+    Out: ``pose`` (4, 4), ``J`` (6, n) (``"local_world_aligned"``: the frame
+    origin's velocity and the angular velocity in world axes), ``jdq`` (6,):
+    the classical acceleration at qdd = 0, ``R_f (a_v + w x v, a_w)`` from
+    the body motion at qdd = 0 without gravity.
+    """
+    parent, jtype = model[0], model[1]
+    R, p, V, A = ws[0], ws[1], ws[2], ws[3]
+    n = parent.shape[0]
+    _placement(model, ws, q)
+    for i in range(n):
+        k = parent[i]
+        v, a = V[i], A[i]
+        if k < 0:
+            for r in range(6):
+                v[r], a[r] = 0.0, 0.0
+            for r in range(3):
+                op[i, r] = p[i, r]
+                for c in range(3):
+                    oR[i, r, c] = R[i, r, c]
+        else:
+            _act_inv(R, p, i, V[k], v)
+            _act_inv(R, p, i, A[k], a)
+            for r in range(3):
+                op[i, r] = op[k, r] + oR[k, r, 0] * p[i, 0] + oR[k, r, 1] * p[i, 1] + oR[k, r, 2] * p[i, 2]
+                for c in range(3):
+                    oR[i, r, c] = oR[k, r, 0] * R[i, 0, c] + oR[k, r, 1] * R[i, 1, c] + oR[k, r, 2] * R[i, 2, c]
+        w = qd[i]
+        if jtype[i] == 0:
+            a[0] += v[1] * w
+            a[1] -= v[0] * w
+            a[3] += v[4] * w
+            a[4] -= v[3] * w
+            v[5] += w
+        else:
+            a[0] += v[4] * w
+            a[1] -= v[3] * w
+            v[2] += w
+    # the frame: oMf = oMj (Rf, pf); its motion (Rf, pf)^-1 (v_j, a_j) in its own axes
+    for r in range(3):
+        pose[r, 3] = op[joint, r] + oR[joint, r, 0] * pf[0] + oR[joint, r, 1] * pf[1] + oR[joint, r, 2] * pf[2]
+        for c in range(3):
+            pose[r, c] = oR[joint, r, 0] * Rf[0, c] + oR[joint, r, 1] * Rf[1, c] + oR[joint, r, 2] * Rf[2, c]
+        pose[3, r] = 0.0
+    pose[3, 3] = 1.0
+    vj, aj = V[joint], A[joint]
+    wv = vj[3], vj[4], vj[5]
+    lv0 = vj[0] - (pf[1] * wv[2] - pf[2] * wv[1])
+    lv1 = vj[1] - (pf[2] * wv[0] - pf[0] * wv[2])
+    lv2 = vj[2] - (pf[0] * wv[1] - pf[1] * wv[0])
+    la0 = aj[0] - (pf[1] * aj[5] - pf[2] * aj[4])
+    la1 = aj[1] - (pf[2] * aj[3] - pf[0] * aj[5])
+    la2 = aj[2] - (pf[0] * aj[4] - pf[1] * aj[3])
+    # in the joint's axes: classical linear acceleration a_v + w x v, angular a_w; then to world axes
+    c0 = la0 + (wv[1] * lv2 - wv[2] * lv1)
+    c1 = la1 + (wv[2] * lv0 - wv[0] * lv2)
+    c2 = la2 + (wv[0] * lv1 - wv[1] * lv0)
+    for r in range(3):
+        jdq[r] = oR[joint, r, 0] * c0 + oR[joint, r, 1] * c1 + oR[joint, r, 2] * c2
+        jdq[3 + r] = oR[joint, r, 0] * aj[3] + oR[joint, r, 1] * aj[4] + oR[joint, r, 2] * aj[5]
+    for r in range(6):
+        for c in range(n):
+            J[r, c] = 0.0
+    k = joint
+    while k >= 0:  # the joints that move the frame: its joint and the joint's ancestors
+        ax, ay, az = oR[k, 0, 2], oR[k, 1, 2], oR[k, 2, 2]
+        if jtype[k] == 0:
+            dx, dy, dz = pose[0, 3] - op[k, 0], pose[1, 3] - op[k, 1], pose[2, 3] - op[k, 2]
+            J[0, k], J[1, k], J[2, k] = ay * dz - az * dy, az * dx - ax * dz, ax * dy - ay * dx
+            J[3, k], J[4, k], J[5, k] = ax, ay, az
+        else:
+            J[0, k], J[1, k], J[2, k] = ax, ay, az
+        k = parent[k]
+
+
+_SERIES = 0.05  # rad: control/_task.py's switch to the Taylor series of the SO(3) Jacobian coefficients
+
+
 @njit(cache=True, nogil=True)
-def _reference(kind, t, ref_q, breaks, stacked, hold, sine, out):
-    """The reference at t into out (3, n): rows q, qd, qdd (as the trajectory classes evaluate it)."""
-    n = out.shape[1]
+def _so3_coefficients(theta):
+    """control._task._coefficients: a = (1 - cos)/th^2, b = (th - sin)/th^3, a'(th)/th, b'(th)/th."""
+    if theta < _SERIES:
+        t2 = theta * theta
+        return (0.5 - t2 / 24.0 + t2 * t2 / 720.0, 1.0 / 6.0 - t2 / 120.0 + t2 * t2 / 5040.0,
+                -1.0 / 12.0 + t2 / 180.0 - t2 * t2 / 6720.0, -1.0 / 60.0 + t2 / 1260.0 - t2 * t2 / 60480.0)
+    s, c = math.sin(theta), math.cos(theta)
+    t2 = theta * theta
+    return ((1.0 - c) / t2, (theta - s) / (t2 * theta), s / (t2 * theta) - 2.0 * (1.0 - c) / (t2 * t2),
+            (1.0 - c) / (t2 * t2) - 3.0 * (theta - s) / (t2 * t2 * theta))
+
+
+@njit(cache=True, nogil=True)
+def _skew_into(x, y, z, S):
+    S[0, 0], S[0, 1], S[0, 2] = 0.0, -z, y
+    S[1, 0], S[1, 1], S[1, 2] = z, 0.0, -x
+    S[2, 0], S[2, 1], S[2, 2] = -y, x, 0.0
+
+
+@njit(cache=True, nogil=True)
+def log3(R, out):
+    """out (3,) = the rotation vector of R (|out| <= pi), as pinocchio.log3.
+
+    ``w = vee(R - R')`` is ``2 sin(theta) u`` and the trace ``1 + 2 cos(theta)``;
+    theta from atan2 is accurate at every angle. Near a half turn, where w
+    vanishes, the axis comes from the symmetric part ``B = (R + R')/2 - cos(theta) I
+    = (1 - cos(theta)) u u'`` (its largest column), its sign from w.
+    """
+    wx, wy, wz = R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1]
+    c = 0.5 * (R[0, 0] + R[1, 1] + R[2, 2] - 1.0)
+    s2 = math.sqrt(wx * wx + wy * wy + wz * wz)  # 2 sin(theta)
+    theta = math.atan2(0.5 * s2, c)
+    if theta < 1e-4:  # theta / (2 sin theta) = 1/2 + theta^2 / 12 + O(theta^4)
+        f = 0.5 + theta * theta / 12.0
+        out[0], out[1], out[2] = f * wx, f * wy, f * wz
+    elif theta < math.pi - 1e-3:
+        f = theta / s2
+        out[0], out[1], out[2] = f * wx, f * wy, f * wz
+    else:
+        m = 0 if (R[0, 0] >= R[1, 1] and R[0, 0] >= R[2, 2]) else (1 if R[1, 1] >= R[2, 2] else 2)
+        ux = 0.5 * (R[0, m] + R[m, 0]) - (c if m == 0 else 0.0)
+        uy = 0.5 * (R[1, m] + R[m, 1]) - (c if m == 1 else 0.0)
+        uz = 0.5 * (R[2, m] + R[m, 2]) - (c if m == 2 else 0.0)
+        norm = math.sqrt(ux * ux + uy * uy + uz * uz)
+        if ux * wx + uy * wy + uz * wz < 0.0:
+            norm = -norm
+        out[0], out[1], out[2] = theta * ux / norm, theta * uy / norm, theta * uz / norm
+
+
+@njit(cache=True, nogil=True)
+def exp3(x, y, z, out):
+    """out (3, 3) = exp([x, y, z]x) (Rodrigues; the series of its coefficients below 1e-4 rad)."""
+    t2 = x * x + y * y + z * z
+    theta = math.sqrt(t2)
+    if theta < 1e-4:
+        a, b = 1.0 - t2 / 6.0, 0.5 - t2 / 24.0
+    else:
+        a, b = math.sin(theta) / theta, (1.0 - math.cos(theta)) / t2
+    out[0, 0] = 1.0 - b * (y * y + z * z)
+    out[1, 1] = 1.0 - b * (x * x + z * z)
+    out[2, 2] = 1.0 - b * (x * x + y * y)
+    out[0, 1], out[1, 0] = b * x * y - a * z, b * x * y + a * z
+    out[0, 2], out[2, 0] = b * x * z + a * y, b * x * z - a * y
+    out[1, 2], out[2, 1] = b * y * z - a * x, b * y * z + a * x
+
+
+@njit(cache=True, nogil=True)
+def _task_reference(kind, t, times, task, out):
+    """A task reference at t into out (3, >= 16): row 0 the pose (4 x 4, row-major), rows 1 and 2 the twist and
+    its rate (6), as trajectory.Circle and the Line / PoseWaypoints segments evaluate them.
+
+    task rows: circle ``center (3), radius, u (3), v (3), rate, start angle, R (9)``; segment k
+    ``p0 (3), dp (3), R0 (9), phi (3), w (3), t0, T, cubic``.
+    """
+    for r in range(3):
+        for c in range(out.shape[1]):
+            out[r, c] = 0.0
+    out[0, 15] = 1.0
+    if kind == REF_CIRCLE:
+        row = task[0]
+        r = row[3]
+        a = row[11] + row[10] * t
+        ca, sa = math.cos(a), math.sin(a)
+        w = row[10]
+        for i in range(3):
+            u, v = row[4 + i], row[7 + i]
+            out[1, i] = r * w * (-sa * u + ca * v)
+            out[2, i] = -r * w * w * (ca * u + sa * v)
+            out[0, 4 * i + 3] = row[i] + r * (ca * u + sa * v)
+            for c in range(3):
+                out[0, 4 * i + c] = row[12 + 3 * i + c]
+        return
+    K = task.shape[0]
+    k = np.searchsorted(times, t, side="right") - 1
+    k = 0 if k < 0 else (K - 1 if k > K - 1 else k)
+    row = task[k]
+    T = row[22]
+    tau = (t - row[21]) / T
+    if tau <= 0.0:
+        s, ds, dds = 0.0, 0.0, 0.0
+    elif tau >= 1.0:
+        s, ds, dds = 1.0, 0.0, 0.0
+    elif row[23] == 0.0:
+        s = tau**3 * (10.0 - 15.0 * tau + 6.0 * tau * tau)
+        ds = 30.0 * tau * tau * (1.0 - tau) ** 2 / T
+        dds = 60.0 * tau * (1.0 - tau) * (1.0 - 2.0 * tau) / (T * T)
+    else:
+        s = tau * tau * (3.0 - 2.0 * tau)
+        ds = 6.0 * tau * (1.0 - tau) / T
+        dds = 6.0 * (1.0 - 2.0 * tau) / (T * T)
+    E = np.empty((3, 3))
+    exp3(s * row[15], s * row[16], s * row[17], E)
+    for i in range(3):
+        out[0, 4 * i + 3] = row[i] + s * row[3 + i]
+        for c in range(3):
+            out[0, 4 * i + c] = row[6 + 3 * i] * E[0, c] + row[7 + 3 * i] * E[1, c] + row[8 + 3 * i] * E[2, c]
+        out[1, i], out[1, 3 + i] = ds * row[3 + i], ds * row[18 + i]
+        out[2, i], out[2, 3 + i] = dds * row[3 + i], dds * row[18 + i]
+
+
+@njit(cache=True, nogil=True)
+def _cholesky(A, shift, L):
+    """L (lower) with L L' = A - shift I; False (L unfinished) when that is not positive definite."""
+    d = A.shape[0]
+    for j in range(d):
+        acc = A[j, j] - shift
+        for k in range(j):
+            acc -= L[j, k] * L[j, k]
+        if not acc > 0.0:
+            return False
+        L[j, j] = math.sqrt(acc)
+        for i in range(j + 1, d):
+            t = A[i, j]
+            for k in range(j):
+                t -= L[i, k] * L[j, k]
+            L[i, j] = t / L[j, j]
+        for i in range(j):
+            L[i, j] = 0.0
+    return True
+
+
+@njit(cache=True, nogil=True)
+def _filtered_pinv(J, damping):
+    """control._task._filtered_pinv: V diag(s / max(s^2, damping^2)) U' (0 for a zero singular value).
+
+    Where every singular value of J (d x n, d <= n) is above ``damping`` the
+    filter inverts them all, and the result is ``J' (J J')^-1``: two small
+    Cholesky factorisations (the first, of ``J J' - damping^2 I``, says
+    whether that is the case) instead of an SVD (LAPACK's costs ~15 us for
+    6 x 7, most of a task-space law's step). Else the SVD, as the Python law.
+    """
+    d, n = J.shape
+    A = np.empty((d, d))
+    for r in range(d):
+        for c in range(r, d):
+            acc = 0.0
+            for k in range(n):
+                acc += J[r, k] * J[c, k]
+            A[r, c] = acc
+            A[c, r] = acc
+    L = np.empty((d, d))
+    if _cholesky(A, damping * damping, L) and (damping == 0.0 or _cholesky(A, 0.0, L)):
+        P = np.empty((n, d))
+        y = np.empty(d)
+        for col in range(n):  # row col of P = column col of (J J')^-1 J
+            for r in range(d):  # L y = J[:, col]
+                acc = J[r, col]
+                for k in range(r):
+                    acc -= L[r, k] * y[k]
+                y[r] = acc / L[r, r]
+            for r in range(d - 1, -1, -1):  # L' x = y
+                acc = y[r]
+                for k in range(r + 1, d):
+                    acc -= L[k, r] * P[col, k]
+                P[col, r] = acc / L[r, r]
+        return P
+    U, sv, Vt = np.linalg.svd(J, full_matrices=False)
+    m = sv.shape[0]
+    inv = np.empty(m)
+    for i in range(m):
+        if damping > 0:
+            inv[i] = sv[i] / max(sv[i] * sv[i], damping * damping)
+        else:
+            inv[i] = 1.0 / sv[i] if sv[i] > 0 else 0.0
+    P = np.empty((n, d))
+    for r in range(n):
+        for c in range(d):
+            acc = 0.0
+            for i in range(m):
+                acc += Vt[i, r] * inv[i] * U[c, i]
+            P[r, c] = acc
+    return P
+
+
+@njit(cache=True, nogil=True)
+def _mv(A, x):
+    """A @ x for a 2-D array of any layout (numba's @ wants contiguous operands)."""
+    out = np.empty(A.shape[0])
+    for r in range(A.shape[0]):
+        acc = 0.0
+        for c in range(A.shape[1]):
+            acc += A[r, c] * x[c]
+        out[r] = acc
+    return out
+
+
+@njit(cache=True, nogil=True)
+def _task_law(code, q, v, ref, extra, lmodel, lws, tws, u):
+    """TaskSpaceInverseDynamics / OperationalSpace, geometric Jacobian, into u: control/_task.py's operations.
+
+    extra: ``joint, d, damping, has posture, Rf (9), pf (3), K0 (6 x 6), K1 (6 x 6), posture (n),
+    k_posture (n), kd_posture (n)``; tws: (oR (n, 3, 3), op (n, 3), pose (4, 4), J (6, n), jdq (6,), M (n, n)).
+    """
+    n = q.shape[0]
+    oR, op, pose, J6, jdq, M = tws
+    joint, d, damping = int(extra[0]), int(extra[1]), extra[2]
+    Rf = extra[4:13].copy().reshape((3, 3))
+    pf = extra[13:16]
+    frame_kinematics(lmodel, lws, q, v, joint, Rf, pf, oR, op, pose, J6, jdq)
+    tw = _mv(J6, v)  # [v; omega] of the tool, world axes
+    e = np.empty(6)
+    ed = np.empty(6)
+    for i in range(3):
+        e[i] = pose[i, 3] - ref[0, 4 * i + 3]
+        ed[i] = tw[i] - ref[1, i]
+    a = np.empty(d)
+    if d == 3:
+        for i in range(3):
+            acc = 0.0
+            for c in range(3):
+                acc += extra[16 + 6 * i + c] * e[c] + extra[52 + 6 * i + c] * ed[c]
+            a[i] = ref[2, i] - acc - jdq[i]
+    else:
+        Re = np.empty((3, 3))
+        for r in range(3):
+            for c in range(3):
+                Re[r, c] = pose[r, 0] * ref[0, 4 * c] + pose[r, 1] * ref[0, 4 * c + 1] + pose[r, 2] * ref[0, 4 * c + 2]
+        phi = np.empty(3)
+        log3(Re, phi)
+        wd = np.empty(3)
+        we = np.empty(3)
+        for r in range(3):
+            wd[r] = Re[r, 0] * ref[1, 3] + Re[r, 1] * ref[1, 4] + Re[r, 2] * ref[1, 5]
+            we[r] = tw[3 + r] - wd[r]
+        theta = math.sqrt(phi[0] * phi[0] + phi[1] * phi[1] + phi[2] * phi[2])
+        ca, cb, cda, cdb = _so3_coefficients(theta)
+        S, S2, Jl = np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3))
+        _skew_into(phi[0], phi[1], phi[2], S)
+        for r in range(3):
+            for c in range(3):
+                S2[r, c] = S[r, 0] * S[0, c] + S[r, 1] * S[1, c] + S[r, 2] * S[2, c]
+        for r in range(3):
+            for c in range(3):
+                Jl[r, c] = (1.0 if r == c else 0.0) + ca * S[r, c] + cb * S2[r, c]
+        edo = np.linalg.solve(Jl, we)
+        for i in range(3):
+            e[3 + i], ed[3 + i] = phi[i], edo[i]
+        edd = np.empty(6)
+        for i in range(6):
+            acc = 0.0
+            for c in range(6):
+                acc += extra[16 + 6 * i + c] * e[c] + extra[52 + 6 * i + c] * ed[c]
+            edd[i] = -acc
+        rate = phi[0] * edo[0] + phi[1] * edo[1] + phi[2] * edo[2]
+        Sd, Jld = np.empty((3, 3)), np.empty((3, 3))
+        _skew_into(edo[0], edo[1], edo[2], Sd)
+        for r in range(3):
+            for c in range(3):
+                SdS = Sd[r, 0] * S[0, c] + Sd[r, 1] * S[1, c] + Sd[r, 2] * S[2, c]
+                SSd = S[r, 0] * Sd[0, c] + S[r, 1] * Sd[1, c] + S[r, 2] * Sd[2, c]
+                Jld[r, c] = (cda * rate) * S[r, c] + ca * Sd[r, c] + (cdb * rate) * S2[r, c] + cb * (SdS + SSd)
+        cx = we[1] * wd[2] - we[2] * wd[1], we[2] * wd[0] - we[0] * wd[2], we[0] * wd[1] - we[1] * wd[0]
+        for i in range(3):
+            a[i] = ref[2, i] + edd[i] - jdq[i]
+            a[3 + i] = (Jl[i, 0] * edd[3] + Jl[i, 1] * edd[4] + Jl[i, 2] * edd[5]
+                        + (Jld[i, 0] * edo[0] + Jld[i, 1] * edo[1] + Jld[i, 2] * edo[2]) + cx[i]
+                        + (Re[i, 0] * ref[2, 3] + Re[i, 1] * ref[2, 4] + Re[i, 2] * ref[2, 5])) - jdq[3 + i]
+    J = np.ascontiguousarray(J6[:d])
+    a0 = np.empty(n)
+    o = 88
+    for j in range(n):
+        a0[j] = -extra[o + 2 * n + j] * v[j]
+        if extra[3] != 0.0:
+            a0[j] = a0[j] + extra[o + n + j] * (extra[o + j] - q[j])
+    if code == LAW_TASK_INVERSE_DYNAMICS:
+        Jp = _filtered_pinv(J, damping)
+    else:
+        crba(lmodel, lws, q, M)
+        L = np.linalg.cholesky(M)
+        Jw = np.ascontiguousarray(np.linalg.solve(L, np.ascontiguousarray(J.T)).T)
+        Jp = np.linalg.solve(np.ascontiguousarray(L.T), _filtered_pinv(Jw, damping))
+    Ja0 = _mv(J, a0)
+    Jpa, Jpj = _mv(Jp, a), _mv(Jp, Ja0)
+    aq = np.empty(n)
+    for j in range(n):
+        aq[j] = Jpa[j] + a0[j] - Jpj[j]
+    inverse(lmodel, lws, q, v, aq, u)
+
+
+@njit(cache=True, nogil=True)
+def _reference(kind, t, ref_q, breaks, stacked, hold, sine, task, out):
+    """The reference at t into out (3, >= n): rows q, qd, qdd (as the trajectory classes evaluate it).
+
+    A task reference (REF_CIRCLE, REF_SEGMENTS: ``breaks`` the segment times) fills the rows of
+    :func:`_task_reference`.
+    """
+    if kind >= REF_CIRCLE:
+        _task_reference(kind, t, breaks, task, out)
+        return
+    n = hold.shape[1]
     if kind == REF_SETPOINT:
         for j in range(n):
             out[0, j], out[1, j], out[2, j] = ref_q[j], 0.0, 0.0
@@ -689,14 +1125,18 @@ def _passivity_errors(n, q, v, ref, lam, e, ed, vr, vdot, r, tmp):
 
 
 @njit(cache=True, nogil=True)
-def _law(code, t, q, v, z, ref, gains, extra, aw, limited, lmodel, lws, u, zdot, scratch, wbuf):
+def _law(code, t, q, v, z, ref, gains, extra, aw, limited, lmodel, lws, u, zdot, scratch, wbuf, tws):
     """The built-in law's (u, z_dot) into u (n,) and zdot (n_z,), in the operation order of its Python code.
 
     gains rows: kp, kd, ki, u_max, back-calculation gain 1 / (Ki T_t), u0, 1 / drive gain.
     extra (flat, row-major matrices): RobustInverseDynamics ``kp, kd (n n), B'P (n x 2 n), rho, epsilon``;
     PassivityBasedRobust ``Lambda, K (n n), theta_0 (13 n), rho, epsilon``; SlotineLi ``Lambda, K (n n),
-    Gamma^-1 (13 n x 13 n)``. scratch: (8, n), wbuf: (2, 13 n).
+    Gamma^-1 (13 n x 13 n)``; the task-space laws that of :func:`_task_law`. scratch: (8, n), wbuf: (2, 13 n),
+    tws: the task laws' workspace.
     """
+    if code >= LAW_TASK_INVERSE_DYNAMICS:
+        _task_law(code, q, v, ref, extra, lmodel, lws, tws, u)
+        return
     n = q.shape[0]
     kp, kd, ki, u_max, back, u0 = gains[0], gains[1], gains[2], gains[3], gains[4], gains[5]
     if code == LAW_CONSTANT:
@@ -774,7 +1214,7 @@ def _law(code, t, q, v, z, ref, gains, extra, aw, limited, lmodel, lws, u, zdot,
 
 @njit(cache=True, nogil=True)
 def sampled_loop(plant, law_model, code, gains, extra, aw, pid_limited, drive, volt_gain,
-                 ref_kind, ref_q, breaks, stacked, hold, sine,
+                 ref_kind, ref_q, breaks, stacked, hold, sine, task_ref,
                  lo, hi, limited, K, T, substeps, max_speed, q0, qd0, z0,
                  t_log, q_log, qd_log, u_log, uc_log, z_log, rq_log, rqd_log, rqdd_log,
                  q_out, v_out, z_out, law_u, law_z):
@@ -789,7 +1229,8 @@ def sampled_loop(plant, law_model, code, gains, extra, aw, pid_limited, drive, v
     n_z = z0.shape[0]
     pws, lws = workspace(n), workspace(n)
     q, v, z = q0.copy(), qd0.copy(), z0.copy()
-    ref = np.empty((3, n))
+    ref = np.empty((3, max(n, 16)))  # a joint reference's q, qd, qdd, or a task reference's pose, twist, rate
+    tws = (np.empty((n, 3, 3)), np.empty((n, 3)), np.empty((4, 4)), np.empty((6, n)), np.empty(6), np.empty((n, n)))
     u_cmd, u, zdot = np.empty(n), np.empty(n), np.empty(n_z)
     scratch = np.empty((8, n))
     wbuf = np.empty((2, 13 * n))
@@ -803,8 +1244,8 @@ def sampled_loop(plant, law_model, code, gains, extra, aw, pid_limited, drive, v
     status, last, steps = OK, K - 1, 0
     for k in range(K):
         t = k * T
-        _reference(ref_kind, t, ref_q, breaks, stacked, hold, sine, ref)
-        _law(code, t, q, v, z, ref, gains, extra, aw, pid_limited, law_model, lws, u_cmd, zdot, scratch, wbuf)
+        _reference(ref_kind, t, ref_q, breaks, stacked, hold, sine, task_ref, ref)
+        _law(code, t, q, v, z, ref, gains, extra, aw, pid_limited, law_model, lws, u_cmd, zdot, scratch, wbuf, tws)
         if drive:
             for j in range(n):
                 u_cmd[j] = inv_drive[j] * u_cmd[j]
@@ -816,7 +1257,10 @@ def sampled_loop(plant, law_model, code, gains, extra, aw, pid_limited, drive, v
         t_log[k] = t
         for j in range(n):
             q_log[k, j], qd_log[k, j] = q[j], v[j]
-            rq_log[k, j], rqd_log[k, j], rqdd_log[k, j] = ref[0, j], ref[1, j], ref[2, j]
+        for j in range(rq_log.shape[1]):
+            rq_log[k, j] = ref[0, j]
+        for j in range(rqd_log.shape[1]):
+            rqd_log[k, j], rqdd_log[k, j] = ref[1, j], ref[2, j]
         for j in range(n_z):
             z_log[k, j] = z[j]
         if not finite:
@@ -919,6 +1363,7 @@ def batch_loop(models, plant_of, law_model_of, law_of, ref_of,
     sample where |qd_j| passed the plant's velocity limit (-1: never).
     """
     N = plant_of.shape[0]
+    no_task = np.zeros((1, 24))  # the batch runs joint references only
     for i in range(N):
         p, m, law, r = plant_of[i], law_model_of[i], law_of[i], ref_of[i]
         plant = (models[0][p], models[1][p], models[2][p], models[3][p], models[4][p], models[5][p],
@@ -934,7 +1379,7 @@ def batch_loop(models, plant_of, law_model_of, law_of, ref_of,
         nb = n_breaks[r]
         st, la, sp = sampled_loop(
             plant, lmodel, codes[law], gains[law], extras[law], aws[law], pid_limited[law], drive[law], volt_gain[p],
-            ref_kind[r], ref_q[r], breaks[r, :nb], stacked[r, :nb - 1], hold[r], sine[r],
+            ref_kind[r], ref_q[r], breaks[r, :nb], stacked[r, :nb - 1], hold[r], sine[r], no_task,
             lo[p], hi[p], limited[p], K, T, substeps, max_speed, q0[i], qd0[i], z0[law],
             t_log, ql, qdl, ul, ucl, zl, rql, rqdl, rqddl,
             q_end[i], v_end[i], z_end[i], law_u[i], law_z[i])

@@ -33,9 +33,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..control import (PD, PID, ComputedTorque, ConstantTorque, PassivityBasedRobust, PDGravity,
-                       RobustInverseDynamics, SlotineLi, VoltageDrive)
-from ..trajectory import PiecewisePolynomial, Setpoint, Sinusoid
+from ..control import (PD, PID, ComputedTorque, ConstantTorque, OperationalSpace, PassivityBasedRobust, PDGravity,
+                       RobustInverseDynamics, SlotineLi, TaskSpaceInverseDynamics, VoltageDrive)
+from ..trajectory import Circle, Line, PiecewisePolynomial, PoseWaypoints, Setpoint, Sinusoid
 from ..control import output_problems
 from ._loop import LawFailure, Setup, blow_up, nonfinite_states
 
@@ -44,9 +44,11 @@ __all__ = ["model_arrays", "plan", "FastRun"]
 _REVOLUTE = {"JointModelRX": (1.0, 0.0, 0.0), "JointModelRY": (0.0, 1.0, 0.0), "JointModelRZ": (0.0, 0.0, 1.0)}
 _PRISMATIC = {"JointModelPX": (1.0, 0.0, 0.0), "JointModelPY": (0.0, 1.0, 0.0), "JointModelPZ": (0.0, 0.0, 1.0)}
 _LAWS = (PD, PDGravity, PID, ComputedTorque, ConstantTorque, RobustInverseDynamics, PassivityBasedRobust,
-         SlotineLi)
-_MODEL_LAWS = {PDGravity: 2, ComputedTorque: 4, RobustInverseDynamics: 5, PassivityBasedRobust: 6, SlotineLi: 7}
-_REFERENCES = (Setpoint, PiecewisePolynomial, Sinusoid)
+         SlotineLi, TaskSpaceInverseDynamics, OperationalSpace)
+_MODEL_LAWS = {PDGravity: 2, ComputedTorque: 4, RobustInverseDynamics: 5, PassivityBasedRobust: 6, SlotineLi: 7,
+               TaskSpaceInverseDynamics: 8, OperationalSpace: 9}
+_TASK_LAWS = (TaskSpaceInverseDynamics, OperationalSpace)
+_REFERENCES = (Setpoint, PiecewisePolynomial, Sinusoid, Circle, Line, PoseWaypoints)
 _ANTI_WINDUP = {"back_calculation": 0, "clamping": 1, "none": 2}
 _WRAP = 1e300  # |omega t| beyond this: the Sinusoid reduces t modulo its periods; not compiled
 
@@ -181,21 +183,58 @@ def _law_arrays(law, n: int, plant_arrays: tuple):
             extra = _flat(inner.kp, inner.kd, inner.P[n:], [inner.rho, inner.epsilon])
         elif cls is PassivityBasedRobust:
             extra = _flat(inner.lam, inner.kd, inner.theta0, [inner.rho, inner.epsilon])
-        else:
+        elif cls is SlotineLi:
             extra = _flat(inner.lam, inner.kd, inner.gamma_inverse)
         model = model_arrays(inner.model)
         if model is None:
             return None
+        if cls in _TASK_LAWS:
+            extra = _task_law_arrays(inner, n, model)
+            if extra is None:
+                return None
     return code, gains, extra, aw, limited, drive, model
 
 
+def _task_law_arrays(law, n: int, model: tuple) -> np.ndarray | None:
+    """``_compiled._task_law``'s extra row of a task-space law, or None (the analytic Jacobian; a world frame)."""
+    if law.jacobian != "geometric":
+        return None  # Euler-angle rates: the general loop
+    pin_model = law.model.pinocchio_model()
+    frame = pin_model.frames[law.model.frame_id(law.frame)]
+    joint = int(frame.parentJoint) - 1
+    if joint < 0:
+        return None
+    Q = model[2][joint]  # the placement in the joint's turned frame
+    d = 3 if law.position_only else 6
+    K0, K1 = np.zeros((6, 6)), np.zeros((6, 6))
+    for K, gain in ((K0, law.kp), (K1, law.kd)):
+        K[:d, :d] = gain if np.ndim(gain) == 2 else np.diag(gain)
+    posture = np.zeros(n) if law.posture is None else law.posture
+    head = [joint, d, law.damping, law.posture is not None]
+    return _flat(head, Q.T @ frame.placement.rotation, Q.T @ frame.placement.translation, K0, K1, posture,
+                 law.k_posture, 2.0 * np.sqrt(law.k_posture))  # as _TaskLaw computes its posture damping
+
+
 def _reference_arrays(reference, n: int, t_final: float):
-    """(kind code, q_des (n,), breaks, stacked (K, 3 n, d + 1), hold (2, n), sine (4, 3, n)) or None."""
+    """(kind code, q_des (n,), breaks, stacked (K, 3 n, d + 1), hold (2, n), sine (4, 3, n), task rows) or None."""
     cls = type(reference)
     if cls not in _REFERENCES or "evaluate" in vars(reference) or "__call__" in vars(reference):
         return None
     ref_q, breaks, stacked = np.zeros(n), np.zeros(2), np.zeros((1, 3 * n, 1))
-    hold, sine = np.zeros((2, n)), np.zeros((4, 3, n))
+    hold, sine, task = np.zeros((2, n)), np.zeros((4, 3, n)), np.zeros((1, 24))
+    if cls is Circle:
+        u, v = reference.basis
+        R = np.eye(3) if reference.rotation is None else reference.rotation
+        task = _flat(reference.center, [reference.radius], u, v, [reference.angular_rate, reference.start_angle],
+                     R).reshape(1, -1)
+        return 3, ref_q, breaks, stacked, hold, sine, task
+    if cls in (Line, PoseWaypoints):
+        segments = reference.segments
+        task = np.stack([_flat(s.p0, s.dp, s.R0, s.phi, s.w, [s.t0, s.T, s.profile == "cubic"]) for s in segments])
+        breaks = np.array([s.t0 for s in segments] + [segments[-1].t0 + segments[-1].T])
+        if cls is PoseWaypoints:
+            breaks = np.array(reference.times, dtype=float)  # the times PoseWaypoints searches
+        return 4, ref_q, breaks, stacked, hold, sine, task
     if cls is Setpoint:
         kind = 0
         ref_q = np.array(reference.q_des, dtype=float)
@@ -222,7 +261,7 @@ def _reference_arrays(reference, n: int, t_final: float):
         sine[1] = np.stack([omega, omega, omega])
         sine[2] = np.stack([p, p + 0.5 * np.pi, p + np.pi])
         sine[3, 0] = reference.offset
-    return kind, ref_q, breaks, stacked, hold, sine
+    return kind, ref_q, breaks, stacked, hold, sine, task
 
 
 class FastRun:
@@ -249,11 +288,15 @@ class FastRun:
         q_out, v_out, z_out = np.empty(n), np.empty(n), np.empty(n_z)
         law_u, law_z = np.empty(n), np.empty(n_z)
         ref = period.ref
+        if s.kind == "task":  # the pose log (K, 4, 4) is written as (K, 16) rows
+            logs = (ref["pose"].reshape(ref["pose"].shape[0], 16), ref["velocity"], ref["acceleration"])
+        else:
+            logs = (ref["q"], ref["qd"], ref["qdd"])
         status, last, steps = sampled_loop(
             self.plant_arrays, law_model, code, gains, extra, aw, pid_limited, drive, gain, *self.ref,
             lo, hi, s.limited, K, float(T), int(substeps), float(max_speed),
             np.array(q0, dtype=float), np.array(qd0, dtype=float), np.array(s.z0, dtype=float),
-            period.t, period.q, period.qd, period.u, period.u_cmd, period.z, ref["q"], ref["qd"], ref["qdd"],
+            period.t, period.q, period.qd, period.u, period.u_cmd, period.z, *logs,
             q_out, v_out, z_out, law_u, law_z)
         success, message = True, f"reached t = {(K - 1) * T:g} s"
         if status == 1:
@@ -279,7 +322,7 @@ def plan(setup: Setup, t_final: float) -> FastRun | None:
     t_final : float
         End time [s] (a Sinusoid whose phase would need reducing is not compiled).
     """
-    if setup.update != "continuous" or setup.kind != "joint" or not _numba_available():
+    if setup.update != "continuous" or not _numba_available():
         return None
     plant_arrays = model_arrays(setup.plant)
     if plant_arrays is None:

@@ -34,7 +34,8 @@ from .._validation import check_finite_scalar, check_vector, strict_kwargs
 from ..robot import check_pose, check_rotation
 from ._reference import Described
 
-__all__ = ["TaskReference", "TaskTrajectory", "Circle", "Line", "PoseWaypoints", "circle", "line", "pose_waypoints"]
+__all__ = ["TaskReference", "TaskTrajectory", "Circle", "Line", "PoseWaypoints", "Segment", "circle", "line",
+           "pose_waypoints"]
 
 _PROFILES = ("quintic", "cubic")
 _VALUE_LIMIT = 1e150  # m, m/s, m/s^2: larger values leave no room for float64 arithmetic in a law
@@ -171,6 +172,16 @@ class Circle(TaskTrajectory):
         self.duration = math.inf
         self._R, self._u, self._v, self._rate, self._nhat = R, u, v, rate, n_hat
 
+    @property
+    def basis(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(u, v)``: the circle's in-plane unit vectors, ``p = center + radius (cos a u + sin a v)`` (copies)."""
+        return self._u.copy(), self._v.copy()
+
+    @property
+    def angular_rate(self) -> float:
+        """``2 pi / period`` [rad/s], as evaluated."""
+        return self._rate
+
     def evaluate(self, t: float):
         a = self.start_angle + self._rate * t
         ca, sa = math.cos(a), math.sin(a)
@@ -208,8 +219,12 @@ def _timing(profile: str, tau: float, T: float) -> tuple[float, float, float]:
     return s, ds, dds
 
 
-class _Segment:
-    """Straight line and geodesic from pose A to pose B over [t0, t0 + T]."""
+class Segment:
+    """Straight line and geodesic from pose A to pose B over [t0, t0 + T] (a piece of :class:`Line`, :class:`PoseWaypoints`).
+
+    Attributes (read them, do not change them): ``p0`` (3,), ``dp = p1 - p0`` (3,), ``R0`` (3, 3),
+    ``phi = log(R0' R1)`` (3,, body axes), ``w = R0 phi`` (3,, world axes), ``t0``, ``T`` [s], ``profile``.
+    """
 
     def __init__(self, A: np.ndarray, B: np.ndarray, t0: float, T: float, profile: str) -> None:
         self.p0, self.dp = A[:3, 3], B[:3, 3] - A[:3, 3]
@@ -258,7 +273,12 @@ class Line(TaskTrajectory):
         profile = _profile(profile)
         _check_motion(A, B, T, "duration")
         self.start_pose, self.end_pose, self.duration, self.profile = A, B, T, profile
-        self._segment = _Segment(A, B, 0.0, T, profile)
+        self._segment = Segment(A, B, 0.0, T, profile)
+
+    @property
+    def segments(self) -> tuple[Segment, ...]:
+        """The one :class:`Segment` of the line."""
+        return (self._segment,)
 
     def evaluate(self, t: float):
         return self._segment.evaluate(t)
@@ -302,8 +322,13 @@ class PoseWaypoints(TaskTrajectory):
             _check_motion(P[k], P[k + 1], float(t[k + 1] - t[k]), "times")
         self.poses, self.times, self.profile = P, t, profile
         self.duration = float(t[-1])
-        self._segments = [_Segment(P[k], P[k + 1], float(t[k]), float(t[k + 1] - t[k]), profile)
+        self._segments = [Segment(P[k], P[k + 1], float(t[k]), float(t[k + 1] - t[k]), profile)
                           for k in range(P.shape[0] - 1)]
+
+    @property
+    def segments(self) -> tuple[Segment, ...]:
+        """The :class:`Segment` between each pair of consecutive poses."""
+        return tuple(self._segments)
 
     def evaluate(self, t: float):
         k = int(np.searchsorted(self.times, t, side="right")) - 1
