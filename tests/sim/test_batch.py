@@ -139,7 +139,7 @@ def test_pid_states_limits_and_voltage_drive():
 
 
 def test_robust_and_adaptive_laws_on_wrong_models():
-    """Robust inverse dynamics, passivity-based robust and Slotine-Li, each on rollouts of other payloads.
+    """Robust inverse dynamics, passivity-based robust, Slotine-Li and adaptive inverse dynamics on other payloads.
 
     Every rollout is simulate of that rollout (the same compiled loop); one of
     each is also the general loop (Pinocchio, the regressor formed explicitly).
@@ -153,6 +153,7 @@ def test_robust_and_adaptive_laws_on_wrong_models():
          for kp in (100.0, 150.0, 225.0)],
         [tl.control.PassivityBasedRobust(puma, lam=lam, kd=15.0, rho=0.05, epsilon=2.0) for lam in (5.0, 8.0, 10.0)],
         [tl.control.SlotineLi(puma, lam=8.0, kd=15.0, gamma=g) for g in (50.0, 100.0, 400.0)],
+        [tl.control.AdaptiveInverseDynamics(puma, kp=kp, kd=2 * np.sqrt(kp), gamma=300.0) for kp in (100.0, 225.0, 400.0)],
     ]
     for laws in families:
         batch = simulate_batch(plants, laws, ref, q0s=np.stack([q0] * 3), t_final=0.3)
@@ -331,7 +332,7 @@ def test_unknown_option_and_structure():
 
 
 def test_laws_the_compiled_loop_does_not_cover_are_refused():
-    """A task-space law and an adaptive law (built-in, not compiled) say to use simulate."""
+    """A task-space law and Slotine-Li's projected (discrete) update (built-in, not batched) say to use simulate."""
     ur5 = tl.robots.load("ur5")
     task = tl.control.TaskSpaceInverseDynamics(ur5, 100.0, 20.0)
     pose = ur5.frame_pose(np.full(6, 0.3))
@@ -342,9 +343,7 @@ def test_laws_the_compiled_loop_does_not_cover_are_refused():
     projected = tl.control.SlotineLi(ur5, lam=5.0, kd=10.0, gamma=1.0, projection=True, control_period=1e-3)
     with pytest.raises(ValueError, match="controllers: SlotineLi .* is not a built-in law the compiled batch runs"):
         simulate_batch(ur5, projected, line, q0s=np.zeros((1, 6)), t_final=0.01, control_period=1e-3)
-    adaptive = tl.control.AdaptiveInverseDynamics(ur5, kp=100.0, kd=20.0, gamma=1.0)
-    with pytest.raises(ValueError, match="controllers: AdaptiveInverseDynamics .* is not a built-in law"):
-        simulate_batch(ur5, adaptive, line, q0s=np.zeros((1, 6)), t_final=0.01)
+
 
 
 def test_an_uncovered_joint_is_refused(monkeypatch):

@@ -95,6 +95,7 @@ def _laws(robot, q0):
         "RobustInverseDynamics-switching": RobustInverseDynamics(robot, kp=225.0, kd=30.0, rho=0.5),
         "PassivityBasedRobust": PassivityBasedRobust(robot, lam=10.0, kd=kd, rho=0.01, epsilon=1.0),
         "SlotineLi": SlotineLi(robot, lam=10.0, kd=kd, gamma=200.0),
+        "AdaptiveInverseDynamics": tl.control.AdaptiveInverseDynamics(robot, kp=225.0, kd=30.0, gamma=500.0),
     }
 
 
@@ -106,7 +107,7 @@ def test_every_law_on_every_robot_equals_the_general_loop(robots, name):
             tl.trajectory.sinusoid(np.full(robot.n, 0.2), 1.5, offset=q0)]
     for i, (label, law) in enumerate(_laws(robot, q0).items()):
         ref = refs[i % len(refs)]
-        if label.startswith(("Passivity", "Slotine")):
+        if label.startswith(("Passivity", "Slotine", "Adaptive")):
             # Their regressor's Coulomb column, sign(qd), makes these laws jump where a joint's velocity is 0:
             # a reference that comes to rest (a setpoint reached, the quintic's end) lets round-off pick the
             # sign, so they are compared on the sinusoid, whose velocities cross 0 in one sample.
@@ -141,7 +142,9 @@ def test_via_points_model_mismatch_and_friction(robots):
     K = np.diag(np.full(6, 15.0))
     for law in (RobustInverseDynamics(puma, kp=np.diag(np.full(6, 150.0)) + 5.0, kd=25.0, rho=3.0, epsilon=0.2),
                 PassivityBasedRobust(puma, lam=lam, kd=K, rho=0.5, epsilon=2.0),
-                SlotineLi(puma, lam=lam, kd=K, gamma=np.linspace(50.0, 500.0, 78))):
+                SlotineLi(puma, lam=lam, kd=K, gamma=np.linspace(50.0, 500.0, 78)),
+                tl.control.AdaptiveInverseDynamics(puma, kp=np.diag(np.full(6, 150.0)), kd=25.0,
+                                                   gamma=np.linspace(100.0, 1000.0, 78), tau=0.01)):
         both(friction, law, ref, t_final=0.8, q0=np.full(6, 0.05), control_period=1e-3)
 
 

@@ -222,8 +222,13 @@ class AdaptiveInverseDynamics(Controller):
         self.state_names = tuple(f"theta_hat[{x}]" for x in model.parameter_names) + tuple(
             f"qd_filtered[{j}]" for j in model.joint_names)
         self._eye = np.eye(n)
-        for arr in (self.kp, self.kd, self.gamma, self.P):
+        for arr in (self.kp, self.kd, self.gamma, self.P, self._gamma_inv):
             arr.setflags(write=False)
+
+    @property
+    def gamma_inverse(self) -> np.ndarray:
+        """Gamma^-1, shape (13 n, 13 n): the matrix the update applies (read-only)."""
+        return self._gamma_inv
 
     def initial_state(self) -> np.ndarray:
         """[theta_hat(0) = model.parameters; w(0) = 0], shape (14 n,)."""

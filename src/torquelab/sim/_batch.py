@@ -36,7 +36,7 @@ __all__ = ["BatchResult", "simulate_batch", "batch_memory"]
 
 _KEEP = ("all", "decimate", "metrics")
 _LAWS = ("PD, PDGravity, PID, ComputedTorque, ConstantTorque, RobustInverseDynamics, PassivityBasedRobust, "
-         "SlotineLi (projection=False), or VoltageDrive over one of them")
+         "SlotineLi (projection=False), AdaptiveInverseDynamics, or VoltageDrive over one of them")
 _REFERENCES = "Setpoint, PiecewisePolynomial or Sinusoid"
 
 
@@ -164,7 +164,8 @@ def simulate_batch(
     controllers : Controller or sequence of N Controller
         One built-in law (PD, PDGravity, PID, ComputedTorque, ConstantTorque,
         RobustInverseDynamics, PassivityBasedRobust, SlotineLi without
-        ``projection``, or VoltageDrive over one of them), or N of the same
+        ``projection``, AdaptiveInverseDynamics, or VoltageDrive over one of
+        them), or N of the same
         class (other gains, other models). A user's law is not compiled: run it with
         :func:`torquelab.simulate`.
     references : reference or sequence of N references

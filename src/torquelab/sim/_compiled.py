@@ -58,7 +58,7 @@ __all__ = ["workspace", "rnea", "aba", "sampled_loop", "batch_loop"]
 # law codes, reference codes and anti-windup codes of sampled_loop
 LAW_CONSTANT, LAW_PD, LAW_PD_GRAVITY, LAW_PID, LAW_COMPUTED_TORQUE = 0, 1, 2, 3, 4
 LAW_ROBUST, LAW_PASSIVITY_ROBUST, LAW_SLOTINE_LI = 5, 6, 7
-LAW_TASK_INVERSE_DYNAMICS, LAW_OPERATIONAL_SPACE = 8, 9
+LAW_TASK_INVERSE_DYNAMICS, LAW_OPERATIONAL_SPACE, LAW_ADAPTIVE = 8, 9, 10
 REF_SETPOINT, REF_PIECEWISE, REF_SINUSOID, REF_CIRCLE, REF_SEGMENTS = 0, 1, 2, 3, 4
 AW_BACK_CALCULATION, AW_CLAMPING, AW_NONE = 0, 1, 2
 # sampled_loop's status codes (as Result.status)
@@ -626,7 +626,13 @@ def crba(model, ws, q, M):
     inertia transform); ``F = IC_i S_i`` walks up the tree as a force:
     ``M_ji = S_j^T F`` for joint j on the path to the base.
     """
-    parent, jtype, inertia, armature = model[0], model[1], model[5], model[6]
+    _crba(model, ws, q, M, model[5], model[6])
+
+
+@njit(**_DYNAMICS)
+def _crba(model, ws, q, M, inertia, armature):
+    """:func:`crba` with the bodies' packed inertias (n, 21) and the armature (n,) given (IC: ws[5])."""
+    parent, jtype = model[0], model[1]
     R, p, IC, F = ws[0], ws[1], ws[5], ws[4]
     n = parent.shape[0]
     _placement(model, ws, q)
@@ -1125,6 +1131,82 @@ def _passivity_errors(n, q, v, ref, lam, e, ed, vr, vdot, r, tmp):
 
 
 @njit(cache=True, nogil=True)
+def _lu_solve(A, b, x):
+    """x = A^-1 b by Gaussian elimination with partial pivoting (A, b are overwritten); False at a zero pivot."""
+    n = b.shape[0]
+    for c in range(n):
+        m = c
+        for r in range(c + 1, n):
+            if abs(A[r, c]) > abs(A[m, c]):
+                m = r
+        if A[m, c] == 0.0:
+            return False
+        if m != c:
+            for j in range(n):
+                A[c, j], A[m, j] = A[m, j], A[c, j]
+            b[c], b[m] = b[m], b[c]
+        for r in range(c + 1, n):
+            f = A[r, c] / A[c, c]
+            for j in range(c, n):
+                A[r, j] -= f * A[c, j]
+            b[r] -= f * b[c]
+    for r in range(n - 1, -1, -1):
+        acc = b[r]
+        for j in range(r + 1, n):
+            acc -= A[r, j] * x[j]
+        x[r] = acc / A[r, r]
+    return True
+
+
+@njit(cache=True, nogil=True)
+def _adaptive_law(q, v, z, ref, extra, lmodel, lws, u, zdot, scratch, wbuf, M):
+    """AdaptiveInverseDynamics into u, zdot (control/adaptive.py's operations).
+
+    extra: ``kp, kd (n n), B'P (n x 2 n), Gamma^-1 (13 n x 13 n), tau``; z = [theta_hat (13 n); w (n)].
+    u = Y(q, qd, qd, a) theta_hat; s = M_hat^-1 B'P x with M_hat = M(q; theta_hat) (CRBA on the estimate);
+    theta_hat' = -Gamma^-1 Y(q, qd, qd, qdd_f)' s, w' = qdd_f = (qd - w) / tau.
+    """
+    n = q.shape[0]
+    nn, m = n * n, 13 * n
+    e, ed, a, tmp, tmp2, bpx, sol = scratch[0], scratch[1], scratch[2], scratch[3], scratch[4], scratch[5], scratch[6]
+    for j in range(n):
+        e[j], ed[j] = q[j] - ref[0, j], v[j] - ref[1, j]
+    _matvec(extra, 0, n, n, e, tmp)
+    _matvec(extra, nn, n, n, ed, tmp2)
+    for j in range(n):
+        a[j] = ref[2, j] - tmp[j] - tmp2[j]
+    passivity_kinematics(lmodel, lws, q, v, v, a, a)
+    passivity_torque(lmodel, lws, z, v, v, a, u)
+    tau = extra[2 * nn + 2 * nn + m * m]
+    qddf = scratch[7]
+    for j in range(n):
+        qddf[j] = (v[j] - z[m + j]) / tau
+    # M_hat: the composite-rigid-body algorithm on the estimate's inertias and armature
+    frame = lmodel[2]
+    est = np.empty((n, 21))
+    for i in range(n):
+        _inertia_from_parameters(frame, i, z, 10 * i, est[i])
+    _crba(lmodel, lws, q, M, est, z[10 * n: 11 * n])
+    for j in range(n):  # B'P [e; edot]
+        acc = 0.0
+        b = 2 * nn + 2 * n * j
+        for c in range(n):
+            acc += extra[b + c] * e[c] + extra[b + n + c] * ed[c]
+        bpx[j] = acc
+    if not _lu_solve(M, bpx, sol):
+        for j in range(n):
+            sol[j] = np.nan  # M_hat singular: the run stops, naming the states
+    w = wbuf[0]
+    passivity_kinematics(lmodel, lws, q, v, v, qddf, sol)
+    passivity_transpose(lmodel, lws, v, v, qddf, sol, w)
+    _matvec(extra, 4 * nn, m, m, w, zdot)
+    for j in range(m):
+        zdot[j] = -zdot[j]
+    for j in range(n):
+        zdot[m + j] = qddf[j]
+
+
+@njit(cache=True, nogil=True)
 def _law(code, t, q, v, z, ref, gains, extra, aw, limited, lmodel, lws, u, zdot, scratch, wbuf, tws):
     """The built-in law's (u, z_dot) into u (n,) and zdot (n_z,), in the operation order of its Python code.
 
@@ -1134,6 +1216,9 @@ def _law(code, t, q, v, z, ref, gains, extra, aw, limited, lmodel, lws, u, zdot,
     Gamma^-1 (13 n x 13 n)``; the task-space laws that of :func:`_task_law`. scratch: (8, n), wbuf: (2, 13 n),
     tws: the task laws' workspace.
     """
+    if code == LAW_ADAPTIVE:
+        _adaptive_law(q, v, z, ref, extra, lmodel, lws, u, zdot, scratch, wbuf, tws[5])
+        return
     if code >= LAW_TASK_INVERSE_DYNAMICS:
         _task_law(code, q, v, ref, extra, lmodel, lws, tws, u)
         return

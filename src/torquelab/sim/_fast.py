@@ -10,10 +10,13 @@ otherwise, so the run takes the general loop of ``_loop.py`` as before):
 - the law: exactly one of the classes PD, PDGravity, PID, ComputedTorque,
   ConstantTorque, RobustInverseDynamics, PassivityBasedRobust, SlotineLi
   (without ``projection``, whose discrete update projects onto the physical
-  set), or VoltageDrive over one of those (a subclass, or an instance whose
-  ``controller`` was replaced, is a user's law); the task-space laws and
-  AdaptiveInverseDynamics take the general loop;
-- the reference: exactly Setpoint, PiecewisePolynomial or Sinusoid;
+  set), AdaptiveInverseDynamics, or VoltageDrive over one of those, on a
+  joint reference; or TaskSpaceInverseDynamics / OperationalSpace with the
+  geometric Jacobian (the analytic one runs the general loop) on a task
+  reference (a subclass, or an instance whose ``controller`` was replaced,
+  is a user's law);
+- the reference: exactly Setpoint, PiecewisePolynomial or Sinusoid (joint),
+  Circle, Line or PoseWaypoints (task);
 - numba importable.
 
 The compiled loop (``_compiled.sampled_loop``) performs the general loop's
@@ -33,7 +36,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..control import (PD, PID, ComputedTorque, ConstantTorque, OperationalSpace, PassivityBasedRobust, PDGravity,
+from ..control import (PD, PID, AdaptiveInverseDynamics, ComputedTorque, ConstantTorque, OperationalSpace, PassivityBasedRobust, PDGravity,
                        RobustInverseDynamics, SlotineLi, TaskSpaceInverseDynamics, VoltageDrive)
 from ..trajectory import Circle, Line, PiecewisePolynomial, PoseWaypoints, Setpoint, Sinusoid
 from ..control import output_problems
@@ -44,9 +47,9 @@ __all__ = ["model_arrays", "plan", "FastRun"]
 _REVOLUTE = {"JointModelRX": (1.0, 0.0, 0.0), "JointModelRY": (0.0, 1.0, 0.0), "JointModelRZ": (0.0, 0.0, 1.0)}
 _PRISMATIC = {"JointModelPX": (1.0, 0.0, 0.0), "JointModelPY": (0.0, 1.0, 0.0), "JointModelPZ": (0.0, 0.0, 1.0)}
 _LAWS = (PD, PDGravity, PID, ComputedTorque, ConstantTorque, RobustInverseDynamics, PassivityBasedRobust,
-         SlotineLi, TaskSpaceInverseDynamics, OperationalSpace)
+         SlotineLi, TaskSpaceInverseDynamics, OperationalSpace, AdaptiveInverseDynamics)
 _MODEL_LAWS = {PDGravity: 2, ComputedTorque: 4, RobustInverseDynamics: 5, PassivityBasedRobust: 6, SlotineLi: 7,
-               TaskSpaceInverseDynamics: 8, OperationalSpace: 9}
+               TaskSpaceInverseDynamics: 8, OperationalSpace: 9, AdaptiveInverseDynamics: 10}
 _TASK_LAWS = (TaskSpaceInverseDynamics, OperationalSpace)
 _REFERENCES = (Setpoint, PiecewisePolynomial, Sinusoid, Circle, Line, PoseWaypoints)
 _ANTI_WINDUP = {"back_calculation": 0, "clamping": 1, "none": 2}
@@ -185,6 +188,8 @@ def _law_arrays(law, n: int, plant_arrays: tuple):
             extra = _flat(inner.lam, inner.kd, inner.theta0, [inner.rho, inner.epsilon])
         elif cls is SlotineLi:
             extra = _flat(inner.lam, inner.kd, inner.gamma_inverse)
+        elif cls is AdaptiveInverseDynamics:
+            extra = _flat(inner.kp, inner.kd, inner.P[n:], inner.gamma_inverse, [inner.tau])
         model = model_arrays(inner.model)
         if model is None:
             return None
