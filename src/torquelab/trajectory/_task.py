@@ -224,6 +224,17 @@ class Segment:
 
     Attributes (read them, do not change them): ``p0`` (3,), ``dp = p1 - p0`` (3,), ``R0`` (3, 3),
     ``phi = log(R0' R1)`` (3,, body axes), ``w = R0 phi`` (3,, world axes), ``t0``, ``T`` [s], ``profile``.
+
+    Parameters
+    ----------
+    A, B : ndarray, shape (4, 4)
+        The start and end poses (rigid transforms, already checked).
+    t0 : float
+        Start time [s].
+    T : float
+        Duration [s], > 0.
+    profile : {"quintic", "cubic"}
+        The timing law.
     """
 
     def __init__(self, A: np.ndarray, B: np.ndarray, t0: float, T: float, profile: str) -> None:
