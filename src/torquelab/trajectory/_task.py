@@ -245,6 +245,7 @@ class Segment:
         self.t0, self.T, self.profile = t0, T, profile
 
     def evaluate(self, t: float):
+        """``(pose (4, 4), velocity (6,), acceleration (6,))`` at time ``t`` [s] (held outside [t0, t0 + T])."""
         s, ds, dds = _timing(self.profile, (t - self.t0) / self.T, self.T)
         R = self.R0 @ pin.exp3(s * self.phi)
         vel = np.concatenate([ds * self.dp, ds * self.w])
