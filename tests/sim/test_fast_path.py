@@ -294,6 +294,12 @@ def test_task_space_laws_equal_the_general_loop(robots, name):
         for law in laws:
             res = both(robot, law, ref, t_final=0.4, q0=q0, control_period=1e-3)
             assert res.success and np.all(np.isfinite(res.position_error))
+        # the logged tool: compiled kinematics and one-sided Jacobi on the fast path, Pinocchio and LAPACK's
+        # SVD on the general one (the same q to round-off, see above)
+        slow = tl.simulate(robot, general(law), ref, t_final=0.4, q0=q0, control_period=1e-3)
+        np.testing.assert_allclose(res.pose, slow.pose, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(res.sigma_min, slow.sigma_min, rtol=1e-9, atol=1e-12)
+        assert res.message == slow.message
 
 
 def test_task_space_fallbacks(robots):
@@ -335,3 +341,22 @@ def test_the_compiled_filtered_pseudoinverse_equals_the_laws():
                 got = _compiled._filtered_pinv(np.ascontiguousarray(J), damping)
                 # the Cholesky branch squares J's condition number (<= 2 / 3e-3 here): 1e-10 relative
                 np.testing.assert_allclose(got, want, rtol=0, atol=1e-10 * np.abs(want).max())
+
+
+def test_the_compiled_smallest_singular_value():
+    """One-sided Jacobi against LAPACK's SVD: well conditioned, nearly singular, rank deficient (3 and 6 rows)."""
+    from torquelab.sim import _compiled
+
+    rng = np.random.default_rng(4)
+    G = np.empty((7, 6))
+    for rows in (3, 6):
+        U, _ = np.linalg.qr(rng.normal(size=(rows, rows)))
+        V, _ = np.linalg.qr(rng.normal(size=(7, 7)))
+        for s_min in (0.7, 1e-6, 0.0):
+            s = np.linspace(3.0, 1.0, rows)
+            s[-1] = s_min
+            J = np.zeros((6, 7))
+            J[:rows] = U @ np.diag(s) @ V[:rows]
+            got = _compiled._smallest_singular_value(J, rows, G)
+            want = np.linalg.svd(J[:rows], compute_uv=False)[-1]
+            assert abs(got - want) <= 1e-14 * 3.0 + 1e-9 * want, (rows, s_min, got, want)

@@ -749,6 +749,75 @@ def frame_kinematics(model, ws, q, qd, joint, Rf, pf, oR, op, pose, J, jdq):
         k = parent[k]
 
 
+@njit(cache=True, nogil=True)
+def _smallest_singular_value(J, rows, G):
+    """The smallest singular value of J[:rows] (rows x n, rows <= n) by one-sided Jacobi (G: (n, rows) scratch).
+
+    Hestenes' method: rotate pairs of columns of G = J' until all are
+    orthogonal (to 1e-15 of their norms); the singular values are then the
+    column norms, each to a few ulp relative (unlike the eigenvalues of J J').
+    """
+    n = J.shape[1]
+    for r in range(rows):
+        for k in range(n):
+            G[k, r] = J[r, k]
+    for _ in range(60):
+        rotated = False
+        for p in range(rows - 1):
+            for q in range(p + 1, rows):
+                a, b, g = 0.0, 0.0, 0.0
+                for k in range(n):
+                    a += G[k, p] * G[k, p]
+                    b += G[k, q] * G[k, q]
+                    g += G[k, p] * G[k, q]
+                if g == 0.0 or abs(g) <= 1e-15 * math.sqrt(a * b):
+                    continue
+                rotated = True
+                zeta = (b - a) / (2.0 * g)
+                t = (1.0 if zeta >= 0.0 else -1.0) / (abs(zeta) + math.sqrt(1.0 + zeta * zeta))
+                c = 1.0 / math.sqrt(1.0 + t * t)
+                sn = c * t
+                for k in range(n):
+                    gp, gq = G[k, p], G[k, q]
+                    G[k, p] = c * gp - sn * gq
+                    G[k, q] = sn * gp + c * gq
+        if not rotated:
+            break
+    low = math.inf
+    for r in range(rows):
+        acc = 0.0
+        for k in range(n):
+            acc += G[k, r] * G[k, r]
+        low = min(low, math.sqrt(acc))
+    return low
+
+
+@njit(cache=True, nogil=True)
+def task_log(model, q_log, K, joint, Rf, pf, rows, poses, sigma):
+    """The logged tool of a task run (sim._task.TaskRun.log): poses (K, 4, 4) and sigma_min (K,) of q_log[:K].
+
+    sigma_min is the smallest singular value of the task rows of the world-aligned
+    Jacobian (0 when the arm has fewer joints than rows); NaN rows for non-finite samples.
+    """
+    n = q_log.shape[1]
+    ws = workspace(n)
+    oR, op, J, jdq, G = np.empty((n, 3, 3)), np.empty((n, 3)), np.empty((6, n)), np.empty(6), np.empty((n, 6))
+    zero = np.zeros(n)
+    for k in range(K):
+        q = q_log[k]
+        finite = True
+        for j in range(n):
+            finite = finite and math.isfinite(q[j])
+        if not finite:
+            for r in range(4):
+                for c in range(4):
+                    poses[k, r, c] = np.nan
+            sigma[k] = np.nan
+            continue
+        frame_kinematics(model, ws, q, zero, joint, Rf, pf, oR, op, poses[k], J, jdq)
+        sigma[k] = _smallest_singular_value(J, rows, G) if n >= rows else 0.0
+
+
 _SERIES = 0.05  # rad: control/_task.py's switch to the Taylor series of the SO(3) Jacobian coefficients
 
 

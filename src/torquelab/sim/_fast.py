@@ -204,19 +204,17 @@ def _task_law_arrays(law, n: int, model: tuple) -> np.ndarray | None:
     """``_compiled._task_law``'s extra row of a task-space law, or None (the analytic Jacobian; a world frame)."""
     if law.jacobian != "geometric":
         return None  # Euler-angle rates: the general loop
-    pin_model = law.model.pinocchio_model()
-    frame = pin_model.frames[law.model.frame_id(law.frame)]
-    joint = int(frame.parentJoint) - 1
-    if joint < 0:
+    where = _frame_arrays(law.model, law.model.frame_id(law.frame), model)
+    if where is None:
         return None
-    Q = model[2][joint]  # the placement in the joint's turned frame
+    joint, Rf, pf = where
     d = 3 if law.position_only else 6
     K0, K1 = np.zeros((6, 6)), np.zeros((6, 6))
     for K, gain in ((K0, law.kp), (K1, law.kd)):
         K[:d, :d] = gain if np.ndim(gain) == 2 else np.diag(gain)
     posture = np.zeros(n) if law.posture is None else law.posture
     head = [joint, d, law.damping, law.posture is not None]
-    return _flat(head, Q.T @ frame.placement.rotation, Q.T @ frame.placement.translation, K0, K1, posture,
+    return _flat(head, Rf, pf, K0, K1, posture,
                  law.k_posture, 2.0 * np.sqrt(law.k_posture))  # as _TaskLaw computes its posture damping
 
 
@@ -278,6 +276,18 @@ class FastRun:
         self.law = law
         self.ref = ref
 
+    def _task_log(self, period, K: int) -> None:
+        """The tool's logged pose and sigma_min of the plant, computed by the compiled kinematics."""
+        from ._compiled import task_log
+
+        task = self.setup.task
+        where = _frame_arrays(self.setup.plant, task.fid, self.plant_arrays)
+        if where is None:
+            return  # TaskRun.log computes them
+        poses, sigma = np.empty((K, 4, 4)), np.empty(K)
+        task_log(self.plant_arrays, period.q, K, where[0], where[1], where[2], task.rows, poses, sigma)
+        period.task_log = (poses, sigma)
+
     def run(self, period, K: int, q0, qd0, T: float, substeps: int, max_speed: float):
         """Run ``K`` samples into ``period``'s logs; ``(last, success, status, message, steps, q, v, z)``.
 
@@ -303,6 +313,8 @@ class FastRun:
             np.array(q0, dtype=float), np.array(qd0, dtype=float), np.array(s.z0, dtype=float),
             period.t, period.q, period.qd, period.u, period.u_cmd, period.z, *logs,
             q_out, v_out, z_out, law_u, law_z)
+        if s.kind == "task":
+            self._task_log(period, last + 1)
         success, message = True, f"reached t = {(K - 1) * T:g} s"
         if status == 1:
             t = last * T
@@ -315,6 +327,17 @@ class FastRun:
             success = False
             message = f"controller returned a non-finite output at t = {t:g} s ({failure.text})"
         return last, success, status, message, steps, q_out, v_out, z_out
+
+
+def _frame_arrays(robot, fid: int, frame_model: tuple):
+    """(joint, Rf, pf): a frame's parent joint and its placement in the joint's turned axes, or None (world)."""
+    frame = robot.pinocchio_model().frames[fid]
+    joint = int(frame.parentJoint) - 1
+    if joint < 0:
+        return None
+    Q = frame_model[2][joint]
+    return joint, np.ascontiguousarray(Q.T @ frame.placement.rotation), np.ascontiguousarray(
+        Q.T @ frame.placement.translation)
 
 
 def plan(setup: Setup, t_final: float) -> FastRun | None:

@@ -111,6 +111,8 @@ class ControlPeriod:
         self._lo, self._hi = -setup.u_lim, setup.u_lim
         self._limited = setup.limited
         self._gain = setup.gain
+        # a task run's logged tool (pose (K, 4, 4), sigma_min (K,)), when a driver computed it (the fast path)
+        self.task_log: tuple[np.ndarray, np.ndarray] | None = None
         self.command = self._make_command()
         self.record = self._make_record()
 
@@ -206,6 +208,14 @@ class ControlPeriod:
         for name, log in self._ref_logs:
             log[k] = getattr(ref, name)
 
+    def _task_fields(self, s: slice) -> dict[str, Any]:
+        task = self.s.task
+        if task is None:
+            return {}
+        if self.task_log is None:
+            return task.log(self.q[s])
+        return {"task_frame": task.frame, "pose": self.task_log[0][s], "sigma_min": self.task_log[1][s]}
+
     def result(self, K: int, *, success: bool, message: str, status: int, **typed: Any) -> Result:
         """The first ``K`` samples as a Result, with the after-run checks applied.
 
@@ -230,7 +240,7 @@ class ControlPeriod:
             voltage_gain=plant.voltage_gain, torque_limits=plant.torque_limits,
             limit_kinds=plant.torque_limit_kinds, velocity_limits=plant.velocity_limits,
             state_names=self.s.state_names, **typed,
-            **({} if self.s.task is None else self.s.task.log(self.q[s])),
+            **self._task_fields(s),
         )
         notes = []
         if res.sigma_min is not None and (note := singular_note(res.t, res.sigma_min)):
