@@ -1110,9 +1110,25 @@ def _task_law(code, q, v, ref, extra, lmodel, lws, tws, u):
         Jp = _filtered_pinv(J, damping)
     else:
         crba(lmodel, lws, q, M)
-        L = np.linalg.cholesky(M)
-        Jw = np.ascontiguousarray(np.linalg.solve(L, np.ascontiguousarray(J.T)).T)
-        Jp = np.linalg.solve(np.ascontiguousarray(L.T), _filtered_pinv(Jw, damping))
+        L = np.empty((n, n))
+        if not _cholesky(M, 0.0, L):  # M is positive definite for every physical model
+            for j in range(n):
+                u[j] = np.nan
+            return
+        Jw = np.empty((d, n))  # J L^-T: row r solves L x = J[r]'
+        for r in range(d):
+            for c in range(n):
+                acc = J[r, c]
+                for k in range(c):
+                    acc -= L[c, k] * Jw[r, k]
+                Jw[r, c] = acc / L[c, c]
+        Jp = _filtered_pinv(Jw, damping)  # then L^-T (J L^-T)#: L' x = each column
+        for c in range(d):
+            for r in range(n - 1, -1, -1):
+                acc = Jp[r, c]
+                for k in range(r + 1, n):
+                    acc -= L[k, r] * Jp[k, c]
+                Jp[r, c] = acc / L[r, r]
     Ja0 = _mv(J, a0)
     Jpa, Jpj = _mv(Jp, a), _mv(Jp, Ja0)
     aq = np.empty(n)
