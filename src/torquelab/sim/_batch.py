@@ -162,12 +162,12 @@ def simulate_batch(
         structure (same joints, types and tree; other inertial parameters,
         payloads, friction or actuators: ``with_parameters``, ``perturbed``).
     controllers : Controller or sequence of N Controller
-        One built-in law (PD, PDGravity, PID, ComputedTorque, ConstantTorque,
-        RobustInverseDynamics, PassivityBasedRobust, SlotineLi without
-        ``projection``, AdaptiveInverseDynamics, or VoltageDrive over one of
-        them), or N of the same
-        class (other gains, other models). A user's law is not compiled: run it with
-        :func:`torquelab.simulate`.
+        One built-in joint-space law (PD, PDGravity, PID, ComputedTorque,
+        ConstantTorque, RobustInverseDynamics, PassivityBasedRobust, SlotineLi
+        without ``projection``, AdaptiveInverseDynamics, or VoltageDrive over
+        one of them), or N of the same class (other gains, other models). A
+        user's law, and the task-space laws, run with :func:`torquelab.simulate`
+        (whose fast path covers the task-space laws one run at a time).
     references : reference or sequence of N references
         Built-in joint references (Setpoint, PiecewisePolynomial, Sinusoid).
     q0s : array_like, shape (N, n)
