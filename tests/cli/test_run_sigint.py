@@ -13,10 +13,12 @@ import yaml
 import torquelab as tl
 
 START_TIMEOUT_S = 120  # python and torquelab's imports on a loaded machine
-LONG = {"robot": {"name": "planar2"}, "initial": {"q": [0.0, 0.0]},
-        "controller": {"name": "PDGravity", "kp": [100.0, 50.0], "kd": [20.0, 8.0]},
-        "reference": {"kind": "sinusoid", "amplitude": [0.3, 0.2], "frequency": [0.5, 0.5]},
-        "duration": 300.0}  # 300 000 samples: far more than run before the signal
+# 300 000 samples of the panda (the compiled loop: ~5 s on a quiet 2-core machine, more when busy): far more than
+# run before the signal, at most ~200 MB of log
+LONG = {"robot": {"name": "panda"}, "initial": {"q": [0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785]},
+        "controller": {"name": "ComputedTorque", "bandwidth": 10.0},
+        "reference": {"kind": "sinusoid", "amplitude": [0.1] * 7, "frequency": [0.5] * 7},
+        "duration": 300.0}
 
 
 def test_sigint_writes_the_partial_run_and_exits_130(tmp_path):
@@ -39,6 +41,7 @@ def test_sigint_writes_the_partial_run_and_exits_130(tmp_path):
     assert "Traceback" not in err
     res = tl.Result.load(out / "result.npz")
     assert res.status == 5 and not res.success and "interrupted (Ctrl-C)" in res.message
+    assert res.path == "fast"  # the compiled loop, run in pieces between progress reports, heard the signal
     assert 0 < res.t[-1] < LONG["duration"] and np.all(np.isfinite(res.u))
     info = json.loads((out / "metrics.json").read_text())
     assert info["complete"] is False and "interrupted" in info["failure"]

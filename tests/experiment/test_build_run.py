@@ -1,6 +1,7 @@
 """Building and running experiments: default gains against the closed loop they promise, the
 disturbance and sensor wrappers against their definitions, mismatch, determinism, the resolved file."""
 
+import dataclasses
 import copy
 
 import numpy as np
@@ -101,7 +102,9 @@ def test_a_constant_disturbance_moves_the_rest_point_by_d_over_kp():
 
 
 def test_a_step_disturbance_changes_nothing_before_it_starts():
-    quiet = simulate_built(experiment())
+    # a zero disturbance: the same (general) loop as the step's, so the samples before it agree bit for bit
+    # (an undisturbed experiment takes the compiled loop, equal to round-off)
+    quiet = simulate_built(experiment(disturbances=[{"kind": "constant", "torque": 0.0}]))
     step = simulate_built(experiment(disturbances=[{"kind": "step", "torque": 2.0, "time": 0.1, "end": 0.15}]))
     k = int(round(0.1 / 1e-3))
     np.testing.assert_array_equal(step.q[: k + 1], quiet.q[: k + 1])  # the torque acts from sample k on
@@ -191,11 +194,27 @@ def test_a_stop_request_ends_the_run_marked_interrupted():
             stop.request()
 
     res = simulate_built(b, stop=stop, progress=progress)
+    assert res.path == "fast"  # the compiled loop runs in pieces between the monitor's reports
     assert res.status == 5 and not res.success and "interrupted" in res.message
     assert 0.25 <= res.t[-1] < 0.3 and np.all(np.isfinite(res.u))
     full = simulate_built(b)
     np.testing.assert_array_equal(res.q, full.q[: len(res.t)])  # what was kept is what ran
     assert seen == sorted(seen) and seen[0] == 0.0
+    # the general loop (the same law as a user's subclass) reports at the same times and stops at the same sample
+    user = type("UserPDGravity", (type(b.law),), {})
+    law = user.__new__(user)
+    law.__dict__.update(b.law.__dict__)
+    stop, general_seen = StopRequest(), []
+
+    def progress_general(t):
+        general_seen.append(t)
+        if t >= 0.25:
+            stop.request()
+
+    slow = simulate_built(dataclasses.replace(b, controller=law), stop=stop, progress=progress_general)
+    assert slow.path == "general" and slow.status == 5 and slow.message == res.message
+    assert general_seen == seen and np.array_equal(slow.t, res.t)
+    np.testing.assert_allclose(slow.q, res.q, rtol=0, atol=1e-12)
 
 
 def test_a_continuous_run_stops_too_and_keeps_its_samples():

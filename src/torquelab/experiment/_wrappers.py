@@ -206,6 +206,29 @@ class Monitor(_Wrapper):
         describe = getattr(self.inner, "spec", None)
         return describe() if callable(describe) else None
 
+    # the watcher protocol of the compiled loop (torquelab.sim._fast.plan): it runs ``watched_law`` compiled,
+    # in pieces between report times, and calls report() / stopped() where controller() would act
+    @property
+    def watched_law(self) -> Any:
+        """The law this monitor watches (it changes nothing of it)."""
+        return self.inner
+
+    def next_report(self) -> float:
+        """The simulated time [s] of the next progress report (inf: none)."""
+        return self._next if self._progress is not None else math.inf
+
+    def report(self, t: float) -> bool:
+        """Report progress at the sample at ``t`` [s] (if one is due); True when a stop was requested."""
+        if self._progress is not None and t >= self._next:
+            self._next = t + self._step
+            self._progress(t)
+        return self.stop.requested
+
+    def stopped(self, t: float) -> None:
+        """The run answers NaN from the sample at ``t`` [s] on: record it as the stop time."""
+        if self.stop.at is None:
+            self.stop.at = t
+
     def controller(self, t, q, qd, ref, z):
         stop = self.stop
         if stop.requested:

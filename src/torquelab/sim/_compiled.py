@@ -1387,13 +1387,18 @@ def sampled_loop(plant, law_model, code, gains, extra, aw, pid_limited, drive, v
                  ref_kind, ref_q, breaks, stacked, hold, sine, task_ref,
                  lo, hi, limited, K, T, substeps, max_speed, q0, qd0, z0,
                  t_log, q_log, qd_log, u_log, uc_log, z_log, rq_log, rqd_log, rqdd_log,
-                 q_out, v_out, z_out, law_u, law_z):
+                 q_out, v_out, z_out, law_u, law_z, k_start, k_end, stop_first):
     """The sampled-data run of torquelab.sim's general loop, for a built-in law and reference.
 
-    Fills the logs and returns ``(status, last, steps)``: status OK, BLOW_UP or
-    LAW_NONFINITE, ``last`` the last logged sample, ``steps`` the plant steps
-    taken. The final state is left in q_out, v_out, z_out; at LAW_NONFINITE
-    the law's output (before the drive's voltage map to torque) in law_u, law_z.
+    Samples ``k_start .. k_end - 1`` of a run of ``K`` (t = k T) from the state
+    (q0, qd0, z0) at sample ``k_start``: a run in pieces is the run in one
+    (the state is all it carries). With ``stop_first`` the law's output at
+    ``k_start`` is replaced by NaN, as a stopped run's monitor answers
+    (experiment._wrappers.Monitor). Fills the logs and returns
+    ``(status, last, steps)``: status OK, BLOW_UP or LAW_NONFINITE, ``last``
+    the last logged sample, ``steps`` the plant steps taken. The final state
+    is left in q_out, v_out, z_out; at LAW_NONFINITE the law's output (before
+    the drive's voltage map to torque) in law_u, law_z.
     """
     n = q0.shape[0]
     n_z = z0.shape[0]
@@ -1411,11 +1416,14 @@ def sampled_loop(plant, law_model, code, gains, extra, aw, pid_limited, drive, v
     h2, h6 = 0.5 * h, h / 6.0
     speed2 = max_speed * max_speed
     inv_drive = gains[6]
-    status, last, steps = OK, K - 1, 0
-    for k in range(K):
+    status, last, steps = OK, k_end - 1, 0
+    for k in range(k_start, k_end):
         t = k * T
         _reference(ref_kind, t, ref_q, breaks, stacked, hold, sine, task_ref, ref)
         _law(code, t, q, v, z, ref, gains, extra, aw, pid_limited, law_model, lws, u_cmd, zdot, scratch, wbuf, tws)
+        if stop_first and k == k_start:
+            for j in range(n):
+                u_cmd[j] = np.nan
         if drive:
             for j in range(n):
                 u_cmd[j] = inv_drive[j] * u_cmd[j]
@@ -1552,7 +1560,7 @@ def batch_loop(models, plant_of, law_model_of, law_of, ref_of,
             ref_kind[r], ref_q[r], breaks[r, :nb], stacked[r, :nb - 1], hold[r], sine[r], no_task,
             lo[p], hi[p], limited[p], K, T, substeps, max_speed, q0[i], qd0[i], z0[law],
             t_log, ql, qdl, ul, ucl, zl, rql, rqdl, rqddl,
-            q_end[i], v_end[i], z_end[i], law_u[i], law_z[i])
+            q_end[i], v_end[i], z_end[i], law_u[i], law_z[i], 0, K, False)
         status[i], last[i], steps[i] = st, la, sp
         cnt = la + 1
         n = ql.shape[1]

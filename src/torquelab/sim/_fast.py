@@ -33,6 +33,7 @@ run equals the general one to round-off amplified by the closed loop.
 
 from __future__ import annotations
 
+import math
 
 import numpy as np
 
@@ -270,11 +271,12 @@ def _reference_arrays(reference, n: int, t_final: float):
 class FastRun:
     """A sampled run the compiled loop can take: the arrays it needs, read once from the run's parts."""
 
-    def __init__(self, setup: Setup, plant_arrays, law, ref) -> None:
+    def __init__(self, setup: Setup, plant_arrays, law, ref, watcher=None) -> None:
         self.setup = setup
         self.plant_arrays = plant_arrays
         self.law = law
         self.ref = ref
+        self.watcher = watcher
 
     def _task_log(self, period, K: int) -> None:
         """The tool's logged pose and sigma_min of the plant, computed by the compiled kinematics."""
@@ -287,6 +289,43 @@ class FastRun:
         poses, sigma = np.empty((K, 4, 4)), np.empty(K)
         task_log(self.plant_arrays, period.q, K, where[0], where[1], where[2], task.rows, poses, sigma)
         period.task_log = (poses, sigma)
+
+    def _watched(self, piece, state, K: int, T: float, out):
+        """The run in pieces between the watcher's report times (see :func:`plan`), stopping when it asks.
+
+        ``report(t)`` comes at the first sample at or after ``next_report()``,
+        before that sample runs: where the watcher, as a law, would have
+        reported from. When it says stop, that sample still runs and the next
+        one ends the run with a NaN output, as the watcher's own ``controller``
+        does on the general loop. A run in pieces is the run in one.
+        """
+        watcher = self.watcher
+        k, steps = 0, 0
+        while True:
+            nxt = watcher.next_report()
+            b = K if not math.isfinite(nxt) else min(K, max(k, math.ceil(nxt / T) - 1))
+            while b < K and b * T < nxt:  # the first sample at or after the report time
+                b += 1
+            while b > k and (b - 1) * T >= nxt:
+                b -= 1
+            if b > k:
+                status, last, done = piece(k, b, state)
+                steps += done
+                if status != 0 or b == K:
+                    return status, last, steps
+                state = tuple(a.copy() for a in out)
+                k = b
+            stop = watcher.report(k * T)
+            status, last, done = piece(k, k + 1, state)  # the reporting sample
+            steps += done
+            if status != 0 or k + 1 == K:
+                return status, last, steps
+            state = tuple(a.copy() for a in out)
+            k += 1
+            if stop:
+                watcher.stopped(k * T)
+                status, last, done = piece(k, k + 1, state, True)
+                return status, last, steps + done
 
     def run(self, period, K: int, q0, qd0, T: float, substeps: int, max_speed: float):
         """Run ``K`` samples into ``period``'s logs; ``(last, success, status, message, steps, q, v, z)``.
@@ -307,12 +346,18 @@ class FastRun:
             logs = (ref["pose"].reshape(ref["pose"].shape[0], 16), ref["velocity"], ref["acceleration"])
         else:
             logs = (ref["q"], ref["qd"], ref["qdd"])
-        status, last, steps = sampled_loop(
-            self.plant_arrays, law_model, code, gains, extra, aw, pid_limited, drive, gain, *self.ref,
-            lo, hi, s.limited, K, float(T), int(substeps), float(max_speed),
-            np.array(q0, dtype=float), np.array(qd0, dtype=float), np.array(s.z0, dtype=float),
-            period.t, period.q, period.qd, period.u, period.u_cmd, period.z, *logs,
-            q_out, v_out, z_out, law_u, law_z)
+        def piece(k0: int, k1: int, state, stop_first: bool = False):
+            return sampled_loop(
+                self.plant_arrays, law_model, code, gains, extra, aw, pid_limited, drive, gain, *self.ref,
+                lo, hi, s.limited, K, float(T), int(substeps), float(max_speed), *state,
+                period.t, period.q, period.qd, period.u, period.u_cmd, period.z, *logs,
+                q_out, v_out, z_out, law_u, law_z, k0, k1, stop_first)
+
+        state = (np.array(q0, dtype=float), np.array(qd0, dtype=float), np.array(s.z0, dtype=float))
+        if self.watcher is None:
+            status, last, steps = piece(0, K, state)
+        else:
+            status, last, steps = self._watched(piece, state, K, T, (q_out, v_out, z_out))
         if s.kind == "task":
             self._task_log(period, last + 1)
         success, message = True, f"reached t = {(K - 1) * T:g} s"
@@ -355,11 +400,14 @@ def plan(setup: Setup, t_final: float) -> FastRun | None:
     plant_arrays = model_arrays(setup.plant)
     if plant_arrays is None:
         return None
-    law = _law_arrays(setup.controller, setup.n, plant_arrays)
+    controller, watcher = setup.controller, None
+    if callable(getattr(type(controller), "report", None)) and hasattr(controller, "watched_law"):
+        watcher, controller = controller, controller.watched_law  # a watcher (progress, stop) around a law
+    law = _law_arrays(controller, setup.n, plant_arrays)
     if law is None:
         return None
     ref = _reference_arrays(setup.reference, setup.n, t_final)
     if ref is None:
         return None
-    return FastRun(setup, plant_arrays, law, ref)
+    return FastRun(setup, plant_arrays, law, ref, watcher)
 
