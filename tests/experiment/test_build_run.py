@@ -229,3 +229,40 @@ def test_the_monitor_keeps_the_law_spec():
     assert Monitor(b.controller, StopRequest()).spec() == b.law.spec()
     noisy = experiment(measurement={"q_noise": 0.1})
     assert noisy.controller.spec() is None  # a noisy run is rebuilt from its experiment file
+
+
+_PUMA_DRIVE = dict(robot={"name": "puma560"}, initial={"q": [0.0] * 6},
+                   controller={"name": "VoltageDrive", "torque_controller": {
+                       "name": "PDGravity", "kp": [400.0, 800.0, 400.0, 40.0, 40.0, 40.0],
+                       "kd": [30.0, 30.0, 20.0, 2.0, 2.0, 2.0]}},
+                   reference={"kind": "setpoint", "q": [0.2, -0.3, 0.1, 0.1, 0.0, 0.1]})
+
+
+@pytest.mark.parametrize("changes", [
+    dict(disturbances=[{"kind": "constant", "torque": [1.0, -0.5]},
+                       {"kind": "step", "torque": 2.0, "time": 0.05, "end": 0.1},
+                       {"kind": "step", "torque": [0.0, -1.0], "time": 0.12},
+                       {"kind": "sinusoid", "amplitude": [0.5, 0.2], "frequency": [3.0, 5.0], "phase": [0.1, 0.0]}]),
+    dict(measurement={"q_noise": 1e-3, "qd_noise": 1e-2}),
+    dict(measurement={"q_noise": 1e-4, "encoder_counts": 4096},
+         disturbances=[{"kind": "sinusoid", "amplitude": 1.0, "frequency": 2.0, "phase": 0.0}]),
+    dict(_PUMA_DRIVE, disturbances=[{"kind": "step", "torque": 5.0, "time": 0.05}],
+         measurement={"qd_noise": 1e-3}),
+], ids=["disturbances", "noise", "encoder-and-sinusoid", "voltage-drive"])
+def test_disturbed_and_noisy_experiments_take_the_fast_path_with_the_same_answer(changes, monkeypatch):
+    """The experiment's wrappers are compiled around the law: the same run as the general loop's (to round-off;
+    the noise draws are the same arrays, so noisy runs agree too), and the same messages."""
+    from torquelab.sim import _fast
+
+    b = experiment(**changes, duration=0.3)
+    fast = simulate_built(b)
+    monkeypatch.setattr(_fast, "_numba_available", lambda: False)
+    slow = simulate_built(b)
+    assert fast.path == "fast" and slow.path == "general"
+    assert fast.message == slow.message and fast.status == slow.status and len(fast.t) == len(slow.t)
+    for name in ("q", "qd", "u", "u_commanded"):
+        a, c = getattr(fast, name), getattr(slow, name)
+        assert np.abs(a - c).max() <= 1e-9 * max(np.abs(c).max(), 1.0), name
+    assert np.abs(fast.u_commanded - simulate_built(experiment(**{k: v for k, v in changes.items()
+                                                                    if k not in ("disturbances", "measurement")},
+                                                                 duration=0.3)).u_commanded).max() > 1e-3

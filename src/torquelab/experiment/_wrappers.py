@@ -110,6 +110,11 @@ class Disturbed(_Wrapper):
         self.disturbance = disturbance
         self._scale = None if self.output == "torque" else 1.0 / np.asarray(plant_gain, dtype=float)
 
+    @property
+    def input_disturbance(self) -> tuple[list[tuple], np.ndarray | None]:
+        """``(terms, scale)``: the disturbance's terms and the factor on d (None: 1), for the compiled loop."""
+        return self.disturbance.terms, self._scale
+
     def controller(self, t, q, qd, ref, z):
         u, z_out = self.inner.controller(t, q, qd, ref, z)
         d = self.disturbance(t)
@@ -150,6 +155,13 @@ class Measured(_Wrapper):
         else:
             self._dq = 2 * math.pi / encoder_counts
             self._dqd = self._dq / control_period
+
+    @property
+    def measurement_noise(self) -> tuple[float, np.ndarray, np.ndarray, float, float]:
+        """``(T, n_q (K, n), n_qd (K, n), dq, dqd)``: the draws and the encoder steps (0: none), for the compiled loop."""
+        if self._dq is None:
+            return self.control_period, self._nq, self._nqd, 0.0, 0.0
+        return self.control_period, self._nq, self._nqd, self._dq, self._dqd
 
     def measure(self, t: float, q: np.ndarray, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """What the sensors report at t for the true (q, qd): shapes (n,), (n,)."""

@@ -1384,7 +1384,7 @@ def _law(code, t, q, v, z, ref, gains, extra, aw, limited, lmodel, lws, u, zdot,
 
 @njit(cache=True, nogil=True)
 def sampled_loop(plant, law_model, code, gains, extra, aw, pid_limited, drive, volt_gain,
-                 ref_kind, ref_q, breaks, stacked, hold, sine, task_ref,
+                 ref_kind, ref_q, breaks, stacked, hold, sine, task_ref, dist, dscale, noise_q, noise_qd, enc,
                  lo, hi, limited, K, T, substeps, max_speed, q0, qd0, z0,
                  t_log, q_log, qd_log, u_log, uc_log, z_log, rq_log, rqd_log, rqdd_log,
                  q_out, v_out, z_out, law_u, law_z, k_start, k_end, stop_first):
@@ -1399,6 +1399,13 @@ def sampled_loop(plant, law_model, code, gains, extra, aw, pid_limited, drive, v
     the last logged sample, ``steps`` the plant steps taken. The final state
     is left in q_out, v_out, z_out; at LAW_NONFINITE the law's output (before
     the drive's voltage map to torque) in law_u, law_z.
+
+    An experiment's wrappers (experiment._wrappers) are compiled too: the law
+    sees ``q + noise_q[k]``, ``qd + noise_qd[k]`` (rounded to multiples of
+    ``enc[0]``, ``enc[1]`` when those are > 0; no rows: exact measurements), and
+    its output gets ``dscale * d(t)`` added, d the sum of the terms ``dist``
+    (m, 4, n): rows kind (0 constant, 1 step, 2 sinusoid), torque or
+    amplitude, start or frequency, end (inf: none) or phase.
     """
     n = q0.shape[0]
     n_z = z0.shape[0]
@@ -1417,16 +1424,46 @@ def sampled_loop(plant, law_model, code, gains, extra, aw, pid_limited, drive, v
     speed2 = max_speed * max_speed
     inv_drive = gains[6]
     status, last, steps = OK, k_end - 1, 0
+    qm, vm, dist_t = np.empty(n), np.empty(n), np.empty(n)
+    noisy, last_noise = noise_q.shape[0] > 0, noise_q.shape[0] - 1
     for k in range(k_start, k_end):
         t = k * T
         _reference(ref_kind, t, ref_q, breaks, stacked, hold, sine, task_ref, ref)
-        _law(code, t, q, v, z, ref, gains, extra, aw, pid_limited, law_model, lws, u_cmd, zdot, scratch, wbuf, tws)
+        if noisy:  # experiment._wrappers.Measured.measure
+            kk = min(max(int(np.rint(t / T)), 0), last_noise)
+            for j in range(n):
+                qm[j], vm[j] = q[j] + noise_q[kk, j], v[j] + noise_qd[kk, j]
+                if enc[0] > 0:
+                    qm[j] = enc[0] * np.rint(qm[j] / enc[0])
+                    vm[j] = enc[1] * np.rint(vm[j] / enc[1])
+            _law(code, t, qm, vm, z, ref, gains, extra, aw, pid_limited, law_model, lws, u_cmd, zdot, scratch, wbuf,
+                 tws)
+        else:
+            _law(code, t, q, v, z, ref, gains, extra, aw, pid_limited, law_model, lws, u_cmd, zdot, scratch, wbuf,
+                 tws)
         if stop_first and k == k_start:
             for j in range(n):
                 u_cmd[j] = np.nan
         if drive:
             for j in range(n):
                 u_cmd[j] = inv_drive[j] * u_cmd[j]
+        if dist.shape[0] > 0:  # experiment._wrappers.Disturbance, then Disturbed's u + scale d
+            for j in range(n):
+                dist_t[j] = 0.0
+            for m in range(dist.shape[0]):
+                kind = dist[m, 0, 0]
+                if kind == 0.0:
+                    for j in range(n):
+                        dist_t[j] += dist[m, 1, j]
+                elif kind == 1.0:
+                    if t >= dist[m, 2, 0] and t < dist[m, 3, 0]:
+                        for j in range(n):
+                            dist_t[j] += dist[m, 1, j]
+                else:
+                    for j in range(n):
+                        dist_t[j] += dist[m, 1, j] * math.sin(2 * math.pi * dist[m, 2, j] * t + dist[m, 3, j])
+            for j in range(n):
+                u_cmd[j] = u_cmd[j] + dscale[j] * dist_t[j]
         finite = True
         for j in range(n):
             finite = finite and math.isfinite(u_cmd[j])
@@ -1541,7 +1578,9 @@ def batch_loop(models, plant_of, law_model_of, law_of, ref_of,
     sample where |qd_j| passed the plant's velocity limit (-1: never).
     """
     N = plant_of.shape[0]
-    no_task = np.zeros((1, 24))  # the batch runs joint references only
+    no_task = np.zeros((1, 24))  # the batch runs joint references only, without an experiment's wrappers
+    n_all = q0.shape[1]
+    no_dist, no_noise, no_enc, ones = np.zeros((0, 4, n_all)), np.zeros((0, n_all)), np.zeros(2), np.ones(n_all)
     for i in range(N):
         p, m, law, r = plant_of[i], law_model_of[i], law_of[i], ref_of[i]
         plant = (models[0][p], models[1][p], models[2][p], models[3][p], models[4][p], models[5][p],
@@ -1558,6 +1597,7 @@ def batch_loop(models, plant_of, law_model_of, law_of, ref_of,
         st, la, sp = sampled_loop(
             plant, lmodel, codes[law], gains[law], extras[law], aws[law], pid_limited[law], drive[law], volt_gain[p],
             ref_kind[r], ref_q[r], breaks[r, :nb], stacked[r, :nb - 1], hold[r], sine[r], no_task,
+            no_dist, ones, no_noise, no_noise, no_enc,
             lo[p], hi[p], limited[p], K, T, substeps, max_speed, q0[i], qd0[i], z0[law],
             t_log, ql, qdl, ul, ucl, zl, rql, rqdl, rqddl,
             q_end[i], v_end[i], z_end[i], law_u[i], law_z[i], 0, K, False)

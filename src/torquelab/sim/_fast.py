@@ -385,8 +385,14 @@ def _frame_arrays(robot, fid: int, frame_model: tuple):
         Q.T @ frame.placement.translation)
 
 
-def plan(setup: Setup, t_final: float) -> FastRun | None:
+def plan(setup: Setup, t_final: float, T: float) -> FastRun | None:
     """The compiled run of ``setup``, or None when a part is not covered (the general loop runs).
+
+    An experiment's wrappers are seen through by duck typing (sim does not
+    import experiment): a watcher (``watched_law``, ``next_report``,
+    ``report``, ``stopped``: progress and Ctrl-C), then an input disturbance
+    (``input_disturbance``, ``inner``), then noisy measurements
+    (``measurement_noise``, ``inner``); each is compiled around the law.
 
     Parameters
     ----------
@@ -394,6 +400,8 @@ def plan(setup: Setup, t_final: float) -> FastRun | None:
         The run's checked ingredients.
     t_final : float
         End time [s] (a Sinusoid whose phase would need reducing is not compiled).
+    T : float
+        The control period [s].
     """
     if setup.update != "continuous" or not _numba_available():
         return None
@@ -403,11 +411,46 @@ def plan(setup: Setup, t_final: float) -> FastRun | None:
     controller, watcher = setup.controller, None
     if callable(getattr(type(controller), "report", None)) and hasattr(controller, "watched_law"):
         watcher, controller = controller, controller.watched_law  # a watcher (progress, stop) around a law
-    law = _law_arrays(controller, setup.n, plant_arrays)
+    n = setup.n
+    dist, dscale = np.zeros((0, 4, n)), np.ones(n)
+    noise_q, noise_qd, enc = np.zeros((0, n)), np.zeros((0, n)), np.zeros(2)
+    if hasattr(controller, "input_disturbance"):  # experiment._wrappers.Disturbed: u + scale d(t)
+        terms, scale = controller.input_disturbance
+        dist = _disturbance_rows(terms, n)
+        if scale is not None:
+            dscale = np.array(scale, dtype=float)
+        controller = controller.inner
+    if hasattr(controller, "measurement_noise"):  # experiment._wrappers.Measured: noisy, quantised q and qd
+        T_noise, noise_q, noise_qd, dq, dqd = controller.measurement_noise
+        if T_noise != T:
+            return None
+        enc = np.array([dq, dqd], dtype=float)
+        controller = controller.inner
+    law = _law_arrays(controller, n, plant_arrays)
     if law is None:
         return None
-    ref = _reference_arrays(setup.reference, setup.n, t_final)
+    ref = _reference_arrays(setup.reference, n, t_final)
     if ref is None:
         return None
-    return FastRun(setup, plant_arrays, law, ref, watcher)
+    wrappers = (dist, dscale, np.ascontiguousarray(noise_q, dtype=float), np.ascontiguousarray(noise_qd, dtype=float),
+                enc)
+    return FastRun(setup, plant_arrays, law, ref + wrappers, watcher)
+
+
+def _disturbance_rows(terms, n: int) -> np.ndarray:
+    """The (m, 4, n) rows of ``_compiled.sampled_loop``'s ``dist`` from Disturbance terms."""
+    rows = np.zeros((len(terms), 4, n))
+    for m, term in enumerate(terms):
+        kind = term[0]
+        rows[m, 1] = term[1]
+        if kind == "constant":
+            rows[m, 0] = 0.0
+        elif kind == "step":
+            rows[m, 0] = 1.0
+            rows[m, 2] = term[2]
+            rows[m, 3] = np.inf if term[3] is None else term[3]
+        else:
+            rows[m, 0] = 2.0
+            rows[m, 2], rows[m, 3] = term[2], term[3]
+    return rows
 

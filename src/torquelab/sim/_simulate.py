@@ -189,7 +189,7 @@ def _sampled(setup: Setup, K: int, q0, qd0, T: float, substeps: int, max_speed: 
     setup.check_first(0.0)
     success, status, message, last = True, 0, f"reached t = {(K - 1) * T:g} s", K - 1
     steps = 0
-    fast = plan(setup, (K - 1) * T)  # the compiled loop, where it covers the law, reference and robot
+    fast = plan(setup, (K - 1) * T, T)  # the compiled loop, where it covers the law, reference and robot
     if fast is not None:
         last, success, status, message, steps, q, v, z = fast.run(period, K, q0, qd0, T, substeps, max_speed)
     else:
