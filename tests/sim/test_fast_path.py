@@ -320,6 +320,16 @@ def test_task_space_fallbacks(robots):
                        q0=q0).path == "general"
 
 
+def _with_singular_values(rng, s: np.ndarray, s_min: float) -> np.ndarray:
+    """A random (d, 7) matrix U diag(s) V' whose last singular value is replaced by s_min."""
+    d = s.shape[0]
+    U, _ = np.linalg.qr(rng.normal(size=(d, d)))
+    V, _ = np.linalg.qr(rng.normal(size=(7, 7)))
+    s = s.copy()
+    s[-1] = s_min
+    return U @ np.diag(s) @ V[:d]
+
+
 def test_the_compiled_filtered_pseudoinverse_equals_the_laws():
     """Both branches of _compiled._filtered_pinv (Cholesky where no singular value is filtered, else the SVD)
     against control._task._filtered_pinv: full rank, one singular value below the damping, rank deficient."""
@@ -328,12 +338,8 @@ def test_the_compiled_filtered_pseudoinverse_equals_the_laws():
 
     rng = np.random.default_rng(3)
     for d in (3, 6):
-        U, _ = np.linalg.qr(rng.normal(size=(d, d)))
-        V, _ = np.linalg.qr(rng.normal(size=(7, 7)))
         for s_min in (0.5, 3e-3, 0.0):
-            s = np.linspace(2.0, 1.0, d)
-            s[-1] = s_min
-            J = U @ np.diag(s) @ V[:d]
+            J = _with_singular_values(rng, np.linspace(2.0, 1.0, d), s_min)
             for damping in (1e-2, 0.0):
                 if s_min == 0.0 and damping == 0.0:
                     continue  # 1 / (round-off) in both: no common answer
@@ -350,13 +356,9 @@ def test_the_compiled_smallest_singular_value():
     rng = np.random.default_rng(4)
     G = np.empty((7, 6))
     for rows in (3, 6):
-        U, _ = np.linalg.qr(rng.normal(size=(rows, rows)))
-        V, _ = np.linalg.qr(rng.normal(size=(7, 7)))
         for s_min in (0.7, 1e-6, 0.0):
-            s = np.linspace(3.0, 1.0, rows)
-            s[-1] = s_min
             J = np.zeros((6, 7))
-            J[:rows] = U @ np.diag(s) @ V[:rows]
+            J[:rows] = _with_singular_values(rng, np.linspace(3.0, 1.0, rows), s_min)
             got = _compiled._smallest_singular_value(J, rows, G)
             want = np.linalg.svd(J[:rows], compute_uv=False)[-1]
             assert abs(got - want) <= 1e-14 * 3.0 + 1e-9 * want, (rows, s_min, got, want)
