@@ -350,3 +350,25 @@ def test_an_uncovered_joint_is_refused(monkeypatch):
     monkeypatch.setattr(_batch, "model_arrays", lambda r: None)
     with pytest.raises(ValueError, match="plants: 'planar2' of rollout 0 has a joint the compiled loop does not cover"):
         _call()
+
+
+@pytest.mark.parametrize("keep", ["all", "decimate", "metrics"])
+def test_threads_give_the_same_batch_bit_for_bit(keep):
+    """Groups of rollouts on threads at once (the compiled loop releases the GIL): the same arrays, every field."""
+    puma = tl.robots.load("puma560")
+    laws = [PDGravity(puma, kp, 2 * np.sqrt(kp)) for kp in (50.0, 100.0, 200.0, 400.0, 800.0)]
+    ref = tl.trajectory.sinusoid(np.full(6, 0.2), 0.8, offset=np.zeros(6))
+    q0s = np.random.default_rng(2).uniform(-0.1, 0.1, (5, 6))
+    opts = dict(q0s=q0s, t_final=0.2, keep=keep, decimate=7 if keep == "decimate" else None)
+    one = simulate_batch(puma, laws, ref, **opts)
+    for threads in (2, 3, 5, 64):
+        many = simulate_batch(puma, laws, ref, threads=threads, **opts)
+        for name in ("q", "qd", "u", "u_commanded", "z", "status", "n_samples", "rms_error", "max_error",
+                     "saturation_fraction", "q_final", "qd_final", "nfev"):
+            a, b = getattr(one, name), getattr(many, name)
+            if a is not None:
+                np.testing.assert_array_equal(a, b, err_msg=f"{name}, threads={threads}")
+        assert one.message == many.message
+    for bad in (0, -1, 2.5, "2", 10**6):
+        with pytest.raises(ValueError, match="threads"):
+            simulate_batch(puma, laws, ref, threads=bad, **opts)

@@ -38,6 +38,7 @@ _KEEP = ("all", "decimate", "metrics")
 _LAWS = ("PD, PDGravity, PID, ComputedTorque, ConstantTorque, RobustInverseDynamics, PassivityBasedRobust, "
          "SlotineLi (projection=False), AdaptiveInverseDynamics, or VoltageDrive over one of them")
 _REFERENCES = "Setpoint, PiecewisePolynomial or Sinusoid"
+_MAX_THREADS = 256
 
 
 def _samples(t_final: float, T: float) -> int:
@@ -147,6 +148,7 @@ def simulate_batch(
     max_speed: float = 1e3,
     keep: str = "all",
     decimate: int | None = None,
+    threads: int = 1,
 ) -> "BatchResult":
     """Run N sampled-data rollouts of built-in laws on one time grid, in one compiled loop.
 
@@ -190,6 +192,10 @@ def simulate_batch(
         simulated sample whatever is kept.
     decimate : int, optional
         k >= 1, with ``keep="decimate"`` only.
+    threads : int
+        Run the rollouts in this many contiguous groups at once, on threads
+        (>= 1; the compiled loop releases the GIL). The result is the same bit
+        for bit whatever the number; more threads than cores gain nothing.
 
     Returns
     -------
@@ -214,6 +220,9 @@ def simulate_batch(
     t_final = check_finite_scalar(t_final, "t_final", positive=True)
     substeps = check_int(substeps, "substeps", minimum=1)
     max_speed = check_finite_scalar(max_speed, "max_speed", positive=True)
+    threads = check_int(threads, "threads", minimum=1)
+    if threads > _MAX_THREADS:
+        raise ValueError(f"threads: expected at most {_MAX_THREADS} (one per core is the most that helps), got {threads}")
     q0s = _rollout_matrix(q0s, "q0s", None, None)
     N, n = q0s.shape
     plant_list = _per_rollout(plants, "plants", N, "Robot")
@@ -232,7 +241,7 @@ def simulate_batch(
         raise ValueError(f"keep: {N} rollouts of {K} samples would need {need / 2**30:.3g} GiB "
                          f"(at most {_MAX_LOG_BYTES / 2**30:g} GiB); use {hint}")
     options = {"t_final": t_final, "control_period": T, "substeps": substeps, "max_speed": max_speed}
-    return plan.run(q0s, qd0s, K, T, substeps, max_speed, keep, dec, options)
+    return plan.run(q0s, qd0s, K, T, substeps, max_speed, keep, dec, options, threads)
 
 
 class _Plan:
@@ -357,7 +366,7 @@ class _Plan:
         self.hold = np.ascontiguousarray(np.stack([r[4] for r in ref_rows]))
         self.sine = np.ascontiguousarray(np.stack([r[5] for r in ref_rows]))
 
-    def run(self, q0s, qd0s, K, T, substeps, max_speed, keep, dec, options) -> "BatchResult":
+    def run(self, q0s, qd0s, K, T, substeps, max_speed, keep, dec, options, threads=1) -> "BatchResult":
         from ._compiled import batch_loop
 
         N, n, n_z = q0s.shape[0], self.n, self.n_z
@@ -368,20 +377,36 @@ class _Plan:
         logs = [(np.empty(scratch), np.full(shape_n, np.nan)) for _ in range(4)]  # q, qd, u, u_commanded
         z_log = (np.empty((scratch[0], n_z)), np.full(shape_n[:2] + (n_z,), np.nan))
         refs = [(np.empty(scratch), np.full(shape_n, np.nan)) for _ in range(3)]
-        t = np.empty(K)
         status, last, steps = np.empty(N, dtype=np.int64), np.empty(N, dtype=np.int64), np.empty(N, dtype=np.int64)
         q_end, v_end, z_end = np.empty((N, n)), np.empty((N, n)), np.empty((N, n_z))
         law_u, law_z = np.empty((N, n)), np.empty((N, n_z))
         rms, max_err, sat = np.empty((N, n)), np.empty((N, n)), np.empty((N, n))
         vel_first = np.empty((N, n), dtype=np.int64)
-        batch_loop(self.models, self.plant_of, self.law_model_of, self.law_of, self.ref_of,
-                   self.codes, self.gains, self.extras, self.aws, self.pid_limited, self.drive, self.volt_gain, self.lo, self.hi,
-                   self.limited, self.vel_lim, self.ref_kind, self.ref_q, self.breaks, self.n_breaks, self.stacked,
-                   self.hold, self.sine, K, float(T), int(substeps), float(max_speed),
-                   np.ascontiguousarray(q0s), np.ascontiguousarray(qd0s), self.z0, keep_all,
-                   0 if keep == "metrics" else int(dec),
-                   t, *logs, z_log, *refs, status, last, steps, q_end, v_end, z_end, law_u, law_z,
-                   rms, max_err, sat, vel_first)
+        q0s, qd0s = np.ascontiguousarray(q0s), np.ascontiguousarray(qd0s)
+        per_rollout = (status, last, steps, q_end, v_end, z_end, law_u, law_z, rms, max_err, sat, vel_first)
+
+        def group(a: int, b: int) -> None:
+            """Rollouts a .. b - 1, with their own scratch logs (groups may run at once on threads)."""
+            mine = (lambda log: log[a:b]) if keep != "metrics" else (lambda log: log)  # metrics: dummies
+            group_logs = [(np.empty(scratch), mine(kept)) for _, kept in logs]
+            group_z = (np.empty((scratch[0], n_z)), mine(z_log[1]))
+            group_refs = [(np.empty(scratch), mine(kept)) for _, kept in refs]
+            batch_loop(self.models, self.plant_of[a:b], self.law_model_of[a:b], self.law_of[a:b], self.ref_of[a:b],
+                       self.codes, self.gains, self.extras, self.aws, self.pid_limited, self.drive, self.volt_gain,
+                       self.lo, self.hi, self.limited, self.vel_lim, self.ref_kind, self.ref_q, self.breaks,
+                       self.n_breaks, self.stacked, self.hold, self.sine, K, float(T), int(substeps),
+                       float(max_speed), q0s[a:b], qd0s[a:b], self.z0, keep_all, 0 if keep == "metrics" else int(dec),
+                       np.empty(K), *group_logs, group_z, *group_refs, *(x[a:b] for x in per_rollout))
+
+        bounds = np.linspace(0, N, min(threads, N) + 1).round().astype(int)
+        if len(bounds) == 2:
+            group(0, N)
+        else:
+            from concurrent.futures import ThreadPoolExecutor
+
+            with ThreadPoolExecutor(max_workers=len(bounds) - 1) as pool:
+                for future in [pool.submit(group, int(a), int(b)) for a, b in zip(bounds[:-1], bounds[1:])]:
+                    future.result()  # raises a group's exception here
         t = np.arange(K) * float(T)  # the loop's own k * T, the same for every rollout
         vel_at = np.where(vel_first >= 0, vel_first * float(T), np.nan)
         messages, success = [], status == 0
