@@ -44,12 +44,13 @@ SIZES = ((1, 10.0), (10, 2.0), (100, 1.0), (1000, 0.1))  # (N, t_final [s]): ~1e
 
 
 @njit(cache=False, nogil=True)
-def _advance(plant, lmodel, pws, lws, code, gains, ref_args, lo, hi, t, T, q, v, ref, u, zd, scratch, a, tau):
+def _advance(plant, lmodel, pws, lws, code, gains, extra, ref_args, lo, hi, t, T, q, v, ref, u, zd, scratch, a,
+             tau, wbuf, tws):
     """One control period of one rollout, in place (reference, law, clip, one RK4 step); False on blow-up."""
-    kind, ref_q, breaks, stacked, hold, sine = ref_args
+    kind, ref_q, breaks, stacked, hold, sine, task = ref_args
     n = q.shape[0]
-    C._reference(kind, t, ref_q, breaks, stacked, hold, sine, ref)
-    C._law(code, t, q, v, q[:0], ref, gains, 0, False, lmodel, lws, u, zd, scratch)
+    C._reference(kind, t, ref_q, breaks, stacked, hold, sine, task, ref)
+    C._law(code, t, q, v, q[:0], ref, gains, extra, 0, False, lmodel, lws, u, zd, scratch, wbuf, tws)
     for j in range(n):
         u[j] = min(max(u[j], lo[j]), hi[j])
     a1, a2, a3, a4, q2, v2 = a[0], a[1], a[2], a[3], a[4], a[5]
@@ -75,35 +76,39 @@ def _advance(plant, lmodel, pws, lws, code, gains, ref_args, lo, hi, t, T, q, v,
 
 
 @njit(cache=False, nogil=True)
-def rollouts_outer(plant, lmodel, code, gains, ref_args, lo, hi, K, T, Q0):
+def rollouts_outer(plant, lmodel, code, gains, extra, ref_args, lo, hi, K, T, Q0):
     N, n = Q0.shape
     out = np.empty((N, n))
     pws, lws = C.workspace(n), C.workspace(n)
-    ref, u, zd, scratch = np.empty((3, n)), np.empty(n), np.empty(0), np.empty((2, n))
+    ref, u, zd, scratch = np.empty((3, max(n, 16))), np.empty(n), np.empty(0), np.empty((8, n))
     a, tau = np.empty((10, n)), np.empty(n)
+    wbuf = np.empty((2, 13 * n))  # the law's scratch (regressor laws) and task workspace, as sampled_loop's
+    tws = (np.empty((n, 3, 3)), np.empty((n, 3)), np.empty((4, 4)), np.empty((6, n)), np.empty(6), np.empty((n, n)))
     for i in range(N):
         q, v = Q0[i].copy(), np.zeros(n)
         for k in range(K):
-            if not _advance(plant, lmodel, pws, lws, code, gains, ref_args, lo, hi, k * T, T, q, v, ref, u, zd,
-                            scratch, a, tau):
+            if not _advance(plant, lmodel, pws, lws, code, gains, extra, ref_args, lo, hi, k * T, T, q, v, ref, u,
+                            zd, scratch, a, tau, wbuf, tws):
                 break
         out[i] = q
     return out
 
 
 @njit(cache=False, nogil=True)
-def time_outer(plant, lmodel, code, gains, ref_args, lo, hi, K, T, Q0):
+def time_outer(plant, lmodel, code, gains, extra, ref_args, lo, hi, K, T, Q0):
     N, n = Q0.shape
     Q, V = Q0.copy(), np.zeros((N, n))
     alive = np.ones(N, dtype=np.bool_)
     pws, lws = C.workspace(n), C.workspace(n)
-    ref, u, zd, scratch = np.empty((3, n)), np.empty(n), np.empty(0), np.empty((2, n))
+    ref, u, zd, scratch = np.empty((3, max(n, 16))), np.empty(n), np.empty(0), np.empty((8, n))
     a, tau = np.empty((10, n)), np.empty(n)
+    wbuf = np.empty((2, 13 * n))  # the law's scratch (regressor laws) and task workspace, as sampled_loop's
+    tws = (np.empty((n, 3, 3)), np.empty((n, 3)), np.empty((4, 4)), np.empty((6, n)), np.empty(6), np.empty((n, n)))
     for k in range(K):
         for i in range(N):
             if alive[i]:
-                alive[i] = _advance(plant, lmodel, pws, lws, code, gains, ref_args, lo, hi, k * T, T, Q[i], V[i],
-                                    ref, u, zd, scratch, a, tau)
+                alive[i] = _advance(plant, lmodel, pws, lws, code, gains, extra, ref_args, lo, hi, k * T, T, Q[i],
+                                    V[i], ref, u, zd, scratch, a, tau, wbuf, tws)
     return Q
 
 
@@ -159,17 +164,17 @@ def main() -> None:
 
     # the loop order, same step code both ways
     plant = _fast.model_arrays(robot)
-    code, gains, _, _, _, lmodel = _fast._law_arrays(law, robot.n, plant)
+    code, gains, extra, _, _, _, lmodel = _fast._law_arrays(law, robot.n, plant)
     ref_args = _fast._reference_arrays(ref, robot.n, 1.0)
     lo, hi = -robot.torque_limits, robot.torque_limits
     q0s = q0 + 0.02 * rng.standard_normal((100, robot.n))
     K = 1000
     t0 = time.perf_counter()
-    rollouts_outer(plant, lmodel, code, gains, ref_args, lo, hi, 2, T, q0s[:1])
-    time_outer(plant, lmodel, code, gains, ref_args, lo, hi, 2, T, q0s[:1])
+    rollouts_outer(plant, lmodel, code, gains, extra, ref_args, lo, hi, 2, T, q0s[:1])
+    time_outer(plant, lmodel, code, gains, extra, ref_args, lo, hi, 2, T, q0s[:1])
     order_compile_s = time.perf_counter() - t0
-    s1, a = best_of(args.repeat, lambda: rollouts_outer(plant, lmodel, code, gains, ref_args, lo, hi, K, T, q0s))
-    s2, b = best_of(args.repeat, lambda: time_outer(plant, lmodel, code, gains, ref_args, lo, hi, K, T, q0s))
+    s1, a = best_of(args.repeat, lambda: rollouts_outer(plant, lmodel, code, gains, extra, ref_args, lo, hi, K, T, q0s))
+    s2, b = best_of(args.repeat, lambda: time_outer(plant, lmodel, code, gains, extra, ref_args, lo, hi, K, T, q0s))
     assert np.array_equal(a, b)  # the same arithmetic in another order of rollouts: identical states
     for label, sec in (("loop order: rollouts outer (no logging)", s1), ("loop order: time outer (no logging)", s2)):
         rows.append({"what": label, "N": 100, "t_final_s": K * T, "seconds": sec,
