@@ -458,6 +458,16 @@ def build_figures(robot, q0, ref, cpp_builds, scratch) -> tuple[list[Figure], di
         fig.fn = timed(lambda q=q0s, tf=t_final: tl.sim.simulate_batch(robot, law, ref, q0s=q, t_final=tf,
                                                                        keep="metrics"))
         figures.append(fig)
+    cores = os.cpu_count() or 1
+    if cores > 1:  # the same N = 100 batch on every core at once (threads=; not a per-core figure)
+        N, t_final = 100, 1.0
+        q0s = q0 + 0.02 * np.random.default_rng(17).standard_normal((N, robot.n))
+        fig = Figure("batch-100-threads", f'simulate_batch N = {N}, keep="metrics", {t_final:g} s, threads={cores}',
+                     "computed-torque", N * int(round(t_final / T)), group="batch")
+        fig.error = batch_error
+        fig.fn = timed(lambda q=q0s: tl.sim.simulate_batch(robot, law, ref, q0s=q, t_final=t_final, keep="metrics",
+                                                           threads=cores))
+        figures.append(fig)
 
     fig = Figure("mujoco", "MuJoCo from Python (mj_inverse, mj_step RK4)", "computed-torque", STEPS)
     figures.append(fig)
