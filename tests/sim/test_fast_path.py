@@ -272,7 +272,11 @@ def _task_references(robot, q0):
             tl.trajectory.pose_waypoints([P, P2, P], [0.0, 0.2, 0.35], profile="cubic")]
 
 
-@pytest.mark.parametrize("name", ["ur5", "panda"])
+# every built-in robot with the 6 joints a pose task needs, each at a pose away from its singularities
+_TASK_STARTS = {"ur5": [0.3, -1.2, 1.5, -1.9, -0.8, 0.4], "panda": "ready", "puma560": "qn"}
+
+
+@pytest.mark.parametrize("name", sorted(_TASK_STARTS))
 def test_task_space_laws_equal_the_general_loop(robots, name):
     """TaskSpaceInverseDynamics and OperationalSpace (geometric Jacobian) on circle, line and waypoints.
 
@@ -282,9 +286,8 @@ def test_task_space_laws_equal_the_general_loop(robots, name):
     position-only variant with a posture in the null space and matrix gains.
     """
     robot = robots[name]
-    q0 = np.array(robot.poses.get("ready", [0.3, -1.2, 1.5, -1.9, -0.8, 0.4]), dtype=float)
-    if name == "ur5":
-        q0 = np.array([0.3, -1.2, 1.5, -1.9, -0.8, 0.4])  # away from the wrist singularity
+    start = _TASK_STARTS[name]
+    q0 = np.array(robot.poses[start] if isinstance(start, str) else start, dtype=float)
     K0 = np.diag([400.0, 400.0, 400.0, 300.0, 300.0, 300.0]) + 10.0
     laws = [tl.control.TaskSpaceInverseDynamics(robot, 400.0, 40.0),
             tl.control.OperationalSpace(robot, K0, 40.0, damping=1e-3),
