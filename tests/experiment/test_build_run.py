@@ -266,3 +266,26 @@ def test_disturbed_and_noisy_experiments_take_the_fast_path_with_the_same_answer
     assert np.abs(fast.u_commanded - simulate_built(experiment(**{k: v for k, v in changes.items()
                                                                     if k not in ("disturbances", "measurement")},
                                                                  duration=0.3)).u_commanded).max() > 1e-3
+
+
+def test_a_subclassed_or_patched_wrapper_runs_the_general_loop():
+    """Only the experiment's own wrapper classes are compiled around a law: a subclass (which may change what
+    the wrapper does) or an instance whose controller was replaced is a user's law."""
+    from torquelab.experiment._wrappers import Disturbed
+
+    b = experiment(disturbances=[{"kind": "constant", "torque": [1.0, 0.0]}], duration=0.05)
+    assert simulate_built(b).path == "fast"
+
+    class Doubled(Disturbed):
+        def controller(self, t, q, qd, ref, z):
+            u, z_out = super().controller(t, q, qd, ref, z)
+            return 2.0 * u, z_out
+
+    doubled = Doubled(b.controller.inner, b.controller.disturbance)
+    res = simulate_built(dataclasses.replace(b, controller=doubled))
+    assert res.path == "general"
+    plain = simulate_built(b)
+    np.testing.assert_allclose(res.u_commanded[0], 2.0 * plain.u_commanded[0], rtol=1e-12)
+    patched = Disturbed(b.controller.inner, b.controller.disturbance)
+    patched.controller = lambda t, q, qd, ref, z: (np.zeros(2), np.zeros(0))
+    assert simulate_built(dataclasses.replace(b, controller=patched)).path == "general"

@@ -409,18 +409,18 @@ def plan(setup: Setup, t_final: float, T: float) -> FastRun | None:
     if plant_arrays is None:
         return None
     controller, watcher = setup.controller, None
-    if callable(getattr(type(controller), "report", None)) and hasattr(controller, "watched_law"):
+    if _wrapper(controller, "watched_law"):
         watcher, controller = controller, controller.watched_law  # a watcher (progress, stop) around a law
     n = setup.n
     dist, dscale = np.zeros((0, 4, n)), np.ones(n)
     noise_q, noise_qd, enc = np.zeros((0, n)), np.zeros((0, n)), np.zeros(2)
-    if hasattr(controller, "input_disturbance"):  # experiment._wrappers.Disturbed: u + scale d(t)
+    if _wrapper(controller, "input_disturbance"):  # experiment._wrappers.Disturbed: u + scale d(t)
         terms, scale = controller.input_disturbance
         dist = _disturbance_rows(terms, n)
         if scale is not None:
             dscale = np.array(scale, dtype=float)
         controller = controller.inner
-    if hasattr(controller, "measurement_noise"):  # experiment._wrappers.Measured: noisy, quantised q and qd
+    if _wrapper(controller, "measurement_noise"):  # experiment._wrappers.Measured: noisy, quantised q and qd
         T_noise, noise_q, noise_qd, dq, dqd = controller.measurement_noise
         if T_noise != T:
             return None
@@ -435,6 +435,15 @@ def plan(setup: Setup, t_final: float, T: float) -> FastRun | None:
     wrappers = (dist, dscale, np.ascontiguousarray(noise_q, dtype=float), np.ascontiguousarray(noise_qd, dtype=float),
                 enc)
     return FastRun(setup, plant_arrays, law, ref + wrappers, watcher)
+
+
+def _wrapper(controller, hook: str) -> bool:
+    """Is ``controller`` exactly a wrapper class that defines ``hook`` (not a subclass, no replaced ``controller``)?
+
+    A subclass may change what the wrapper does, so, as for the laws, only the
+    class that declares the hook is compiled; anything else is a user's law.
+    """
+    return hook in type(controller).__dict__ and "controller" not in vars(controller)
 
 
 def _disturbance_rows(terms, n: int) -> np.ndarray:
