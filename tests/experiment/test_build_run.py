@@ -289,3 +289,18 @@ def test_a_subclassed_or_patched_wrapper_runs_the_general_loop():
     patched = Disturbed(b.controller.inner, b.controller.disturbance)
     patched.controller = lambda t, q, qd, ref, z: (np.zeros(2), np.zeros(0))
     assert simulate_built(dataclasses.replace(b, controller=patched)).path == "general"
+
+
+def test_the_first_compiled_run_says_it_compiles(monkeypatch):
+    """A run that will compile numba's loop first tells the user (notice), once; a warm one says nothing."""
+    from torquelab.sim import _fast
+
+    b = experiment(duration=0.05)
+    heard = []
+    simulate_built(b, notice=heard.append)
+    assert heard == [] and not _fast._cold()  # compiled or loaded in this process by now
+    monkeypatch.setattr(_fast, "_cold", lambda: True)
+    res = simulate_built(b, notice=heard.append)
+    assert res.path == "fast" and heard == [_fast.COMPILING]
+    simulate_built(b)  # no notice callback: nothing to say it to
+    assert len(heard) == 1

@@ -118,13 +118,16 @@ def format_table(columns, rows) -> str:
     return "\n".join([line(columns), line(["-" * w for w in widths])] + [line(r) for r in body])
 
 
-def simulate_or_explain(built, stop, update, source: str):
+def simulate_or_explain(built, stop, update, source: str, name: str = ""):
     """simulate_built, with a refusal of the simulator (a log too large for memory) naming the file."""
     from ..experiment import ExperimentError
     from ..experiment._run import simulate_built
 
+    def notice(text: str) -> None:
+        print(f"{name}: {text}" if name else text, file=sys.stderr, flush=True)
+
     try:
-        return simulate_built(built, stop=stop, progress=update)
+        return simulate_built(built, stop=stop, progress=update, notice=notice)
     except ExperimentError:
         raise
     except ValueError as exc:
@@ -148,7 +151,7 @@ def run(args) -> int:
     try:
         with interruptible(stop):
             with progress_bar(ex.duration, f"{name} ({built.label})") as update:
-                result = simulate_or_explain(built, stop, update, args.experiment)
+                result = simulate_or_explain(built, stop, update, args.experiment, name)
             info = write_run(out, built, result, animate=args.animate, plots=not args.no_plots)
     except KeyboardInterrupt:
         print(f"torquelab run: interrupted again while writing {out}/; the files there are whole "

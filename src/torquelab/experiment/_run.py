@@ -42,7 +42,7 @@ _SETTLE_TOL = 0.02  # settling band: 2 % of the move, as Result.settling_time's 
 
 
 def simulate_built(built: Built, *, stop: StopRequest | None = None,
-                   progress: Callable[[float], None] | None = None):
+                   progress: Callable[[float], None] | None = None, notice: Callable[[str], None] | None = None):
     """Simulate a built experiment; a stop request ends it early, marked interrupted (status 5).
 
     Parameters
@@ -53,6 +53,9 @@ def simulate_built(built: Built, *, stop: StopRequest | None = None,
         Set by a signal handler to end the run at its next control call.
     progress : callable, optional
         ``progress(t)`` with the simulated time [s], about 200 times a run.
+    notice : callable, optional
+        ``notice(text)``: a line for the user (the first compiled run after an
+        install says that it compiles first).
 
     Returns
     -------
@@ -61,7 +64,7 @@ def simulate_built(built: Built, *, stop: StopRequest | None = None,
     from ..sim import simulate
 
     stop = stop or StopRequest()
-    law = Monitor(built.controller, stop, progress, built.options["t_final"] / _PROGRESS_STEPS)
+    law = Monitor(built.controller, stop, progress, built.options["t_final"] / _PROGRESS_STEPS, notice)
     res = simulate(built.plant, law, built.reference, **built.options)
     if stop.at is None:
         return res

@@ -203,15 +203,24 @@ class Monitor(_Wrapper):
         most every ``step`` seconds of simulated time.
     step : float
         Simulated time between progress calls [s].
+    notice : callable, optional
+        ``notice(text)`` with a line for the user from the simulator (that it
+        compiles its fast loop first, a minute once after an install).
     """
 
     def __init__(self, inner: Any, stop: StopRequest, progress: Callable[[float], None] | None = None,
-                 step: float = math.inf) -> None:
+                 step: float = math.inf, notice: Callable[[str], None] | None = None) -> None:
         super().__init__(inner)
         self.stop = stop
         self._progress = progress
         self._step = step
         self._next = 0.0
+        self._notice = notice
+
+    def announce(self, text: str) -> None:
+        """Pass the simulator's line for the user to ``notice`` (nothing without one)."""
+        if self._notice is not None:
+            self._notice(text)
 
     def spec(self) -> dict[str, Any] | None:
         """The inner law's spec: watching a run does not change it."""

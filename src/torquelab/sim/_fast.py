@@ -354,6 +354,9 @@ class FastRun:
                 q_out, v_out, z_out, law_u, law_z, k0, k1, stop_first)
 
         state = (np.array(q0, dtype=float), np.array(qd0, dtype=float), np.array(s.z0, dtype=float))
+        announce = getattr(self.watcher, "announce", None)
+        if callable(announce) and _cold():
+            announce(COMPILING)
         if self.watcher is None:
             status, last, steps = piece(0, K, state)
         else:
@@ -372,6 +375,26 @@ class FastRun:
             success = False
             message = f"controller returned a non-finite output at t = {t:g} s ({failure.text})"
         return last, success, status, message, steps, q_out, v_out, z_out
+
+
+COMPILING = ("compiling the simulator's fast loop (numba; once after an install, about a minute on two cores; "
+             "later runs load it from disk)")
+
+
+def _cold() -> bool:
+    """Will the next compiled run compile first (nothing loaded in this process, nothing fresh in numba's cache)?"""
+    from . import _compiled
+
+    loop = _compiled.sampled_loop
+    if loop.signatures:
+        return False
+    try:  # numba's own cache files: the index of this function, newer than its source
+        import os
+
+        index = loop._cache._cache_file._index_path
+        return not (os.path.exists(index) and os.path.getmtime(index) >= os.path.getmtime(_compiled.__file__))
+    except (AttributeError, OSError):  # another numba layout: say nothing rather than something wrong
+        return False
 
 
 def _frame_arrays(robot, fid: int, frame_model: tuple):
