@@ -289,6 +289,15 @@ def test_a_subclassed_or_patched_wrapper_runs_the_general_loop():
     patched = Disturbed(b.controller.inner, b.controller.disturbance)
     patched.controller = lambda t, q, qd, ref, z: (np.zeros(2), np.zeros(0))
     assert simulate_built(dataclasses.replace(b, controller=patched)).path == "general"
+    # a disturbance that is not its terms (a subclass with its own d(t)): evaluated by the general loop
+    from torquelab.experiment._wrappers import Disturbance
+
+    class Pulse(Disturbance):
+        def __call__(self, t):
+            return np.full(self.n, 5.0 if t > 0.02 else 0.0)
+
+    pulsed = simulate_built(dataclasses.replace(b, controller=Disturbed(b.controller.inner, Pulse([], 2))))
+    assert pulsed.path == "general" and np.abs(pulsed.u_commanded[-1] - plain.u_commanded[-1]).max() > 1.0
 
 
 def test_the_first_compiled_run_says_it_compiles(monkeypatch):
@@ -304,3 +313,17 @@ def test_the_first_compiled_run_says_it_compiles(monkeypatch):
     assert res.path == "fast" and heard == [_fast.COMPILING]
     simulate_built(b)  # no notice callback: nothing to say it to
     assert len(heard) == 1
+
+
+def test_the_wrappers_pass_on_the_task_frame_and_rows():
+    """A task law inside the experiment's wrappers logs the frame it controls and its task rows (position only)."""
+    puma = tl.robots.load("puma560")
+    q0 = np.array(puma.poses["qn"])
+    law = tl.control.TaskSpaceInverseDynamics(puma, 200.0, 28.0, frame="link5", position_only=True)
+    P = puma.kernel().frame_pose(q0, puma.frame_id("link5"))
+    circle = tl.trajectory.circle(P[:3, 3], 0.02, [0, 0, 1], 1.0)
+    bare = tl.simulate(puma, law, circle, t_final=0.1, q0=q0)
+    watched = tl.simulate(puma, Monitor(law, StopRequest()), circle, t_final=0.1, q0=q0)
+    assert watched.task_frame == bare.task_frame == "link5"
+    np.testing.assert_array_equal(watched.sigma_min, bare.sigma_min)
+    np.testing.assert_array_equal(watched.q, bare.q)

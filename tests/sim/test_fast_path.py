@@ -321,6 +321,13 @@ def test_task_space_fallbacks(robots):
 
     assert tl.simulate(ur5, tl.control.TaskSpaceInverseDynamics(ur5, 400.0, 40.0), Held(), t_final=0.05,
                        q0=q0).path == "general"
+    # a public method the law's controller calls, replaced on the instance: a user's law
+    held = tl.control.TaskSpaceInverseDynamics(ur5, 400.0, 40.0)
+    original = held.task_acceleration
+    held.task_acceleration = lambda q, qd, ref: (0.0 * original(q, qd, ref)[0], original(q, qd, ref)[1])
+    res = tl.simulate(ur5, held, circle, t_final=0.05, q0=q0)
+    assert res.path == "general"
+    np.testing.assert_allclose(res.u, tl.simulate(ur5, general(held), circle, t_final=0.05, q0=q0).u, rtol=1e-12)
 
 
 def _with_singular_values(rng, s: np.ndarray, s_min: float) -> np.ndarray:

@@ -47,6 +47,9 @@ class _Wrapper(Controller):
         names = getattr(inner, "state_names", None)
         if names is not None:
             self.state_names = names  # the law's names for its state (estimates, integrals) reach the Result
+        for name in ("frame", "position_only"):  # a task law's: the run logs the frame it controls, its rows
+            if hasattr(inner, name):
+                setattr(self, name, getattr(inner, name))
 
     def initial_state(self) -> np.ndarray:
         return np.asarray(self.inner.initial_state(), dtype=float)
@@ -111,9 +114,16 @@ class Disturbed(_Wrapper):
         self._scale = None if self.output == "torque" else 1.0 / np.asarray(plant_gain, dtype=float)
 
     @property
-    def input_disturbance(self) -> tuple[list[tuple], np.ndarray | None]:
-        """``(terms, scale)``: the disturbance's terms and the factor on d (None: 1), for the compiled loop."""
-        return self.disturbance.terms, self._scale
+    def input_disturbance(self) -> tuple[list[tuple], np.ndarray | None] | None:
+        """``(terms, scale)``: the disturbance's terms and the factor on d (None: 1), for the compiled loop.
+
+        None when d(t) is not exactly a :class:`Disturbance` of its terms (another
+        callable, a subclass, a replaced method): the general loop evaluates it.
+        """
+        d = self.disturbance
+        if type(d) is not Disturbance or any(name in vars(d) for name in ("__call__", "sample")):
+            return None
+        return d.terms, self._scale
 
     def controller(self, t, q, qd, ref, z):
         u, z_out = self.inner.controller(t, q, qd, ref, z)
@@ -243,6 +253,10 @@ class Monitor(_Wrapper):
         if self._progress is not None and t >= self._next:
             self._next = t + self._step
             self._progress(t)
+        return self.stop.requested
+
+    def stop_requested(self) -> bool:
+        """True once a stop was requested (the run ends at its next sample)."""
         return self.stop.requested
 
     def stopped(self, t: float) -> None:

@@ -846,7 +846,8 @@ def log3(R, out):
     """out (3,) = the rotation vector of R (|out| <= pi), as pinocchio.log3.
 
     ``w = vee(R - R')`` is ``2 sin(theta) u`` and the trace ``1 + 2 cos(theta)``;
-    theta from atan2 is accurate at every angle. Near a half turn, where w
+    theta from atan2 is accurate at every angle (the vector's direction from w
+    loses a few digits as theta nears pi: ~1e-13 at pi - 1e-3, where the branch switches). Near a half turn, where w
     vanishes, the axis comes from the symmetric part ``B = (R + R')/2 - cos(theta) I
     = (1 - cos(theta)) u u'`` (its largest column), its sign from w.
     """
@@ -942,6 +943,9 @@ def _task_reference(kind, t, times, task, out):
         out[2, i], out[2, 3 + i] = dds * row[3 + i], dds * row[18 + i]
 
 
+_CONDITION = 1e-6  # _filtered_pinv's Cholesky branch needs lambda_min(J J') > this times trace(J J')
+
+
 @njit(cache=True, nogil=True)
 def _cholesky(A, shift, L):
     """L (lower) with L L' = A - shift I; False (L unfinished) when that is not positive definite."""
@@ -969,9 +973,13 @@ def _filtered_pinv(J, damping):
 
     Where every singular value of J (d x n, d <= n) is above ``damping`` the
     filter inverts them all, and the result is ``J' (J J')^-1``: two small
-    Cholesky factorisations (the first, of ``J J' - damping^2 I``, says
-    whether that is the case) instead of an SVD (LAPACK's costs ~15 us for
-    6 x 7, most of a task-space law's step). Else the SVD, as the Python law.
+    Cholesky factorisations instead of an SVD (LAPACK's costs ~15 us for
+    6 x 7, most of a task-space law's step). That product squares J's
+    condition number, so it is taken only where ``J J' - shift I`` factors
+    with ``shift = max(damping^2, 1e-6 trace(J J'))``: then no singular value
+    is filtered and ``cond(J)^2 < 1e6 d``, a relative error below ~1e-10.
+    Elsewhere (near a singularity, where the damping filters) the SVD, as the
+    Python law.
     """
     d, n = J.shape
     A = np.empty((d, d))
@@ -983,7 +991,11 @@ def _filtered_pinv(J, damping):
             A[r, c] = acc
             A[c, r] = acc
     L = np.empty((d, d))
-    if _cholesky(A, damping * damping, L) and (damping == 0.0 or _cholesky(A, 0.0, L)):
+    trace = 0.0
+    for r in range(d):
+        trace += A[r, r]
+    shift = max(damping * damping, _CONDITION * trace)
+    if trace > 0.0 and _cholesky(A, shift, L) and _cholesky(A, 0.0, L):
         P = np.empty((n, d))
         y = np.empty(d)
         for col in range(n):  # row col of P = column col of (J J')^-1 J

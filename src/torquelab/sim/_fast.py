@@ -55,6 +55,7 @@ _TASK_LAWS = (TaskSpaceInverseDynamics, OperationalSpace)
 _REFERENCES = (Setpoint, PiecewisePolynomial, Sinusoid, Circle, Line, PoseWaypoints)
 _ANTI_WINDUP = {"back_calculation": 0, "clamping": 1, "none": 2}
 _WRAP = 1e300  # |omega t| beyond this: the Sinusoid reduces t modulo its periods; not compiled
+_PIECES = 200  # a watched run goes in at least this many pieces (a stop request is seen between them)
 
 
 def _numba_available() -> bool:
@@ -157,7 +158,7 @@ def _law_arrays(law, n: int, plant_arrays: tuple):
     drive = type(law) is VoltageDrive
     inner = law.torque_controller if drive else law
     cls = type(inner)
-    if cls not in _LAWS or "controller" in vars(inner) or (drive and "controller" in vars(law)):
+    if cls not in _LAWS or _patched(inner) or (drive and _patched(law)):
         return None
     if cls is SlotineLi and inner.projection:
         return None  # a discrete update with a projection (eigendecompositions): the general loop
@@ -291,41 +292,54 @@ class FastRun:
         period.task_log = (poses, sigma)
 
     def _watched(self, piece, state, K: int, T: float, out):
-        """The run in pieces between the watcher's report times (see :func:`plan`), stopping when it asks.
+        """The run in pieces (see :func:`plan`): at most 1/200 of the run each, cut at the watcher's report times.
 
-        ``report(t)`` comes at the first sample at or after ``next_report()``,
-        before that sample runs: where the watcher, as a law, would have
-        reported from. When it says stop, that sample still runs and the next
-        one ends the run with a NaN output, as the watcher's own ``controller``
-        does on the general loop. A run in pieces is the run in one.
+        Before each piece, a stop request ends the run with a NaN output at the
+        piece's first sample (as the watcher's ``controller`` answers on the
+        general loop from the first sample after the request; a request made
+        while a piece runs, by a signal, is seen at the piece's end, so at most
+        1/200 of the run later). ``report(t)`` comes at the first sample at or
+        after ``next_report()``, before that sample runs, where the watcher as
+        a law would report; a stop asked for there (inside the progress
+        callback) lets that sample run and ends the run at the next, as on the
+        general loop. A run in pieces is the run in one.
         """
         watcher = self.watcher
+        chunk = max(1, math.ceil(K / _PIECES))
         k, steps = 0, 0
         while True:
-            nxt = watcher.next_report()
-            b = K if not math.isfinite(nxt) else min(K, max(k, math.ceil(nxt / T) - 1))
-            while b < K and b * T < nxt:  # the first sample at or after the report time
-                b += 1
-            while b > k and (b - 1) * T >= nxt:
-                b -= 1
-            if b > k:
-                status, last, done = piece(k, b, state)
-                steps += done
-                if status != 0 or b == K:
-                    return status, last, steps
-                state = tuple(a.copy() for a in out)
-                k = b
-            stop = watcher.report(k * T)
-            status, last, done = piece(k, k + 1, state)  # the reporting sample
-            steps += done
-            if status != 0 or k + 1 == K:
-                return status, last, steps
-            state = tuple(a.copy() for a in out)
-            k += 1
-            if stop:
+            if watcher.stop_requested():  # as the watcher's controller at sample k: NaN from here
                 watcher.stopped(k * T)
                 status, last, done = piece(k, k + 1, state, True)
                 return status, last, steps + done
+            nxt = watcher.next_report()
+            due = math.isfinite(nxt)
+            if due and nxt <= k * T:  # k is the first sample at or after the report time
+                stop = watcher.report(k * T)
+                status, last, done = piece(k, k + 1, state)  # the reporting sample runs
+                steps += done
+                if status != 0 or k + 1 == K:
+                    return status, last, steps
+                state = tuple(a.copy() for a in out)
+                k += 1
+                if stop:  # asked for inside the report: the next sample ends the run
+                    watcher.stopped(k * T)
+                    status, last, done = piece(k, k + 1, state, True)
+                    return status, last, steps + done
+                continue
+            b = min(K, k + chunk)
+            if due and nxt < b * T:  # end the piece at the first sample at or after the report time
+                b = max(k + 1, min(b, math.ceil(nxt / T) - 1))
+                while b * T < nxt:
+                    b += 1
+                while b > k + 1 and (b - 1) * T >= nxt:
+                    b -= 1
+            status, last, done = piece(k, b, state)
+            steps += done
+            if status != 0 or b == K:
+                return status, last, steps
+            state = tuple(a.copy() for a in out)
+            k = b
 
     def run(self, period, K: int, q0, qd0, T: float, substeps: int, max_speed: float):
         """Run ``K`` samples into ``period``'s logs; ``(last, success, status, message, steps, q, v, z)``.
@@ -438,13 +452,19 @@ def plan(setup: Setup, t_final: float, T: float) -> FastRun | None:
     dist, dscale = np.zeros((0, 4, n)), np.ones(n)
     noise_q, noise_qd, enc = np.zeros((0, n)), np.zeros((0, n)), np.zeros(2)
     if _wrapper(controller, "input_disturbance"):  # experiment._wrappers.Disturbed: u + scale d(t)
-        terms, scale = controller.input_disturbance
+        hook = controller.input_disturbance
+        if hook is None:  # a disturbance of the wrapper's that it cannot describe by its terms
+            return None
+        terms, scale = hook
         dist = _disturbance_rows(terms, n)
         if scale is not None:
             dscale = np.array(scale, dtype=float)
         controller = controller.inner
     if _wrapper(controller, "measurement_noise"):  # experiment._wrappers.Measured: noisy, quantised q and qd
-        T_noise, noise_q, noise_qd, dq, dqd = controller.measurement_noise
+        hook = controller.measurement_noise
+        if hook is None:
+            return None
+        T_noise, noise_q, noise_qd, dq, dqd = hook
         if T_noise != T:
             return None
         enc = np.array([dq, dqd], dtype=float)
@@ -460,13 +480,25 @@ def plan(setup: Setup, t_final: float, T: float) -> FastRun | None:
     return FastRun(setup, plant_arrays, law, ref + wrappers, watcher)
 
 
+def _patched(obj) -> bool:
+    """Does an instance attribute of ``obj`` replace a method (or property) of its class?
+
+    The compiled loop reproduces the class's code, so an instance whose
+    ``controller`` (or ``task_acceleration``, ``measure``, ...) was replaced
+    is a user's law: the general loop runs it.
+    """
+    cls = type(obj)
+    return any(callable(getattr(cls, name, None)) or isinstance(getattr(cls, name, None), property)
+               for name in vars(obj))
+
+
 def _wrapper(controller, hook: str) -> bool:
-    """Is ``controller`` exactly a wrapper class that defines ``hook`` (not a subclass, no replaced ``controller``)?
+    """Is ``controller`` exactly a wrapper class that defines ``hook`` (not a subclass, no replaced method)?
 
     A subclass may change what the wrapper does, so, as for the laws, only the
     class that declares the hook is compiled; anything else is a user's law.
     """
-    return hook in type(controller).__dict__ and "controller" not in vars(controller)
+    return hook in type(controller).__dict__ and not _patched(controller)
 
 
 def _disturbance_rows(terms, n: int) -> np.ndarray:
