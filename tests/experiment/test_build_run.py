@@ -327,3 +327,20 @@ def test_the_wrappers_pass_on_the_task_frame_and_rows():
     assert watched.task_frame == bare.task_frame == "link5"
     np.testing.assert_array_equal(watched.sigma_min, bare.sigma_min)
     np.testing.assert_array_equal(watched.q, bare.q)
+
+
+@pytest.mark.parametrize("with_progress", [False, True])
+def test_a_stop_requested_before_the_run_stops_it_at_once_on_both_paths(monkeypatch, with_progress):
+    """As the general loop's monitor: NaN at sample 0, one sample kept, status 5, stop time 0."""
+    from torquelab.sim import _fast
+
+    b = experiment(duration=1.0)
+    runs = []
+    for numba in (True, False):
+        monkeypatch.setattr(_fast, "_numba_available", lambda n=numba: n)
+        stop = StopRequest()
+        stop.request()
+        res = simulate_built(b, stop=stop, progress=(lambda t: None) if with_progress else None)
+        assert res.status == 5 and len(res.t) == 1 and stop.at == 0.0
+        runs.append(res)
+    assert [r.path for r in runs] == ["fast", "general"] and runs[0].message == runs[1].message
