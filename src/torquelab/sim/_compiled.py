@@ -594,27 +594,22 @@ def passivity_torque(model, ws, theta, qd, v, a, out):
 
 
 @njit(cache=True, nogil=True)
-def _friction(model, qd, i):
-    """B_ii qd_i + F_c,i sign(qd_i) (np.sign: 0 at rest)."""
-    b, fc = model[8], model[9]
-    v = qd[i]
-    sign = 1.0 if v > 0 else (-1.0 if v < 0 else (0.0 if v == 0 else v))
-    return b[i] * v + fc[i] * sign
-
-
-@njit(cache=True, nogil=True)
 def inverse(model, ws, q, qd, qdd, out):
     """out = M qdd + C qd + B qd + F_c sign(qd) + g (the Kernel's ``inverse``)."""
     rnea(model, ws, q, qd, qdd, out)
+    b, fc = model[8], model[9]  # read once: a call taking the model tuple copies it
     for i in range(q.shape[0]):
-        out[i] = out[i] + _friction(model, qd, i)
+        v = qd[i]
+        out[i] = out[i] + (b[i] * v + fc[i] * _sign(v))
 
 
 @njit(cache=True, nogil=True)
 def forward(model, ws, q, qd, u, tau, out):
     """out = M^-1 (u - B qd - F_c sign(qd) - C qd - g) (the Kernel's ``forward``; tau: scratch (n,))."""
+    b, fc = model[8], model[9]
     for i in range(q.shape[0]):
-        tau[i] = u[i] - _friction(model, qd, i)
+        v = qd[i]
+        tau[i] = u[i] - (b[i] * v + fc[i] * _sign(v))
     aba(model, ws, q, qd, tau, out)
 
 
