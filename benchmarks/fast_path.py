@@ -27,7 +27,6 @@ import argparse
 import json
 import os
 import platform
-import subprocess
 import sys
 import tempfile
 import time
@@ -40,25 +39,13 @@ from torquelab._io import atomic_write
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
 from simulate_panda import KD, KP, OMEGA, T, T_FINAL, bare_loop  # noqa: E402
 
-_FIRST_CALL = """
-import time, numpy as np, torquelab as tl
-r = tl.robots.load("panda")
-q0 = np.array(r.poses["ready"])
-law = tl.control.ComputedTorque.from_bandwidth(r, 20.0)
-ref = tl.trajectory.sinusoid(np.full(7, 0.2), 0.5, offset=q0)
-t0 = time.perf_counter()
-res = tl.simulate(r, law, ref, t_final=0.01, q0=q0)
-print(time.perf_counter() - t0, res.path)
-"""
-
-
 def first_call(cache_dir: str) -> float:
     """Wall time [s] of a fresh process's first (tiny) simulate, with numba's cache in ``cache_dir``."""
-    env = dict(os.environ, NUMBA_CACHE_DIR=cache_dir)
-    out = subprocess.run([sys.executable, "-c", _FIRST_CALL], env=env, capture_output=True, text=True, check=True)
-    seconds, path = out.stdout.split()
-    assert path == "fast", path
-    return float(seconds)
+    from run_all import first_call as fresh_process
+
+    info = fresh_process(cache_dir)
+    assert info["path"] == "fast", info
+    return float(info["simulate_s"])
 
 
 def main() -> None:
