@@ -37,8 +37,9 @@ import math
 
 import numpy as np
 
-from ..control import (PD, PID, AdaptiveInverseDynamics, ComputedTorque, ConstantTorque, OperationalSpace, PassivityBasedRobust, PDGravity,
-                       RobustInverseDynamics, SlotineLi, TaskSpaceInverseDynamics, VoltageDrive)
+from ..control import (PD, PID, AdaptiveInverseDynamics, ComputedTorque, ConstantTorque, OperationalSpace,
+                       PassivityBasedRobust, PDGravity, RobustInverseDynamics, SlotineLi, TaskSpaceInverseDynamics,
+                       VoltageDrive)
 from ..trajectory import Circle, Line, PiecewisePolynomial, PoseWaypoints, Setpoint, Sinusoid
 from ..control import output_problems
 from ._loop import LawFailure, Setup, blow_up, nonfinite_states
