@@ -18,14 +18,19 @@ def _file(tmp_path):
         "controller.bandwidth": {"dist": "uniform", "low": 6.0, "high": 12.0}}}}, duration=0.6)
 
 
+def _records(runs):
+    """The run records in ``runs`` (not an atomic write's temporary, which a SIGKILL can leave behind)."""
+    return [p for p in runs.glob("*.json") if not p.name.startswith(".")] if runs.is_dir() else []
+
+
 def test_a_sweep_killed_part_way_resumes_with_every_run_once_and_none_rerun(tmp_path):
     path, out, trace = _file(tmp_path), tmp_path / "out", tmp_path / "trace"
     proc = start_cli([path, "-o", out, "--workers", "1", "--no-report"], trace)
     runs = out / "runs"
-    wait_for(lambda: runs.is_dir() and len(list(runs.glob("*.json"))) >= 2, "two recorded runs")
+    wait_for(lambda: len(_records(runs)) >= 2, "two recorded runs")
     os.killpg(proc.pid, signal.SIGKILL)  # the sweep and its worker, with no chance to tidy up
     proc.communicate(timeout=60)
-    before = {p.name: p.stat().st_mtime_ns for p in runs.glob("*.json")}
+    before = {p.name: p.stat().st_mtime_ns for p in _records(runs)}
     assert 2 <= len(before) < RUNS
     started_before = len([e for e in trace_lines(trace) if e[0] == "start"])
     proc = start_cli([path, "-o", out, "--workers", "1", "--no-report"], trace)
@@ -33,7 +38,7 @@ def test_a_sweep_killed_part_way_resumes_with_every_run_once_and_none_rerun(tmp_
     assert proc.returncode == 0, stderr
     frame = pd.read_parquet(out / "results.parquet")
     assert len(frame) == RUNS and frame["run_id"].is_unique and (frame["status"] == "ok").all()
-    assert {p.name: p.stat().st_mtime_ns for p in runs.glob("*.json") if p.name in before} == before
+    assert {p.name: p.stat().st_mtime_ns for p in _records(runs) if p.name in before} == before
     resumed = [e for e in trace_lines(trace) if e[0] == "start"][started_before:]
     assert not ({e[1] for e in resumed} & {n[:-5] for n in before})  # no finished run ran again
     assert len(resumed) == RUNS - len(before), resumed
