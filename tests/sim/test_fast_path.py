@@ -372,3 +372,17 @@ def test_the_compiled_smallest_singular_value():
             got = _compiled._smallest_singular_value(J, rows, G)
             want = np.linalg.svd(J[:rows], compute_uv=False)[-1]
             assert abs(got - want) <= 1e-14 * 3.0 + 1e-9 * want, (rows, s_min, got, want)
+
+
+def test_adaptive_laws_with_a_coupled_gamma(robots):
+    """A full (non-diagonal) Gamma takes the compiled matrix product; a diagonal one its elementwise product."""
+    planar = robots["planar2"]
+    rng = np.random.default_rng(8)
+    B = rng.normal(size=(26, 26))
+    gamma = 50.0 * np.eye(26) + B @ B.T  # symmetric positive definite, coupled
+    ref = tl.trajectory.sinusoid(np.full(2, 0.3), 1.0, offset=np.zeros(2))
+    for law in (SlotineLi(planar, lam=5.0, kd=10.0, gamma=gamma),
+                tl.control.AdaptiveInverseDynamics(planar, kp=100.0, kd=20.0, gamma=gamma)):
+        assert np.count_nonzero(law.gamma_inverse - np.diag(np.diag(law.gamma_inverse))) > 0
+        res = both(planar, law, ref, t_final=0.5, q0=np.zeros(2), control_period=1e-3)
+        assert np.abs(res.z[-1, :26] - res.z[0, :26]).max() > 1e-6  # the estimate moved

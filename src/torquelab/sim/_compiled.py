@@ -1226,6 +1226,21 @@ def _matvec(M, o, rows, cols, x, out):
 
 
 @njit(cache=True, nogil=True)
+def _gamma_apply(extra, o, m, w, out):
+    """out = Gamma^-1 w from extra[o:]: a flag, then Gamma^-1's diagonal (m,) (flag 1) or the whole matrix (m x m).
+
+    A diagonal Gamma (a scalar or vector gain, the usual case) costs m products
+    instead of m^2 (91^2 on the panda: ~4 us a step); the off-diagonal zeros
+    add nothing but signed zeros.
+    """
+    if extra[o] == 1.0:
+        for j in range(m):
+            out[j] = extra[o + 1 + j] * w[j]
+    else:
+        _matvec(extra, o + 1, m, m, w, out)
+
+
+@njit(cache=True, nogil=True)
 def _switch_scale(w, rho, epsilon):
     """The factor of w in control.robust._switch: -rho / |w| outside the boundary layer, -rho / epsilon inside."""
     acc = 0.0
@@ -1285,7 +1300,7 @@ def _lu_solve(A, b, x):
 def _adaptive_law(q, v, z, ref, extra, lmodel, lws, u, zdot, scratch, wbuf, M):
     """AdaptiveInverseDynamics into u, zdot (control/adaptive.py's operations).
 
-    extra: ``kp, kd (n n), B'P (n x 2 n), Gamma^-1 (13 n x 13 n), tau``; z = [theta_hat (13 n); w (n)].
+    extra: ``kp, kd (n n), B'P (n x 2 n), tau, Gamma^-1`` (see :func:`_gamma_apply`); z = [theta_hat (13 n); w (n)].
     u = Y(q, qd, qd, a) theta_hat; s = M_hat^-1 B'P x with M_hat = M(q; theta_hat) (CRBA on the estimate);
     theta_hat' = -Gamma^-1 Y(q, qd, qd, qdd_f)' s, w' = qdd_f = (qd - w) / tau.
     """
@@ -1300,7 +1315,7 @@ def _adaptive_law(q, v, z, ref, extra, lmodel, lws, u, zdot, scratch, wbuf, M):
         a[j] = ref[2, j] - tmp[j] - tmp2[j]
     passivity_kinematics(lmodel, lws, q, v, v, a, a)
     passivity_torque(lmodel, lws, z, v, v, a, u)
-    tau = extra[2 * nn + 2 * nn + m * m]
+    tau = extra[4 * nn]
     qddf = scratch[7]
     for j in range(n):
         qddf[j] = (v[j] - z[m + j]) / tau
@@ -1322,7 +1337,7 @@ def _adaptive_law(q, v, z, ref, extra, lmodel, lws, u, zdot, scratch, wbuf, M):
     w = wbuf[0]
     passivity_kinematics(lmodel, lws, q, v, v, qddf, sol)
     passivity_transpose(lmodel, lws, v, v, qddf, sol, w)
-    _matvec(extra, 4 * nn, m, m, w, zdot)
+    _gamma_apply(extra, 4 * nn + 1, m, w, zdot)
     for j in range(m):
         zdot[j] = -zdot[j]
     for j in range(n):
@@ -1336,7 +1351,7 @@ def _law(code, t, q, v, z, ref, gains, extra, aw, limited, lmodel, lws, u, zdot,
     gains rows: kp, kd, ki, u_max, back-calculation gain 1 / (Ki T_t), u0, 1 / drive gain.
     extra (flat, row-major matrices): RobustInverseDynamics ``kp, kd (n n), B'P (n x 2 n), rho, epsilon``;
     PassivityBasedRobust ``Lambda, K (n n), theta_0 (13 n), rho, epsilon``; SlotineLi ``Lambda, K (n n),
-    Gamma^-1 (13 n x 13 n)``; the task-space laws that of :func:`_task_law`. scratch: (8, n), wbuf: (2, 13 n),
+    Gamma^-1`` (:func:`_gamma_apply`); the task-space laws that of :func:`_task_law`. scratch: (8, n), wbuf: (2, 13 n),
     tws: the task laws' workspace.
     """
     if code == LAW_ADAPTIVE:
@@ -1396,7 +1411,7 @@ def _law(code, t, q, v, z, ref, gains, extra, aw, limited, lmodel, lws, u, zdot,
             passivity_torque(lmodel, lws, theta, v, vr, vdot, u)
         else:
             passivity_torque(lmodel, lws, z, v, vr, vdot, u)
-            _matvec(extra, 2 * nn, m, m, w, zdot)
+            _gamma_apply(extra, 2 * nn, m, w, zdot)
             for j in range(m):
                 zdot[j] = -zdot[j]
         _matvec(extra, nn, n, n, r, tmp)

@@ -190,9 +190,9 @@ def _law_arrays(law, n: int, plant_arrays: tuple):
         elif cls is PassivityBasedRobust:
             extra = _flat(inner.lam, inner.kd, inner.theta0, [inner.rho, inner.epsilon])
         elif cls is SlotineLi:
-            extra = _flat(inner.lam, inner.kd, inner.gamma_inverse)
+            extra = _flat(inner.lam, inner.kd, _gamma_rows(inner.gamma_inverse))
         elif cls is AdaptiveInverseDynamics:
-            extra = _flat(inner.kp, inner.kd, inner.P[n:], inner.gamma_inverse, [inner.tau])
+            extra = _flat(inner.kp, inner.kd, inner.P[n:], [inner.tau], _gamma_rows(inner.gamma_inverse))
         model = model_arrays(inner.model)
         if model is None:
             return None
@@ -201,6 +201,14 @@ def _law_arrays(law, n: int, plant_arrays: tuple):
             if extra is None:
                 return None
     return code, gains, extra, aw, limited, drive, model
+
+
+def _gamma_rows(gamma_inverse: np.ndarray) -> np.ndarray:
+    """``_compiled._gamma_apply``'s layout: 1 and the diagonal of a diagonal Gamma^-1, else 0 and the matrix."""
+    G = np.asarray(gamma_inverse, dtype=float)
+    if np.count_nonzero(G - np.diag(np.diag(G))) == 0:
+        return np.concatenate([[1.0], np.diag(G)])
+    return np.concatenate([[0.0], G.ravel()])
 
 
 def _task_law_arrays(law, n: int, model: tuple) -> np.ndarray | None:
