@@ -10,12 +10,14 @@ import pytest
 
 from sweep_helpers import start_cli, trace_lines, wait_for, write_sweep
 
-RUNS = 8
+# enough runs, each long enough, that a kill after the second record lands part-way: the compiled loop runs a
+# planar2 run in milliseconds, so 8 runs of 0.6 s could all finish before the signal
+RUNS = 24
 
 
 def _file(tmp_path):
     return write_sweep(tmp_path, {"random": {"samples": RUNS, "seed": 1, "draws": {
-        "controller.bandwidth": {"dist": "uniform", "low": 6.0, "high": 12.0}}}}, duration=0.6)
+        "controller.bandwidth": {"dist": "uniform", "low": 6.0, "high": 12.0}}}}, duration=5.0)
 
 
 def _records(runs):
