@@ -82,8 +82,7 @@ def rollouts_outer(plant, lmodel, code, gains, extra, ref_args, lo, hi, K, T, Q0
     pws, lws = C.workspace(n), C.workspace(n)
     ref, u, zd, scratch = np.empty((3, max(n, 16))), np.empty(n), np.empty(0), np.empty((8, n))
     a, tau = np.empty((10, n)), np.empty(n)
-    wbuf = np.empty((2, 13 * n))  # the law's scratch (regressor laws) and task workspace, as sampled_loop's
-    tws = (np.empty((n, 3, 3)), np.empty((n, 3)), np.empty((4, 4)), np.empty((6, n)), np.empty(6), np.empty((n, n)))
+    wbuf, tws = np.empty((2, 13 * n)), C.task_workspace(n)  # the law's scratch, as sampled_loop's
     for i in range(N):
         q, v = Q0[i].copy(), np.zeros(n)
         for k in range(K):
@@ -102,8 +101,7 @@ def time_outer(plant, lmodel, code, gains, extra, ref_args, lo, hi, K, T, Q0):
     pws, lws = C.workspace(n), C.workspace(n)
     ref, u, zd, scratch = np.empty((3, max(n, 16))), np.empty(n), np.empty(0), np.empty((8, n))
     a, tau = np.empty((10, n)), np.empty(n)
-    wbuf = np.empty((2, 13 * n))  # the law's scratch (regressor laws) and task workspace, as sampled_loop's
-    tws = (np.empty((n, 3, 3)), np.empty((n, 3)), np.empty((4, 4)), np.empty((6, n)), np.empty(6), np.empty((n, n)))
+    wbuf, tws = np.empty((2, 13 * n)), C.task_workspace(n)  # the law's scratch, as sampled_loop's
     for k in range(K):
         for i in range(N):
             if alive[i]:

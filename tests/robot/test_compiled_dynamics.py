@@ -182,8 +182,7 @@ def test_crba_and_frame_kinematics_equal_the_kernel(robot):
     joint = int(frame.parentJoint) - 1
     Q = arrays[2][joint]
     Rf, pf = Q.T @ frame.placement.rotation, Q.T @ frame.placement.translation
-    oR, op, pose, J, jdq, M = np.empty((n, 3, 3)), np.empty((n, 3)), np.empty((4, 4)), np.empty((6, n)), \
-        np.empty(6), np.empty((n, n))
+    oR, op, pose, J, jdq, M = _compiled.task_workspace(n)
     for _ in range(STATES):
         q, qd = rng.uniform(-2, 2, n), rng.uniform(-2, 2, n)
         _compiled.crba(arrays, ws, q, M)

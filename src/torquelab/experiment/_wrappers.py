@@ -272,7 +272,5 @@ class Monitor(_Wrapper):
             if t >= stop.at:
                 u, z_out = self.inner.controller(t, q, qd, ref, z)
                 return np.full(np.shape(u), np.nan), z_out
-        if self._progress is not None and t >= self._next:
-            self._next = t + self._step
-            self._progress(t)
+        self.report(t)
         return self.inner.controller(t, q, qd, ref, z)

@@ -53,7 +53,7 @@ import math
 import numpy as np
 from numba import njit
 
-__all__ = ["workspace", "rnea", "aba", "sampled_loop", "batch_loop"]
+__all__ = ["workspace", "task_workspace", "rnea", "aba", "sampled_loop", "batch_loop"]
 
 # law codes, reference codes and anti-windup codes of sampled_loop
 LAW_CONSTANT, LAW_PD, LAW_PD_GRAVITY, LAW_PID, LAW_COMPUTED_TORQUE = 0, 1, 2, 3, 4
@@ -78,6 +78,16 @@ def workspace(n):
     """
     return (np.empty((n, 3, 3)), np.empty((n, 3)), np.empty((n, 6)), np.empty((n, 6)), np.empty((n, 6)),
             np.empty((n, 21)), np.empty((n, 6)), np.empty((n, 6)), np.empty(n), np.empty(n))
+
+
+@njit(cache=True, nogil=True)
+def task_workspace(n):
+    """Scratch of the task-space laws (``_task_law``) for n joints: ``(oR, op, pose, J, jdq, M)``.
+
+    The joints' world rotations (n, 3, 3) and positions (n, 3), the frame's
+    pose (4, 4), its Jacobian (6, n) and Jdot qd (6,), and the mass matrix (n, n).
+    """
+    return (np.empty((n, 3, 3)), np.empty((n, 3)), np.empty((4, 4)), np.empty((6, n)), np.empty(6), np.empty((n, n)))
 
 
 @njit(**_DYNAMICS, inline="always")
@@ -827,7 +837,8 @@ def task_log(model, q_log, K, joint, Rf, pf, rows, poses, sigma):
     """
     n = q_log.shape[1]
     ws = workspace(n)
-    oR, op, J, jdq, G = np.empty((n, 3, 3)), np.empty((n, 3)), np.empty((6, n)), np.empty(6), np.empty((n, 6))
+    oR, op, _, J, jdq, _ = task_workspace(n)
+    G = np.empty((n, 6))
     zero = np.zeros(n)
     for k in range(K):
         q = q_log[k]
@@ -1465,7 +1476,7 @@ def sampled_loop(plant, law_model, code, gains, extra, aw, pid_limited, drive, v
     pws, lws = workspace(n), workspace(n)
     q, v, z = q0.copy(), qd0.copy(), z0.copy()
     ref = np.empty((3, max(n, 16)))  # a joint reference's q, qd, qdd, or a task reference's pose, twist, rate
-    tws = (np.empty((n, 3, 3)), np.empty((n, 3)), np.empty((4, 4)), np.empty((6, n)), np.empty(6), np.empty((n, n)))
+    tws = task_workspace(n)
     u_cmd, u, zdot = np.empty(n), np.empty(n), np.empty(n_z)
     scratch = np.empty((8, n))
     wbuf = np.empty((2, 13 * n))

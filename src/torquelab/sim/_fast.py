@@ -34,6 +34,7 @@ run equals the general one to round-off amplified by the closed loop.
 from __future__ import annotations
 
 import math
+import os
 
 import numpy as np
 
@@ -316,11 +317,16 @@ class FastRun:
         watcher = self.watcher
         chunk = max(1, math.ceil(K / _PIECES))
         k, steps = 0, 0
+
+        def stop_at(k: int, state, steps: int):
+            """The run ends at sample k with the NaN output of a stopped watcher."""
+            watcher.stopped(k * T)
+            status, last, done = piece(k, k + 1, state, True)
+            return status, last, steps + done
+
         while True:
             if watcher.stop_requested():  # as the watcher's controller at sample k: NaN from here
-                watcher.stopped(k * T)
-                status, last, done = piece(k, k + 1, state, True)
-                return status, last, steps + done
+                return stop_at(k, state, steps)
             nxt = watcher.next_report()
             due = math.isfinite(nxt)
             if due and nxt <= k * T:  # k is the first sample at or after the report time
@@ -332,9 +338,7 @@ class FastRun:
                 state = tuple(a.copy() for a in out)
                 k += 1
                 if stop:  # asked for inside the report: the next sample ends the run
-                    watcher.stopped(k * T)
-                    status, last, done = piece(k, k + 1, state, True)
-                    return status, last, steps + done
+                    return stop_at(k, state, steps)
                 continue
             b = min(K, k + chunk)
             if due and nxt < b * T:  # end the piece at the first sample at or after the report time
@@ -412,8 +416,6 @@ def _cold() -> bool:
     if loop.signatures:
         return False
     try:  # numba's own cache files: the index of this function, newer than its source
-        import os
-
         index = loop._cache._cache_file._index_path
         return not (os.path.exists(index) and os.path.getmtime(index) >= os.path.getmtime(_compiled.__file__))
     except (AttributeError, OSError):  # another numba layout: say nothing rather than something wrong

@@ -29,7 +29,7 @@ from ._periodic import Sinusoid, sinusoid
 from ._piecewise import PiecewisePolynomial
 from ._polynomial import cubic, minimum_jerk, quintic
 from ._reference import Reference, Setpoint, Trajectory, reference_fields
-from ._task import Circle, Line, PoseWaypoints, Segment, TaskReference, TaskTrajectory, circle, line, pose_waypoints
+from ._task import Circle, Line, PoseWaypoints, TaskReference, TaskTrajectory, circle, line, pose_waypoints
 from ._trapezoidal import trapezoidal, trapezoidal_min_duration
 from ._via import via_points
 
@@ -54,7 +54,6 @@ __all__ = [
     "Circle",
     "Line",
     "PoseWaypoints",
-    "Segment",
     "circle",
     "line",
     "pose_waypoints",

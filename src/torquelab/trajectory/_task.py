@@ -34,8 +34,7 @@ from .._validation import check_finite_scalar, check_vector, strict_kwargs
 from ..robot import check_pose, check_rotation
 from ._reference import Described
 
-__all__ = ["TaskReference", "TaskTrajectory", "Circle", "Line", "PoseWaypoints", "Segment", "circle", "line",
-           "pose_waypoints"]
+__all__ = ["TaskReference", "TaskTrajectory", "Circle", "Line", "PoseWaypoints", "circle", "line", "pose_waypoints"]
 
 _PROFILES = ("quintic", "cubic")
 _VALUE_LIMIT = 1e150  # m, m/s, m/s^2: larger values leave no room for float64 arithmetic in a law
@@ -221,6 +220,9 @@ def _timing(profile: str, tau: float, T: float) -> tuple[float, float, float]:
 
 class Segment:
     """Straight line and geodesic from pose A to pose B over [t0, t0 + T] (a piece of :class:`Line`, :class:`PoseWaypoints`).
+
+    Built by those classes from checked poses (not a public constructor: use
+    :func:`line`); read through their ``segments``.
 
     Attributes (read them, do not change them): ``p0`` (3,), ``dp = p1 - p0`` (3,), ``R0`` (3, 3),
     ``phi = log(R0' R1)`` (3,, body axes), ``w = R0 phi`` (3,, world axes), ``t0``, ``T`` [s], ``profile``.
