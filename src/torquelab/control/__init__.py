@@ -6,6 +6,8 @@ without any other registration.
 """
 
 from ._base import Controller, ControllerCheckError, check_controller, check_protocol, output_problems, sized
+from ._compiled import CompiledLaw, check_compiled, compiled_pair, law_signature, ref_width, reference_rows
+from .combinators import Disturbance, Disturbed, Measured
 from .adaptive import AdaptiveInverseDynamics, SlotineLi
 from .computed_torque import ComputedTorque
 from .open_loop import ConstantTorque
@@ -17,10 +19,14 @@ from .voltage import VoltageDrive
 
 __all__ = [
     "AdaptiveInverseDynamics",
+    "CompiledLaw",
     "ComputedTorque",
     "ConstantTorque",
     "Controller",
     "ControllerCheckError",
+    "Disturbance",
+    "Disturbed",
+    "Measured",
     "PD",
     "PDGravity",
     "OperationalSpace",
@@ -31,15 +37,24 @@ __all__ = [
     "TaskSpaceInverseDynamics",
     "VoltageDrive",
     "available",
+    "check_compiled",
     "check_controller",
+    "compiled_pair",
+    "law_signature",
     "check_protocol",
     "output_problems",
+    "ref_width",
+    "reference_rows",
     "sized",
 ]
 
 
 def available() -> dict[str, type[Controller]]:
-    """Every public control law in ``torquelab.control``, by class name."""
+    """Every public control law in ``torquelab.control``, by class name.
+
+    The protocol's base classes and the combinators of the experiment workflow
+    (disturbances, measurements) say ``listed = False`` in their class body.
+    """
     import importlib
     import pkgutil
 
@@ -51,6 +66,7 @@ def available() -> dict[str, type[Controller]]:
     while stack:
         cls = stack.pop()
         stack.extend(cls.__subclasses__())
-        if cls.__module__.startswith(__name__ + ".") and not cls.__name__.startswith("_"):
+        if cls.__module__.startswith(__name__ + ".") and not cls.__name__.startswith("_") \
+                and cls.__dict__.get("listed", True):
             found[cls.__name__] = cls
     return dict(sorted(found.items()))

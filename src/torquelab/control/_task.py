@@ -46,13 +46,19 @@ import math
 from typing import Any
 
 import numpy as np
-import pinocchio as pin
 
+from .._compiled_linalg import cholesky, filtered_pinv, log3, mv, skew_into, so3_coefficients
+from .._jit import jit
 from .._validation import check_finite_scalar, check_gain, check_matrix, check_vector
-from ..robot import EULER_CONVENTIONS, check_robot, euler_motion, euler_rate_matrix
-from ._base import Controller
+from ..robot import EULER_CONVENTIONS, check_robot
+from ..robot._compiled_euler import euler_motion, euler_rate_matrix
+from ..robot._compiled_kinematics import frame_kinematics
+from ..robot._compiled_dynamics import crba
+from ..robot.compiled import frame_arrays, inverse, model_arrays
+from ._compiled import CompiledLaw
 
-__all__ = ["_TaskLaw", "left_jacobian", "left_jacobian_dot"]
+__all__ = ["_TaskLaw", "left_jacobian", "left_jacobian_dot", "task_acceleration_into", "task_inverse_dynamics_step",
+           "operational_space_step"]
 
 _EMPTY = np.zeros(0)
 _JACOBIANS = ("geometric", "analytic")
@@ -133,19 +139,176 @@ def _task_gain(value: Any, name: str, d: int) -> tuple[np.ndarray, np.ndarray]:
     return vec, np.diag(vec)
 
 
-def _filtered_pinv(J: np.ndarray, damping: float) -> np.ndarray:
-    """V diag(s / max(s^2, damping^2)) U' (see the module docstring); 0 for a zero singular value."""
-    U, s, Vt = np.linalg.svd(J, full_matrices=False)
-    s2 = s * s
-    if damping > 0:
-        inv = s / np.maximum(s2, damping * damping)
-    else:
-        with np.errstate(divide="ignore"):
-            inv = np.where(s > 0, 1.0 / np.where(s > 0, s, 1.0), 0.0)
-    return (Vt.T * inv) @ U.T
+@jit
+def task_acceleration_into(q, v, ref, p, K, b):
+    """b (d,) = a - Jdot qd, the task's demand on J qdd; returns J's task rows (d, n) (see the module docstring).
+
+    p = (head (joint, d, damping, has posture, analytic, convention), Rf (3, 3), pf (3,), K0 (6, 6), K1 (6, 6),
+    posture (n,), k_posture (n,), kd_posture (n,)); a 3-row task uses K0, K1's upper-left 3 x 3.
+    """
+    head, Rf, pf, K0, K1 = p[0], p[1], p[2], p[3], p[4]
+    oR, op, pose, J6, jdq, _ = K[2]
+    joint, d, analytic, conv = int(head[0]), int(head[1]), head[4] != 0.0, int(head[5])
+    frame_kinematics(K[0], K[1], q, v, joint, Rf, pf, oR, op, pose, J6, jdq)
+    tw = mv(J6, v)  # [v; omega] of the tool, world axes
+    e = np.empty(6)
+    ed = np.empty(6)
+    for i in range(3):
+        e[i] = pose[i, 3] - ref[0, 4 * i + 3]
+        ed[i] = tw[i] - ref[1, i]
+    if d == 3:
+        for i in range(3):
+            acc = 0.0
+            for c in range(3):
+                acc += K0[i, c] * e[c] + K1[i, c] * ed[c]
+            b[i] = ref[2, i] - acc - jdq[i]
+        return np.ascontiguousarray(J6[:3])
+    if analytic:
+        R, Rd = np.empty((3, 3)), np.empty((3, 3))
+        for r in range(3):
+            for c in range(3):
+                R[r, c], Rd[r, c] = pose[r, c], ref[0, 4 * r + c]
+        zero = np.zeros(3)
+        phi, phid, phidd0 = np.empty(3), np.empty(3), np.empty(3)
+        phi_d, phid_d, phidd_d = np.empty(3), np.empty(3), np.empty(3)
+        ok = euler_motion(R, tw[3:].copy(), zero, conv, phi, phid, phidd0)  # phidd0 = -T^-1 Tdot phi'
+        ok = euler_motion(Rd, ref[1, 3:6].copy(), ref[2, 3:6].copy(), conv, phi_d, phid_d, phidd_d) and ok
+        if not ok:
+            raise ValueError("jacobian='analytic': the tool's Euler angles (or the reference's) are at the "
+                             "convention's singularity, where no angle rates give the angular velocity; use the "
+                             "geometric Jacobian (a rotation-vector error) or another convention")
+        for i in range(3):
+            e[3 + i] = (phi[i] - phi_d[i] + math.pi) % (2.0 * math.pi) - math.pi
+            ed[3 + i] = phid[i] - phid_d[i]
+        edd = np.empty(6)
+        for i in range(6):
+            acc0, acc1 = 0.0, 0.0
+            for c in range(6):
+                acc0 += K0[i, c] * e[c]
+                acc1 += K1[i, c] * ed[c]
+            edd[i] = -acc0 - acc1
+        T = np.empty((3, 3))
+        euler_rate_matrix(phi, conv, T)  # omega' = T phi'' + Tdot phi' = T (phi'' - phidd0)
+        for i in range(3):
+            b[i] = ref[2, i] + edd[i] - jdq[i]
+            acc = 0.0
+            for c in range(3):
+                acc += T[i, c] * (phidd_d[c] + edd[3 + c] - phidd0[c])
+            b[3 + i] = acc - jdq[3 + i]
+        return np.ascontiguousarray(J6)
+    Re = np.empty((3, 3))
+    for r in range(3):
+        for c in range(3):
+            Re[r, c] = pose[r, 0] * ref[0, 4 * c] + pose[r, 1] * ref[0, 4 * c + 1] + pose[r, 2] * ref[0, 4 * c + 2]
+    phi = np.empty(3)
+    log3(Re, phi)
+    wd = np.empty(3)
+    we = np.empty(3)
+    for r in range(3):
+        wd[r] = Re[r, 0] * ref[1, 3] + Re[r, 1] * ref[1, 4] + Re[r, 2] * ref[1, 5]
+        we[r] = tw[3 + r] - wd[r]
+    theta = math.sqrt(phi[0] * phi[0] + phi[1] * phi[1] + phi[2] * phi[2])
+    ca, cb, cda, cdb = so3_coefficients(theta)
+    S, S2, Jl = np.empty((3, 3)), np.empty((3, 3)), np.empty((3, 3))
+    skew_into(phi[0], phi[1], phi[2], S)
+    for r in range(3):
+        for c in range(3):
+            S2[r, c] = S[r, 0] * S[0, c] + S[r, 1] * S[1, c] + S[r, 2] * S[2, c]
+    for r in range(3):
+        for c in range(3):
+            Jl[r, c] = (1.0 if r == c else 0.0) + ca * S[r, c] + cb * S2[r, c]
+    edo = np.linalg.solve(Jl, we)
+    for i in range(3):
+        e[3 + i], ed[3 + i] = phi[i], edo[i]
+    edd = np.empty(6)
+    for i in range(6):
+        acc = 0.0
+        for c in range(6):
+            acc += K0[i, c] * e[c] + K1[i, c] * ed[c]
+        edd[i] = -acc
+    rate = phi[0] * edo[0] + phi[1] * edo[1] + phi[2] * edo[2]
+    Sd, Jld = np.empty((3, 3)), np.empty((3, 3))
+    skew_into(edo[0], edo[1], edo[2], Sd)
+    for r in range(3):
+        for c in range(3):
+            SdS = Sd[r, 0] * S[0, c] + Sd[r, 1] * S[1, c] + Sd[r, 2] * S[2, c]
+            SSd = S[r, 0] * Sd[0, c] + S[r, 1] * Sd[1, c] + S[r, 2] * Sd[2, c]
+            Jld[r, c] = (cda * rate) * S[r, c] + ca * Sd[r, c] + (cdb * rate) * S2[r, c] + cb * (SdS + SSd)
+    cx = we[1] * wd[2] - we[2] * wd[1], we[2] * wd[0] - we[0] * wd[2], we[0] * wd[1] - we[1] * wd[0]
+    for i in range(3):
+        b[i] = ref[2, i] + edd[i] - jdq[i]
+        b[3 + i] = (Jl[i, 0] * edd[3] + Jl[i, 1] * edd[4] + Jl[i, 2] * edd[5]
+                    + (Jld[i, 0] * edo[0] + Jld[i, 1] * edo[1] + Jld[i, 2] * edo[2]) + cx[i]
+                    + (Re[i, 0] * ref[2, 3] + Re[i, 1] * ref[2, 4] + Re[i, 2] * ref[2, 5])) - jdq[3 + i]
+    return np.ascontiguousarray(J6)
 
 
-class _TaskLaw(Controller):
+@jit
+def _null_acceleration(q, v, p, a0):
+    """a0 = k_posture (posture - q) - 2 sqrt(k_posture) qd (velocity damping alone without a posture)."""
+    head, posture, kp, kdp = p[0], p[5], p[6], p[7]
+    for j in range(q.shape[0]):
+        a0[j] = -kdp[j] * v[j]
+        if head[3] != 0.0:
+            a0[j] = a0[j] + kp[j] * (posture[j] - q[j])
+
+
+@jit
+def _joint_command(q, v, p, K, b, J, Jp, u):
+    """u = inverse dynamics at qdd* = Jp b + a0 - Jp J a0 (Jp: the law's generalised inverse of J)."""
+    n = q.shape[0]
+    a0 = np.empty(n)
+    _null_acceleration(q, v, p, a0)
+    Ja0 = mv(J, a0)
+    Jpa, Jpj = mv(Jp, b), mv(Jp, Ja0)
+    aq = np.empty(n)
+    for j in range(n):
+        aq[j] = Jpa[j] + a0[j] - Jpj[j]
+    inverse(K, q, v, aq, u)
+
+
+@jit
+def task_inverse_dynamics_step(t, q, qd, ref, z, p, K, u, z_out):
+    """TaskSpaceInverseDynamics: qdd* = J# b + (I - J# J) a0, J# the filtered pseudoinverse; u = inverse dynamics."""
+    b = np.empty(int(p[0][1]))
+    J = task_acceleration_into(q, qd, ref, p, K, b)
+    Jp = filtered_pinv(J, p[0][2])
+    _joint_command(q, qd, p, K, b, J, Jp, u)
+
+
+@jit
+def operational_space_step(t, q, qd, ref, z, p, K, u, z_out):
+    """OperationalSpace: as TaskSpaceInverseDynamics with Jbar = L^-T (J L^-T)#, M = L L' (the inertia-weighted
+    inverse); NaN where M is not positive definite (no physical model)."""
+    n = q.shape[0]
+    d = int(p[0][1])
+    b = np.empty(d)
+    J = task_acceleration_into(q, qd, ref, p, K, b)
+    M = K[2][5]
+    crba(K[0], K[1], q, M)
+    L = np.empty((n, n))
+    if not cholesky(M, 0.0, L):  # M is positive definite for every physical model
+        for j in range(n):
+            u[j] = np.nan
+        return
+    Jw = np.empty((d, n))  # J L^-T: row r solves L x = J[r]'
+    for r in range(d):
+        for c in range(n):
+            acc = J[r, c]
+            for k in range(c):
+                acc -= L[c, k] * Jw[r, k]
+            Jw[r, c] = acc / L[c, c]
+    Jp = filtered_pinv(Jw, p[0][2])  # then L^-T (J L^-T)#: L' x = each column
+    for c in range(d):
+        for r in range(n - 1, -1, -1):
+            acc = Jp[r, c]
+            for k in range(r + 1, n):
+                acc -= L[k, r] * Jp[k, c]
+            Jp[r, c] = acc / L[r, r]
+    _joint_command(q, qd, p, K, b, J, Jp, u)
+
+
+class _TaskLaw(CompiledLaw):
     """Shared constructor and task acceleration of the task-space laws (not a law itself)."""
 
     reference_kind = "task"
@@ -183,16 +346,24 @@ class _TaskLaw(Controller):
         for arr in (self.kp, self.kd, self.k_posture) + (() if self.posture is None else (self.posture,)):
             arr.setflags(write=False)
         self._kd_posture = 2.0 * np.sqrt(self.k_posture)
-        self._kernel = model.kernel()
         self._fid = fid
         self._d = d
-        self._eye = np.eye(n)
 
-    def _null_acceleration(self, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
-        a0 = -self._kd_posture * qd
-        if self.posture is not None:
-            a0 = a0 + self.k_posture * (self.posture - q)
-        return a0
+    def parameters(self, n: int) -> tuple:
+        """``task_acceleration_into``'s parameters: the frame on its joint, the gains, the null-space term."""
+        arrays = model_arrays(self.model)
+        where = None if arrays is None else frame_arrays(self.model, self._fid, arrays)
+        if where is None:
+            raise ValueError(f"frame: {self.frame!r} is fixed to the world (no joint moves it): no task to control")
+        joint, Rf, pf = where
+        d = self._d
+        K0, K1 = np.zeros((6, 6)), np.zeros((6, 6))
+        K0[:d, :d], K1[:d, :d] = self._K0, self._K1
+        posture = np.zeros(n) if self.posture is None else np.ascontiguousarray(self.posture, dtype=float)
+        head = np.array([joint, d, self.damping, self.posture is not None, self.jacobian == "analytic",
+                         EULER_CONVENTIONS.index(self.euler)], dtype=float)
+        return (head, np.ascontiguousarray(Rf), np.ascontiguousarray(pf), K0, K1, posture,
+                np.ascontiguousarray(self.k_posture, dtype=float), np.ascontiguousarray(self._kd_posture))
 
     def task_acceleration(self, q: np.ndarray, qd: np.ndarray, ref: Any):
         """``(a - Jdot qd, J)``: what the task asks of ``J qdd`` and the task's rows of J.
@@ -211,31 +382,11 @@ class _TaskLaw(Controller):
         J : ndarray, shape (d, n)
             The geometric Jacobian's task rows.
         """
-        pose, J, Jdq = self._kernel.kinematics(q, qd, self._fid)
-        v = J @ qd
-        Rd, vd, ad = ref.pose[:3, :3], ref.velocity, ref.acceleration
-        e_p = pose[:3, 3] - ref.pose[:3, 3]
-        ed_p = v[:3] - vd[:3]
-        if self.position_only:
-            a = ad[:3] - self._K0 @ e_p - self._K1 @ ed_p
-            return a - Jdq[:3], J[:3]
-        R = pose[:3, :3]
-        if self.jacobian == "geometric":
-            Re = R @ Rd.T
-            e_o = np.array(pin.log3(Re))
-            wd_rot = Re @ vd[3:]
-            w_e = v[3:] - wd_rot
-            Jl = left_jacobian(e_o)
-            ed_o = np.linalg.solve(Jl, w_e)
-            edd = -self._K0 @ np.concatenate([e_p, e_o]) - self._K1 @ np.concatenate([ed_p, ed_o])
-            a_ang = Jl @ edd[3:] + left_jacobian_dot(e_o, ed_o) @ ed_o + _cross(w_e, wd_rot) + Re @ ad[3:]
-        else:
-            conv = self.euler
-            phi, phid, phidd0 = euler_motion(R, v[3:], np.zeros(3), conv)  # phidd0 = -T^-1 Tdot phi'
-            phi_d, phid_d, phidd_d = euler_motion(Rd, vd[3:], ad[3:], conv)
-            e_o = np.mod(phi - phi_d + math.pi, 2.0 * math.pi) - math.pi
-            edd = -self._K0 @ np.concatenate([e_p, e_o]) - self._K1 @ np.concatenate([ed_p, phid - phid_d])
-            # omega' = T phi'' + Tdot phi' = T (phi'' - phidd0)
-            a_ang = euler_rate_matrix(phi, conv) @ (phidd_d + edd[3:] - phidd0)
-        a = np.concatenate([ad[:3] + edd[:3], a_ang])
-        return a - Jdq, J
+        from ._compiled import reference_rows
+
+        n = self.n
+        _, _, params, K, rows = self._bound(n)
+        reference_rows(ref, "task", n, rows)
+        b = np.empty(self._d)
+        J = task_acceleration_into(np.array(q, dtype=float), np.array(qd, dtype=float), rows, params, K, b)
+        return b, J

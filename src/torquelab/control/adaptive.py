@@ -51,12 +51,123 @@ from __future__ import annotations
 
 import numpy as np
 
+import math
+
+from .._compiled_linalg import lu_solve, matvec
+from .._jit import jit
 from .._validation import check_finite_scalar, check_matrix, strict_kwargs
 from ..robot import check_robot
-from ._base import Controller
+from ..robot._compiled_dynamics import _crba
+from ..robot._compiled_kinematics import (_inertia_from_parameters, passivity_kinematics, passivity_torque,
+                                          passivity_transpose)
+from ._compiled import CompiledLaw
+from ._compiled_projection import project_physical_into
 from ._gains import error_system_P, spd_gain
+from .robust import passivity_errors
 
-__all__ = ["AdaptiveInverseDynamics", "SlotineLi"]
+__all__ = ["AdaptiveInverseDynamics", "SlotineLi", "slotine_li_step", "adaptive_step", "gamma_apply",
+           "gamma_rows"]
+
+
+def gamma_rows(gamma_inverse: np.ndarray) -> tuple[bool, np.ndarray]:
+    """:func:`gamma_apply`'s form of Gamma^-1: (True, its diagonal) when it is diagonal, else (False, the matrix)."""
+    G = np.asarray(gamma_inverse, dtype=float)
+    if np.count_nonzero(G - np.diag(np.diag(G))) == 0:
+        return True, np.ascontiguousarray(np.diag(G)).reshape(1, -1)
+    return False, np.ascontiguousarray(G)
+
+
+@jit
+def gamma_apply(diagonal, G, w, out):
+    """out = -Gamma^-1 w: G's row 0 the diagonal of a diagonal Gamma^-1 (m products instead of m^2: 91^2 on the
+    panda, ~4 us a step), else the (m, m) matrix."""
+    m = w.shape[0]
+    if diagonal:
+        for j in range(m):
+            out[j] = -(G[0, j] * w[j])
+    else:
+        matvec(G.ravel(), 0, m, m, w, out)
+        for j in range(m):
+            out[j] = -out[j]
+
+
+@jit
+def slotine_li_step(t, q, qd, ref, z, p, K, u, z_out):
+    """u = Y(q, qd, v, vdot) theta_hat - K r, theta_hat' = -Gamma^-1 Y' r (with projection: the next estimate
+    Pi(theta_hat + T theta_hat'), as a discrete update).
+
+    p = (Lambda (n, n), K (n, n), diagonal Gamma^-1?, Gamma^-1 rows, (projection, T)).
+    """
+    lam, kd, diagonal, G, proj = p
+    n = q.shape[0]
+    m = 13 * n
+    S = K[5]
+    e, ed, vr, vdot, r, tmp = S[0], S[1], S[2], S[3], S[4], S[5]
+    passivity_errors(q, qd, ref, lam, e, ed, vr, vdot, r, tmp)
+    w = K[6][0]
+    passivity_kinematics(K[0], K[1], q, qd, vr, vdot, r)
+    passivity_transpose(K[0], K[1], qd, vr, vdot, r, w)
+    passivity_torque(K[0], K[1], z, qd, vr, vdot, u)
+    gamma_apply(diagonal, G, w, z_out)
+    matvec(kd.ravel(), 0, n, n, r, tmp)
+    for j in range(n):
+        u[j] = u[j] - tmp[j]
+    if proj[0] != 0.0:
+        T = proj[1]
+        finite = True
+        for j in range(m):
+            z_out[j] = z[j] + T * z_out[j]
+            finite = finite and math.isfinite(z_out[j])
+        if finite:  # else the run stops and names the entry
+            project_physical_into(z_out, n, z_out)
+
+
+@jit
+def adaptive_step(t, q, qd, ref, z, p, K, u, z_out):
+    """Adaptive inverse dynamics (see the module docstring); z = [theta_hat (13 n); w (n)].
+
+    u = Y(q, qd, qd, a) theta_hat; s = M_hat^-1 B'P x with M_hat = M(q; theta_hat) (CRBA on the estimate);
+    theta_hat' = -Gamma^-1 Y(q, qd, qd, qdd_f)' s, w' = qdd_f = (qd - w) / tau.
+    p = (Kp (n, n), Kd (n, n), B'P (n, 2 n), (tau,), diagonal Gamma^-1?, Gamma^-1 rows).
+    """
+    kp, kd, BP, tau_row, diagonal, G = p
+    n = q.shape[0]
+    m = 13 * n
+    S = K[5]
+    e, ed, a, tmp, tmp2, bpx, sol, qddf = S[0], S[1], S[2], S[3], S[4], S[5], S[6], S[7]
+    for j in range(n):
+        e[j], ed[j] = q[j] - ref[0, j], qd[j] - ref[1, j]
+    matvec(kp.ravel(), 0, n, n, e, tmp)
+    matvec(kd.ravel(), 0, n, n, ed, tmp2)
+    for j in range(n):
+        a[j] = ref[2, j] - tmp[j] - tmp2[j]
+    model, ws = K[0], K[1]
+    passivity_kinematics(model, ws, q, qd, qd, a, a)
+    passivity_torque(model, ws, z, qd, qd, a, u)
+    tau = tau_row[0]
+    for j in range(n):
+        qddf[j] = (qd[j] - z[m + j]) / tau
+    # M_hat: the composite-rigid-body algorithm on the estimate's inertias and armature
+    frame = model[2]
+    est = np.empty((n, 21))
+    for i in range(n):
+        _inertia_from_parameters(frame, i, z, 10 * i, est[i])
+    M = K[2][5]
+    _crba(model, ws, q, M, est, z[10 * n: 11 * n])
+    for j in range(n):  # B'P [e; edot]
+        acc = 0.0
+        for c in range(n):
+            acc += BP[j, c] * e[c] + BP[j, n + c] * ed[c]
+        bpx[j] = acc
+    if not lu_solve(M, bpx, sol):
+        for j in range(n):
+            sol[j] = np.nan  # M_hat singular: the run stops, naming the states
+    w = K[6][0]
+    passivity_kinematics(model, ws, q, qd, qd, qddf, sol)
+    passivity_transpose(model, ws, qd, qd, qddf, sol, w)
+    gamma_apply(diagonal, G, w, z_out[:m])
+    for j in range(n):
+        z_out[m + j] = qddf[j]
 
 
 def _gamma_inverse(gamma: np.ndarray) -> np.ndarray:
@@ -78,26 +189,11 @@ def project_physical(theta: np.ndarray, n: int) -> np.ndarray:
     ndarray, shape (13 n,)
     """
     out = np.array(theta, dtype=float)
-    for k in range(n):
-        m, hx, hy, hz, ixx, ixy, iyy, ixz, iyz, izz = out[10 * k : 10 * k + 10]
-        I_o = np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
-        h = np.array([hx, hy, hz])
-        J = np.zeros((4, 4))
-        J[:3, :3] = 0.5 * np.trace(I_o) * np.eye(3) - I_o
-        J[:3, 3] = J[3, :3] = h
-        J[3, 3] = m
-        w, V = np.linalg.eigh(J)
-        if w[0] >= 0.0:
-            continue
-        J = (V * np.maximum(w, 0.0)) @ V.T
-        S = J[:3, :3]
-        I_o = np.trace(S) * np.eye(3) - S  # inverts S = tr(I)/2 1 - I, since tr(S) = tr(I)/2
-        out[10 * k : 10 * k + 10] = [J[3, 3], *J[:3, 3], I_o[0, 0], I_o[0, 1], I_o[1, 1], I_o[0, 2], I_o[1, 2], I_o[2, 2]]
-    np.maximum(out[10 * n :], 0.0, out=out[10 * n :])
+    project_physical_into(np.array(theta, dtype=float), int(n), out)  # the compiled law's own projection
     return out
 
 
-class SlotineLi(Controller):
+class SlotineLi(CompiledLaw):
     """Slotine and Li's adaptive law: ``u = Y(q, qd, v, vdot) theta_hat - K r``, ``theta_hat' = -Gamma^-1 Y' r``.
 
     See the module docstring. The state is theta_hat (13 n), starting at
@@ -141,7 +237,6 @@ class SlotineLi(Controller):
         else:
             self.control_period = None
         self.model = model
-        self._kernel = model.kernel()
         self.n = n
         self.lam = spd_gain(lam, "lam", n)
         self.kd = spd_gain(kd, "kd", n)
@@ -162,26 +257,19 @@ class SlotineLi(Controller):
         theta = self.model.parameters
         return project_physical(theta, self.n) if self.projection else theta
 
-    def controller(self, t, q, qd, ref, z):
-        e, ed = q - ref.q, qd - ref.qd
-        v = ref.qd - self.lam @ e
-        vdot = ref.qdd - self.lam @ ed
-        r = ed + self.lam @ e
-        Y = self._kernel.reference_regressor(q, qd, v, vdot)
-        with np.errstate(over="ignore", invalid="ignore"):  # an estimate that overflows stops the run, named
-            u, z_dot = Y @ z - self.kd @ r, -self._gamma_inv @ (Y.T @ r)
-        if not self.projection:
-            return u, z_dot
-        step = z + self.control_period * z_dot
-        if not np.all(np.isfinite(step)):
-            return u, step  # the run stops and names the entry
-        return u, project_physical(step, self.n)
+    step = slotine_li_step
+
+    def parameters(self, n: int) -> tuple:
+        """``(Lambda, K, diagonal Gamma^-1?, Gamma^-1 rows, (projection, T))``."""
+        diagonal, G = gamma_rows(self._gamma_inv)
+        proj = np.array([1.0 if self.projection else 0.0, self.control_period or 0.0])
+        return (np.ascontiguousarray(self.lam), np.ascontiguousarray(self.kd), diagonal, G, proj)
 
     def __repr__(self) -> str:
         return f"SlotineLi(model={self.model.name!r}, n={self.n})"
 
 
-class AdaptiveInverseDynamics(Controller):
+class AdaptiveInverseDynamics(CompiledLaw):
     """Adaptive inverse dynamics: ``u = Y(q, qd, qd, a) theta_hat``, ``a = qdd_des - Kp e - Kd edot``.
 
     ``theta_hat' = -Gamma^-1 Y(q, qd, qdd_f)' M_hat^-1 B' P x`` with x = [e; edot],
@@ -248,22 +336,13 @@ class AdaptiveInverseDynamics(Controller):
         base = k.regressor(q, zero, zero) @ theta_hat
         return np.column_stack([k.regressor(q, zero, self._eye[j]) @ theta_hat - base for j in range(self.n)])
 
-    def controller(self, t, q, qd, ref, z):
-        n = self.n
-        theta, w = z[: 13 * n], z[13 * n :]
-        e, ed = q - ref.q, qd - ref.qd
-        a = ref.qdd - self.kp @ e - self.kd @ ed
-        k = self._kernel
-        u = k.regressor(q, qd, a) @ theta
-        qdd_f = (qd - w) / self.tau
-        Y = k.regressor(q, qd, qdd_f)
-        M_hat = self.estimated_mass_matrix(q, theta)
-        try:
-            s = np.linalg.solve(M_hat, self._BP @ np.concatenate([e, ed]))
-        except np.linalg.LinAlgError:
-            s = np.full(n, np.nan)  # M_hat singular: the run stops, naming the states
-        with np.errstate(over="ignore", invalid="ignore"):  # an estimate that overflows stops the run, named
-            return u, np.concatenate([-self._gamma_inv @ (Y.T @ s), qdd_f])
+    step = adaptive_step
+
+    def parameters(self, n: int) -> tuple:
+        """``(Kp, Kd, B'P, (tau,), diagonal Gamma^-1?, Gamma^-1 rows)``."""
+        diagonal, G = gamma_rows(self._gamma_inv)
+        return (np.ascontiguousarray(self.kp), np.ascontiguousarray(self.kd), np.ascontiguousarray(self._BP),
+                np.array([self.tau]), diagonal, G)
 
     def __repr__(self) -> str:
         return f"AdaptiveInverseDynamics(model={self.model.name!r}, n={self.n}, tau={self.tau:g})"

@@ -18,21 +18,30 @@ from __future__ import annotations
 
 import numpy as np
 
+from .._jit import jit
 from .._validation import check_gain, strict_kwargs
-from ..trajectory import Reference
 from ..robot import check_robot
-from ._base import Controller
+from ..robot.compiled import inverse
+from ._compiled import CompiledLaw
 
-__all__ = ["ComputedTorque"]
+__all__ = ["ComputedTorque", "computed_torque_step"]
 
-_EMPTY = np.zeros(0)
+
+@jit
+def computed_torque_step(t, q, qd, ref, z, p, K, u, z_out):
+    """u = inverse dynamics of the law's model at a_q = qdd_des - K0 e - K1 edot; p = (kp, kd)."""
+    kp, kd = p
+    a_q = K[5][0]
+    for j in range(q.shape[0]):
+        a_q[j] = ref[2, j] - kp[j] * (q[j] - ref[0, j]) - kd[j] * (qd[j] - ref[1, j])
+    inverse(K, q, qd, a_q, u)
 
 
 def _check_model(model) -> int:
     return check_robot(model, "model").n
 
 
-class ComputedTorque(Controller):
+class ComputedTorque(CompiledLaw):
     """Joint-space inverse dynamics: ``u = model.inverse_dynamics(q, qd, qdd_des - K0 e - K1 edot)``.
 
     Parameters
@@ -58,7 +67,6 @@ class ComputedTorque(Controller):
     def __init__(self, model, kp, kd) -> None:
         n = _check_model(model)
         self.model = model
-        self._kernel = model.kernel()
         self.n = n
         self.n_states = 0
         self.kp = check_gain(kp, "kp", n)
@@ -112,9 +120,11 @@ class ComputedTorque(Controller):
         """Damping ratio K1 / (2 sqrt(K0)) of each joint's error, shape (n,)."""
         return self.kd / (2.0 * np.sqrt(self.kp))
 
-    def controller(self, t, q, qd, ref: Reference, z):
-        a_q = ref.qdd - self.kp * (q - ref.q) - self.kd * (qd - ref.qd)
-        return self._kernel.inverse(q, qd, a_q), _EMPTY
+    step = computed_torque_step
+
+    def parameters(self, n: int) -> tuple:
+        """``(kp, kd)``, shape (n,) each."""
+        return (self.kp, self.kd)
 
     def __repr__(self) -> str:
         return f"ComputedTorque(model={self.model.name!r}, kp={self.kp.tolist()}, kd={self.kd.tolist()})"

@@ -4,15 +4,22 @@ from __future__ import annotations
 
 import numpy as np
 
+from .._jit import jit
 from .._validation import check_vector, strict_kwargs
-from ._base import Controller
+from ._compiled import CompiledLaw
 
-__all__ = ["ConstantTorque"]
-
-_EMPTY = np.zeros(0)
+__all__ = ["ConstantTorque", "constant_step"]
 
 
-class ConstantTorque(Controller):
+@jit
+def constant_step(t, q, qd, ref, z, p, K, u, z_out):
+    """u = u0; p = (u0,)."""
+    u0 = p[0]
+    for j in range(u0.shape[0]):
+        u[j] = u0[j]
+
+
+class ConstantTorque(CompiledLaw):
     """Open loop: ``u = u0`` whatever the state (``u0 = 0`` lets the robot move freely).
 
     Parameters
@@ -31,8 +38,11 @@ class ConstantTorque(Controller):
         self.n = u0.shape[0]
         self.n_states = 0
 
-    def controller(self, t, q, qd, ref, z):
-        return self.u0.copy(), _EMPTY
+    step = constant_step
+
+    def parameters(self, n: int) -> tuple:
+        """``(u0,)``, shape (n,)."""
+        return (self.u0,)
 
     def __repr__(self) -> str:
         return f"ConstantTorque(u0={self.u0.tolist()})"

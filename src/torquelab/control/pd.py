@@ -7,17 +7,39 @@ from __future__ import annotations
 
 import numpy as np
 
+from .._jit import jit
 from .._validation import check_gain, strict_kwargs
-from ..trajectory import Reference
 from ..robot import check_robot
-from ._base import Controller
+from ..robot.compiled import gravity
+from ._compiled import CompiledLaw
 
-__all__ = ["PD", "PDGravity"]
-
-_EMPTY = np.zeros(0)
+__all__ = ["PD", "PDGravity", "pd_step", "pd_gravity_step"]
 
 
-class PD(Controller):
+@jit
+def pd_step(t, q, qd, ref, z, p, K, u, z_out):
+    """u = -Kp (q - q_des) - Kd (qd - qd_des); p = (kp, kd), shape (n,) each."""
+    kp, kd = p
+    for j in range(q.shape[0]):
+        u[j] = -kp[j] * (q[j] - ref[0, j]) - kd[j] * (qd[j] - ref[1, j])
+
+
+@jit
+def pd_gravity_step(t, q, qd, ref, z, p, K, u, z_out):
+    """u = -Kp (q - q_des) - Kd (qd - qd_des) + g(q) of the law's model K; p = (kp, kd)."""
+    kp, kd = p
+    g = K[5][0]
+    gravity(K, q, g)
+    for j in range(q.shape[0]):
+        u[j] = -kp[j] * (q[j] - ref[0, j]) - kd[j] * (qd[j] - ref[1, j]) + g[j]
+
+
+def _gains(n: int, *gains: np.ndarray) -> tuple[np.ndarray, ...]:
+    """Each gain as a C-contiguous (n,) float64 array (a scalar gain broadcast)."""
+    return tuple(np.ascontiguousarray(np.broadcast_to(g, (n,)), dtype=float) for g in gains)
+
+
+class PD(CompiledLaw):
     """Independent-joint PD: ``u = -Kp e - Kd edot``, e = q - q_des.
 
     For a setpoint (qd_des = 0) edot = qd; for a trajectory the reference
@@ -41,14 +63,17 @@ class PD(Controller):
         self.n_states = 0
         self.kp.flags.writeable = self.kd.flags.writeable = False
 
-    def controller(self, t, q, qd, ref: Reference, z):
-        return -self.kp * (q - ref.q) - self.kd * (qd - ref.qd), _EMPTY
+    step = pd_step
+
+    def parameters(self, n: int) -> tuple:
+        """``(kp, kd)``, shape (n,) each (scalar gains broadcast)."""
+        return _gains(n, self.kp, self.kd)
 
     def __repr__(self) -> str:
         return f"PD(kp={self.kp.tolist()}, kd={self.kd.tolist()})"
 
 
-class PDGravity(Controller):
+class PDGravity(CompiledLaw):
     """PD plus gravity compensation: ``u = -Kp e - Kd edot + g(q)``.
 
     ``g`` comes from the controller's own ``model`` (which may differ from the
@@ -67,16 +92,17 @@ class PDGravity(Controller):
     def __init__(self, model, kp, kd) -> None:
         n = check_robot(model, "model").n
         self.model = model
-        self._kernel = model.kernel()
         self.n = n
         self.kp = check_gain(kp, "kp", n)
         self.kd = check_gain(kd, "kd", n)
         self.n_states = 0
         self.kp.flags.writeable = self.kd.flags.writeable = False
 
-    def controller(self, t, q, qd, ref: Reference, z):
-        u = -self.kp * (q - ref.q) - self.kd * (qd - ref.qd) + self._kernel.gravity(q)
-        return u, _EMPTY
+    step = pd_gravity_step
+
+    def parameters(self, n: int) -> tuple:
+        """``(kp, kd)``, shape (n,) each."""
+        return _gains(n, self.kp, self.kd)
 
     def __repr__(self) -> str:
         return f"PDGravity(model={self.model.name!r}, kp={self.kp.tolist()}, kd={self.kd.tolist()})"

@@ -31,11 +31,42 @@ from __future__ import annotations
 
 import numpy as np
 
+from .._jit import jit
 from .._validation import check_gain, check_int, strict_kwargs
-from ..trajectory import Reference
-from ._base import Controller
+from ._compiled import CompiledLaw
 
-__all__ = ["PID"]
+__all__ = ["PID", "pid_step", "pid_limited_step"]
+
+_AW_CODE = {"back_calculation": 0, "clamping": 1, "none": 2}
+
+
+@jit
+def pid_step(t, q, qd, ref, z, p, K, u, z_out):
+    """Unlimited PID: u = -Kp e - Ki s - Kd edot, s_dot = e; p = (kp, ki, kd)."""
+    kp, ki, kd = p
+    for j in range(q.shape[0]):
+        e = q[j] - ref[0, j]
+        u[j] = -kp[j] * e - ki[j] * z[j] - kd[j] * (qd[j] - ref[1, j])
+        z_out[j] = e
+
+
+@jit
+def pid_limited_step(t, q, qd, ref, z, p, K, u, z_out):
+    """PID with output limit and anti-windup; p = (kp, ki, kd, u_max, 1 / (Ki T_t), mode: 0 back-calculation,
+    1 clamping, 2 none)."""
+    kp, ki, kd, u_max, back, mode = p
+    for j in range(q.shape[0]):
+        e = q[j] - ref[0, j]
+        raw = -kp[j] * e - ki[j] * z[j] - kd[j] * (qd[j] - ref[1, j])
+        lo, hi = -u_max[j], u_max[j]
+        clipped = lo if raw < lo else (hi if raw > hi else raw)  # np.clip(u_raw, -u_max, u_max)
+        u[j] = clipped
+        if mode == 0:
+            z_out[j] = e + back[j] * (raw - clipped)
+        elif mode == 1:
+            z_out[j] = 0.0 if (clipped != raw and raw * e < 0.0) else e
+        else:
+            z_out[j] = e
 
 _ANTI_WINDUP = ("back_calculation", "clamping", "none")
 
@@ -54,7 +85,7 @@ def _common_length(arrays: dict[str, np.ndarray]) -> int | None:
     return n
 
 
-class PID(Controller):
+class PID(CompiledLaw):
     """Independent-joint PID on ``e = q - q_des``, with output limit and anti-windup.
 
     ``u = sat(-Kp e - Ki s - Kd edot)``, ``s = integral of e dt`` is the
@@ -150,18 +181,11 @@ class PID(Controller):
         return PID(float(self.kp[0]), float(self.ki[0]), float(self.kd[0]), u_max=first["u_max"],
                    anti_windup=self.anti_windup, tracking_time=first["tracking_time"], n=n)
 
-    def controller(self, t, q, qd, ref: Reference, z):
-        e = q - ref.q
-        u_raw = -self.kp * e - self.ki * z - self.kd * (qd - ref.qd)
+    def compiled(self, n: int) -> tuple:
+        """The unlimited step, or the limited one with this law's anti-windup (see :meth:`CompiledLaw.compiled`)."""
         if not self._limited:
-            return u_raw, e
-        u = np.clip(u_raw, -self.u_max, self.u_max)
-        if self.anti_windup == "back_calculation":
-            return u, e + self._back_gain * (u_raw - u)
-        if self.anti_windup == "clamping":
-            freeze = (u != u_raw) & (u_raw * e < 0.0)
-            return u, np.where(freeze, 0.0, e)
-        return u, e
+            return pid_step, (self.kp, self.ki, self.kd)
+        return pid_limited_step, (self.kp, self.ki, self.kd, self.u_max, self._back_gain, _AW_CODE[self.anti_windup])
 
     def __repr__(self) -> str:
         limit = None if self.u_max is None else self.u_max.tolist()

@@ -39,27 +39,101 @@ from __future__ import annotations
 
 import numpy as np
 
+import math
+
+from .._compiled_linalg import matvec
+from .._jit import jit
 from .._validation import check_matrix, strict_kwargs
 from ..robot import check_robot
-from ._base import Controller
+from ..robot._compiled_kinematics import passivity_kinematics, passivity_torque, passivity_transpose
+from ..robot.compiled import inverse
+from ._compiled import CompiledLaw
 from ._gains import error_system_P, nonnegative, spd_gain
 
-__all__ = ["RobustInverseDynamics", "PassivityBasedRobust"]
+__all__ = ["RobustInverseDynamics", "PassivityBasedRobust", "robust_step", "passivity_robust_step",
+           "switch_scale", "passivity_errors"]
 
-_EMPTY = np.zeros(0)
 
-
-def _switch(w: np.ndarray, rho: float, epsilon: float) -> np.ndarray:
-    """-rho w / |w| outside the boundary layer |w| <= epsilon, -rho w / epsilon inside (0 at w = 0)."""
-    norm = float(np.sqrt(w @ w))
+@jit
+def switch_scale(w, rho, epsilon):
+    """The factor of w in the switching term: -rho / |w| outside the boundary layer |w| <= epsilon, -rho / epsilon
+    inside (0 at epsilon = 0 inside, i.e. w = 0)."""
+    acc = 0.0
+    for j in range(w.shape[0]):
+        acc += w[j] * w[j]
+    norm = math.sqrt(acc)
     if norm > epsilon:
-        return (-rho / norm) * w
+        return -rho / norm
     if epsilon > 0:
-        return (-rho / epsilon) * w
-    return np.zeros_like(w)
+        return -rho / epsilon
+    return 0.0
 
 
-class RobustInverseDynamics(Controller):
+@jit
+def robust_step(t, q, qd, ref, z, p, K, u, z_out):
+    """u = inverse dynamics at qdd_des - Kp e - Kd edot + delta_a, delta_a = switch(B'P x) B'P x.
+
+    p = (Kp (n, n), Kd (n, n), B'P (n, 2 n), (rho, epsilon)).
+    """
+    kp, kd, BP, re = p
+    n = q.shape[0]
+    S = K[5]
+    e, ed, w, tmp, acc_v, a = S[0], S[1], S[2], S[3], S[4], S[5]
+    for j in range(n):
+        e[j], ed[j] = q[j] - ref[0, j], qd[j] - ref[1, j]
+    for j in range(n):  # w = B'P [e; edot]
+        acc = 0.0
+        for c in range(n):
+            acc += BP[j, c] * e[c] + BP[j, n + c] * ed[c]
+        w[j] = acc
+    scale = switch_scale(w, re[0], re[1])
+    matvec(kp.ravel(), 0, n, n, e, tmp)
+    matvec(kd.ravel(), 0, n, n, ed, acc_v)
+    for j in range(n):
+        a[j] = ref[2, j] - tmp[j] - acc_v[j] + scale * w[j]
+    inverse(K, q, qd, a, u)
+
+
+@jit
+def passivity_errors(q, v, ref, lam, e, ed, vr, vdot, r, tmp):
+    """e, edot, v_ref = qd_des - Lambda e, vdot = qdd_des - Lambda edot, r = edot + Lambda e (Lambda (n, n))."""
+    n = q.shape[0]
+    for j in range(n):
+        e[j], ed[j] = q[j] - ref[0, j], v[j] - ref[1, j]
+    lf = lam.ravel()
+    matvec(lf, 0, n, n, e, tmp)
+    for j in range(n):
+        vr[j] = ref[1, j] - tmp[j]
+        r[j] = ed[j] + tmp[j]
+    matvec(lf, 0, n, n, ed, tmp)
+    for j in range(n):
+        vdot[j] = ref[2, j] - tmp[j]
+
+
+@jit
+def passivity_robust_step(t, q, qd, ref, z, p, K, u, z_out):
+    """u = Y(q, qd, v, vdot) (theta_0 + switch(Y'r) Y'r) - K r, without forming Y.
+
+    p = (Lambda (n, n), K (n, n), theta_0 (13 n,), (rho, epsilon)).
+    """
+    lam, kd, theta0, re = p
+    n = q.shape[0]
+    S = K[5]
+    e, ed, vr, vdot, r, tmp = S[0], S[1], S[2], S[3], S[4], S[5]
+    passivity_errors(q, qd, ref, lam, e, ed, vr, vdot, r, tmp)
+    w, theta = K[6][0], K[6][1]
+    passivity_kinematics(K[0], K[1], q, qd, vr, vdot, r)
+    passivity_transpose(K[0], K[1], qd, vr, vdot, r, w)
+    scale = switch_scale(w, re[0], re[1])
+    for j in range(13 * n):
+        theta[j] = theta0[j] + scale * w[j]
+    passivity_torque(K[0], K[1], theta, qd, vr, vdot, u)
+    matvec(kd.ravel(), 0, n, n, r, tmp)
+    for j in range(n):
+        u[j] = u[j] - tmp[j]
+
+
+class RobustInverseDynamics(CompiledLaw):
     """Spong's robust inverse dynamics: ``u = model.inverse_dynamics(q, qd, qdd_des - Kp e - Kd edot + delta_a)``.
 
     ``delta_a = -rho B'Px / |B'Px|`` (linear inside the boundary layer
@@ -87,7 +161,6 @@ class RobustInverseDynamics(Controller):
         model = check_robot(model, "model")
         n = model.n
         self.model = model
-        self._kernel = model.kernel()
         self.n = n
         self.kp = spd_gain(kp, "kp", n)
         self.kd = spd_gain(kd, "kd", n)
@@ -112,17 +185,18 @@ class RobustInverseDynamics(Controller):
         lam = np.linalg.eigvalsh(self.P)
         return float(np.sqrt(lam[-1] / lam[0] * self.rho * self.epsilon / (2.0 * self._lam_Q)))
 
-    def controller(self, t, q, qd, ref, z):
-        e, ed = q - ref.q, qd - ref.qd
-        w = self._BP @ np.concatenate([e, ed])
-        a = ref.qdd - self.kp @ e - self.kd @ ed + _switch(w, self.rho, self.epsilon)
-        return self._kernel.inverse(q, qd, a), _EMPTY
+    step = robust_step
+
+    def parameters(self, n: int) -> tuple:
+        """``(Kp (n, n), Kd (n, n), B'P (n, 2 n), (rho, epsilon))``."""
+        return (np.ascontiguousarray(self.kp), np.ascontiguousarray(self.kd), np.ascontiguousarray(self._BP),
+                np.array([self.rho, self.epsilon]))
 
     def __repr__(self) -> str:
         return f"RobustInverseDynamics(model={self.model.name!r}, rho={self.rho:g}, epsilon={self.epsilon:g})"
 
 
-class PassivityBasedRobust(Controller):
+class PassivityBasedRobust(CompiledLaw):
     """Passivity-based robust control: ``u = Y(q, qd, v, vdot)(theta_0 + delta_theta) - K r``.
 
     ``v = qd_des - Lambda e``, ``r = edot + Lambda e``, ``delta_theta = -rho Y'r / |Y'r|``
@@ -149,7 +223,6 @@ class PassivityBasedRobust(Controller):
         model = check_robot(model, "model")
         n = model.n
         self.model = model
-        self._kernel = model.kernel()
         self.n = n
         self.lam = spd_gain(lam, "lam", n)
         self.kd = spd_gain(kd, "kd", n)
@@ -159,14 +232,12 @@ class PassivityBasedRobust(Controller):
         for arr in (self.lam, self.kd, self.theta0):
             arr.setflags(write=False)
 
-    def controller(self, t, q, qd, ref, z):
-        e, ed = q - ref.q, qd - ref.qd
-        v = ref.qd - self.lam @ e
-        vdot = ref.qdd - self.lam @ ed
-        r = ed + self.lam @ e
-        Y = self._kernel.reference_regressor(q, qd, v, vdot)
-        dtheta = _switch(Y.T @ r, self.rho, self.epsilon)
-        return Y @ (self.theta0 + dtheta) - self.kd @ r, _EMPTY
+    step = passivity_robust_step
+
+    def parameters(self, n: int) -> tuple:
+        """``(Lambda (n, n), K (n, n), theta_0 (13 n,), (rho, epsilon))``."""
+        return (np.ascontiguousarray(self.lam), np.ascontiguousarray(self.kd), np.ascontiguousarray(self.theta0),
+                np.array([self.rho, self.epsilon]))
 
     def __repr__(self) -> str:
         return f"PassivityBasedRobust(model={self.model.name!r}, rho={self.rho:g}, epsilon={self.epsilon:g})"

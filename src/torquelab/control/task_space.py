@@ -27,7 +27,7 @@ from __future__ import annotations
 import numpy as np
 
 from .._validation import strict_kwargs
-from ._task import _EMPTY, _filtered_pinv, _TaskLaw
+from ._task import _TaskLaw, operational_space_step, task_inverse_dynamics_step
 
 __all__ = ["TaskSpaceInverseDynamics", "OperationalSpace"]
 
@@ -86,12 +86,7 @@ class TaskSpaceInverseDynamics(_TaskLaw):
         super().__init__(model, kp, kd, frame=frame, jacobian=jacobian, euler=euler, position_only=position_only,
                          posture=posture, k_posture=k_posture, damping=damping)
 
-    def controller(self, t, q, qd, ref, z):
-        b, J = self.task_acceleration(q, qd, ref)
-        Jp = _filtered_pinv(J, self.damping)
-        a0 = self._null_acceleration(q, qd)
-        a_q = Jp @ b + a0 - Jp @ (J @ a0)
-        return self._kernel.inverse(q, qd, a_q), _EMPTY
+    step = task_inverse_dynamics_step
 
     def __repr__(self) -> str:
         return (f"TaskSpaceInverseDynamics(model={self.model.name!r}, jacobian={self.jacobian!r}, "
@@ -123,14 +118,7 @@ class OperationalSpace(_TaskLaw):
         super().__init__(model, kp, kd, frame=frame, jacobian=jacobian, euler=euler, position_only=position_only,
                          posture=posture, k_posture=k_posture, damping=damping)
 
-    def controller(self, t, q, qd, ref, z):
-        b, J = self.task_acceleration(q, qd, ref)
-        L = np.linalg.cholesky(self._kernel.mass(q))
-        Jw = np.linalg.solve(L, J.T).T  # J L^-T
-        Jbar = np.linalg.solve(L.T, _filtered_pinv(Jw, self.damping))  # L^-T (J L^-T)#
-        a0 = self._null_acceleration(q, qd)
-        a_q = Jbar @ b + a0 - Jbar @ (J @ a0)
-        return self._kernel.inverse(q, qd, a_q), _EMPTY
+    step = operational_space_step
 
     def __repr__(self) -> str:
         return (f"OperationalSpace(model={self.model.name!r}, jacobian={self.jacobian!r}, "

@@ -20,15 +20,26 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from .._jit import jit
 from .._validation import strict_kwargs
 from ..robot import Actuator
-from ..trajectory import Reference
-from ._base import Controller, check_protocol, sized
+from ._base import check_protocol, sized
+from ._base import Controller as CompiledLawSpec
+from .combinators import Around
 
-__all__ = ["VoltageDrive"]
+__all__ = ["VoltageDrive", "voltage_step"]
 
 
-class VoltageDrive(Controller):
+@jit
+def voltage_step(t, q, qd, ref, z, p, K, u, z_out):
+    """V = u / (r K_m / R) of the inner torque law's u; p = (inner step, inner parameters, 1 / gain)."""
+    inner, ip, inv_gain = p
+    inner(t, q, qd, ref, z, ip, K, u, z_out)
+    for j in range(u.shape[0]):
+        u[j] = inv_gain[j] * u[j]
+
+
+class VoltageDrive(Around):
     """Turn a torque law into motor voltages: ``V = u / (r K_m / R)``, per joint.
 
     The controller's output is a voltage (``output == "voltage"``): the
@@ -56,6 +67,7 @@ class VoltageDrive(Controller):
     """
 
     output = "voltage"
+    step = voltage_step
 
     @strict_kwargs
     def __init__(self, torque_controller, actuators: Sequence[Actuator]) -> None:
@@ -74,12 +86,11 @@ class VoltageDrive(Controller):
         n_inner = getattr(torque_controller, "n", None)
         if n_inner is not None and n_inner != n:
             raise ValueError(f"actuators: expected {n_inner} (torque_controller.n), got {n}")
+        super().__init__(torque_controller)
+        self.output = "voltage"
         self.torque_controller = torque_controller
         self.actuators = tuple(actuators)
         self.n = n
-        self.n_states = n_states
-        self.reference_kind = kind
-        self.state_update = update
         self.gain = np.array([a.voltage_gain for a in self.actuators])
         self.V_max = np.array([np.inf if a.V_max is None else a.V_max for a in self.actuators])
         self._inv_gain = 1.0 / self.gain
@@ -99,9 +110,17 @@ class VoltageDrive(Controller):
         """The torque law's initial state, shape (n_states,)."""
         return np.asarray(self.torque_controller.initial_state(), dtype=float)
 
-    def controller(self, t, q, qd, ref: Reference, z):
+    def own_parameters(self, n: int) -> tuple:
+        """``(1 / gain,)``, shape (n,)."""
+        return (self._inv_gain,)
+
+    def python_controller(self, t, q, qd, ref, z):
         u, z_dot = self.torque_controller.controller(t, q, qd, ref, z)
         return self._inv_gain * u, z_dot
+
+    def spec(self):
+        """The drive's description (its torque law and actuators), as any law's."""
+        return CompiledLawSpec.spec(self)
 
     def __repr__(self) -> str:
         return f"VoltageDrive({self.torque_controller!r}, V_max={self.V_max.tolist()})"

@@ -1,13 +1,16 @@
-"""Batched rollouts: N sampled-data runs of built-in laws in one compiled call.
+"""Batched rollouts: N sampled-data runs of compiled laws, each the call simulate's fast path makes.
 
 ``simulate_batch(plants, controllers, references, *, q0s, ...)`` runs N
 rollouts on one time grid: each may have its own plant (a payload, a
-perturbed model: ``with_parameters``), its own law of one built-in class
-(other gains, another model), its own built-in joint reference and initial
-state. Each rollout is exactly the call that :func:`torquelab.simulate`'s
-fast path makes (``_compiled.sampled_loop``), made from one compiled loop
-over the rollouts (``_compiled.batch_loop``), so rollout ``i`` of a batch has
-the samples, status and message of ``simulate`` of rollout ``i``.
+perturbed model: ``with_parameters``), its own compiled law (built-in or a
+user's :class:`~torquelab.control.CompiledLaw`: other gains, another model),
+its own compiled joint reference and initial state. Each rollout is exactly
+the call that :func:`torquelab.simulate`'s fast path makes (the compiled loop
+of ``_compiled_loop``, prepared by ``_fast.plan``), so rollout ``i`` of a
+batch has the samples, status and message of ``simulate`` of rollout ``i``;
+the rollouts follow one another in Python (one compiled call each, a few
+microseconds against the milliseconds of a rollout), in ``threads`` groups at
+once (the loop releases the GIL).
 
 A failed rollout (blow-up, non-finite command) stops and keeps its samples;
 the others go on. What is kept is asked for: every sample (``keep="all"``),
@@ -24,10 +27,10 @@ from typing import Any
 import numpy as np
 
 from .._validation import check_finite_scalar, check_int, strict_kwargs
-from ..control import VoltageDrive, output_problems
 from ..robot import Robot
-from ._fast import _law_arrays, _numba_available, _reference_arrays, model_arrays
-from ._loop import LawFailure, Setup, blow_up, limit_notes, nonfinite_states
+from ._fast import _numba_available, plan as fast_plan
+from ._loop import Setup, limit_notes
+from ._messages import blow_up_message, law_failure_message, reached_message
 from ._batch_result import BatchResult, Rollout
 from ._simulate import _LONG_SATURATION, _MAX_LOG_BYTES, _likely_cause
 from ._spec import run_spec
@@ -35,8 +38,6 @@ from ._spec import run_spec
 __all__ = ["BatchResult", "simulate_batch", "batch_memory"]
 
 _KEEP = ("all", "decimate", "metrics")
-_LAWS = ("PD, PDGravity, PID, ComputedTorque, ConstantTorque, RobustInverseDynamics, PassivityBasedRobust, "
-         "SlotineLi (projection=False), AdaptiveInverseDynamics, or VoltageDrive over one of them")
 _REFERENCES = "Setpoint, PiecewisePolynomial or Sinusoid"
 _MAX_THREADS = 256
 
@@ -164,12 +165,11 @@ def simulate_batch(
         structure (same joints, types and tree; other inertial parameters,
         payloads, friction or actuators: ``with_parameters``, ``perturbed``).
     controllers : Controller or sequence of N Controller
-        One built-in joint-space law (PD, PDGravity, PID, ComputedTorque,
-        ConstantTorque, RobustInverseDynamics, PassivityBasedRobust, SlotineLi
-        without ``projection``, AdaptiveInverseDynamics, or VoltageDrive over
-        one of them), or N of the same class (other gains, other models). A
-        user's law, and the task-space laws, run with :func:`torquelab.simulate`
-        (whose fast path covers the task-space laws one run at a time).
+        One compiled joint-space law (every built-in one, and a user's
+        :class:`~torquelab.control.CompiledLaw`), or N of them (other gains,
+        other models, other laws). A law of Python's own (a ``Controller``
+        with no compiled step) and the task-space laws run with
+        :func:`torquelab.simulate`.
     references : reference or sequence of N references
         Built-in joint references (Setpoint, PiecewisePolynomial, Sinusoid).
     q0s : array_like, shape (N, n)
@@ -207,8 +207,9 @@ def simulate_batch(
     ValueError
         For bad arguments; N that disagree; plants of different joint
         structure; controllers of different classes; a law, reference or
-        robot the compiled loop does not cover (a user's law, a task-space law
-        or reference, a joint that is not 1-dof revolute or prismatic); or a
+        robot the compiled loop does not cover (a law with no compiled step, a
+        task-space law or reference, a joint that is not 1-dof revolute or
+        prismatic); or a
         batch whose kept samples would need more than 4 GiB (say how much,
         before anything runs).
     """
@@ -245,7 +246,7 @@ def simulate_batch(
 
 
 class _Plan:
-    """The batch's unique robots, laws and references as stacked arrays, and each rollout's index into them."""
+    """Each distinct (plant, law, reference) of the batch prepared once for the compiled loop."""
 
     def __init__(self, plants: list, laws: list, refs: list, n: int, K: int, T: float) -> None:
         N = len(plants)
@@ -271,133 +272,101 @@ class _Plan:
                                      f"has {setup.n} joints")
                 setups[key] = setup
             self.setups.append(setups[key])
-        models: dict[int, tuple] = {}
-        model_index: dict[int, int] = {}
-
-        def model_of(robot, what: str, i: int) -> int:
-            if id(robot) not in model_index:
-                arrays = model_arrays(robot)
-                if arrays is None:
-                    raise ValueError(f"{what}: {robot.name!r} of rollout {i} has a joint the compiled loop does not "
-                                     "cover (only 1-dof revolute and prismatic joints); run it with torquelab.simulate")
-                model_index[id(robot)] = len(models)
-                models[len(models)] = arrays
-            return model_index[id(robot)]
-
-        first = self.setups[0]
-        law_cls = _law_class(first.controller)
-        self.plant_of = np.empty(N, dtype=np.int64)
-        self.law_model_of = np.empty(N, dtype=np.int64)
-        self.law_of = np.empty(N, dtype=np.int64)
-        self.ref_of = np.empty(N, dtype=np.int64)
-        laws_seen: dict[tuple[int, int], int] = {}
-        refs_seen: dict[int, int] = {}
-        law_rows, ref_rows = [], []
+        self.runs: dict[int, object] = {}
+        first = None
         for i, s in enumerate(self.setups):
-            p = model_of(s.plant, "plants", i)
-            structure, here = models[0][:2], models[p][:2]
-            if any(not np.array_equal(a, b) for a, b in zip(structure, here)):
-                raise ValueError(f"plants: rollout {i}'s {s.plant.name!r} has another joint structure (joint tree or "
-                                 f"types) than rollout 0's {first.plant.name!r}; a batch shares one structure")
-            if _law_class(s.controller) != law_cls:
-                raise ValueError(f"controllers: rollout {i} runs a {_law_name(s.controller)}, rollout 0 a "
-                                 f"{_law_name(first.controller)}; a batch runs one class of law (other gains or "
-                                 "models are fine)")
-            key = (id(s.controller), p)
-            if key not in laws_seen:
-                law = _law_arrays(s.controller, n, models[p]) if s.update == "continuous" and s.kind == "joint" else None
-                if law is None:
-                    raise ValueError(f"controllers: {_law_name(s.controller)} (rollout {i}) is not a built-in law the "
-                                     f"compiled batch runs ({_LAWS}, on a joint reference); a user's or task-space "
-                                     "law runs with torquelab.simulate, one rollout at a time")
-                law_model = law[6]
-                m = p if law_model is models[p] else model_of(_law_model(s.controller), "controllers", i)
-                laws_seen[key] = len(law_rows)
-                law_rows.append((law, m, s))
-            self.law_of[i] = laws_seen[key]
-            self.law_model_of[i] = law_rows[laws_seen[key]][1]
-            self.plant_of[i] = p
-            if id(s.reference) not in refs_seen:
-                ref = _reference_arrays(s.reference, n, (K - 1) * T)
-                if ref is None:
-                    raise ValueError(f"references: {type(s.reference).__name__} (rollout {i}) is not a built-in joint "
+            if id(s) in self.runs:
+                continue
+            if s.kind != "joint":
+                raise ValueError(f"controllers: {type(s.controller).__name__} (rollout {i}) takes task references; "
+                                 "task-space laws run with torquelab.simulate, one rollout at a time")
+            try:
+                run = fast_plan(s, (K - 1) * T, T)
+            except ValueError as exc:
+                raise ValueError(f"controllers: {str(exc).removeprefix('controller: ')} (rollout {i})") from None
+            if run is None:
+                from ..robot.compiled import model_arrays
+
+                if model_arrays(s.plant) is None:
+                    raise ValueError(f"plants: {s.plant.name!r} of rollout {i} has a joint the compiled loop does "
+                                     "not cover (only 1-dof revolute and prismatic joints); run it with "
+                                     "torquelab.simulate")
+                compiled_ref = getattr(s.reference, "compiled", None)
+                if not callable(compiled_ref) or compiled_ref(n, (K - 1) * T) is None:
+                    raise ValueError(f"references: {type(s.reference).__name__} (rollout {i}) is not a joint "
                                      f"reference the compiled batch runs ({_REFERENCES}, a Sinusoid whose phase "
                                      "needs no reduction); run it with torquelab.simulate")
-                refs_seen[id(s.reference)] = len(ref_rows)
-                ref_rows.append(ref)
-            self.ref_of[i] = refs_seen[id(s.reference)]
-        self.n, self.n_z = n, first.n_z
-        self.models = tuple(np.ascontiguousarray(np.stack([models[k][c] for k in range(len(models))]))
-                            for c in range(10))
-        plant_setups = {}
-        for s, p in zip(self.setups, self.plant_of):
-            plant_setups.setdefault(int(p), s)
-        P = len(models)
-        self.volt_gain, self.lo, self.hi = np.ones((P, n)), np.zeros((P, n)), np.zeros((P, n))
-        self.limited, self.vel_lim = np.zeros(P, dtype=bool), np.full((P, n), np.inf)
-        for p, s in plant_setups.items():
-            self.volt_gain[p] = 1.0 if s.gain is None else s.gain
-            self.lo[p], self.hi[p] = -s.u_lim, s.u_lim
-            self.limited[p] = s.limited
-            self.vel_lim[p] = s.plant.velocity_limits
-        L = len(law_rows)
-        self.codes = np.array([row[0][0] for row in law_rows], dtype=np.int64)
-        self.gains = np.ascontiguousarray(np.stack([row[0][1] for row in law_rows]))
-        width = max(row[0][2].shape[0] for row in law_rows)
-        self.extras = np.zeros((L, width))  # zero-padded: a law reads only its own layout's entries
-        for k, row in enumerate(law_rows):
-            self.extras[k, :row[0][2].shape[0]] = row[0][2]
-        self.aws = np.array([row[0][3] for row in law_rows], dtype=np.int64)
-        self.pid_limited = np.array([row[0][4] for row in law_rows], dtype=bool)
-        self.drive = np.array([row[0][5] for row in law_rows], dtype=bool)
-        self.z0 = np.ascontiguousarray(np.stack([row[2].z0 for row in law_rows]).reshape(L, self.n_z))
-        R = len(ref_rows)
-        nb = np.array([len(r[2]) for r in ref_rows], dtype=np.int64)
-        segs = max(int(r[3].shape[0]) for r in ref_rows)
-        d1 = max(int(r[3].shape[2]) for r in ref_rows)
-        self.ref_kind = np.array([r[0] for r in ref_rows], dtype=np.int64)
-        self.ref_q = np.ascontiguousarray(np.stack([r[1] for r in ref_rows]))
-        self.breaks = np.zeros((R, int(nb.max())))
-        self.stacked = np.zeros((R, segs, 3 * n, d1))  # zero higher coefficients add exact zeros
-        for k, r in enumerate(ref_rows):
-            self.breaks[k, :nb[k]] = r[2]
-            self.stacked[k, :r[3].shape[0], :, :r[3].shape[2]] = r[3]
-        self.n_breaks = nb
-        self.hold = np.ascontiguousarray(np.stack([r[4] for r in ref_rows]))
-        self.sine = np.ascontiguousarray(np.stack([r[5] for r in ref_rows]))
+                raise ValueError(f"controllers: {type(s.controller).__name__} (rollout {i}) has no compiled step "
+                                 "the batch can run (a law of Python's own, or an option without a compiled form); "
+                                 "run it with torquelab.simulate, or write it as a torquelab.control.CompiledLaw")
+            if first is None:
+                first = (run, s)
+            elif any(not np.array_equal(a, b) for a, b in zip(first[0].plant_arrays[:2], run.plant_arrays[:2])):
+                raise ValueError(f"plants: rollout {i}'s {s.plant.name!r} has another joint structure (joint tree or "
+                                 f"types) than rollout 0's {first[1].plant.name!r}; a batch shares one structure")
+            self.runs[id(s)] = run
+        self.n = n
+        self.n_z = self.setups[0].n_z
+        for i, s in enumerate(self.setups):
+            if s.n_z != self.n_z:
+                raise ValueError(f"controllers: rollout {i}'s {type(s.controller).__name__} has {s.n_z} states, "
+                                 f"rollout 0's {type(self.setups[0].controller).__name__} {self.n_z}; a batch's "
+                                 "laws share one state size (the state log is one array)")
 
     def run(self, q0s, qd0s, K, T, substeps, max_speed, keep, dec, options, threads=1) -> "BatchResult":
-        from ._compiled import batch_loop
+        from ._compiled_loop import loop_for, rollout_metrics
 
         N, n, n_z = q0s.shape[0], self.n, self.n_z
         keep_all = keep == "all"
         rows = K if keep_all else (_kept(K, dec) if keep == "decimate" else 1)
         shape_n = (N if keep != "metrics" else 1, rows, n)
-        scratch = (1, n) if keep_all else (K, n)
-        logs = [(np.empty(scratch), np.full(shape_n, np.nan)) for _ in range(4)]  # q, qd, u, u_commanded
-        z_log = (np.empty((scratch[0], n_z)), np.full(shape_n[:2] + (n_z,), np.nan))
-        refs = [(np.empty(scratch), np.full(shape_n, np.nan)) for _ in range(3)]
+        logs = [np.full(shape_n, np.nan) for _ in range(4)]  # q, qd, u, u_commanded
+        z_log = np.full(shape_n[:2] + (n_z,), np.nan)
+        refs = [np.full(shape_n, np.nan) for _ in range(3)]
         status, last, steps = np.empty(N, dtype=np.int64), np.empty(N, dtype=np.int64), np.empty(N, dtype=np.int64)
         q_end, v_end, z_end = np.empty((N, n)), np.empty((N, n)), np.empty((N, n_z))
         law_u, law_z = np.empty((N, n)), np.empty((N, n_z))
         rms, max_err, sat = np.empty((N, n)), np.empty((N, n)), np.empty((N, n))
         vel_first = np.empty((N, n), dtype=np.int64)
         q0s, qd0s = np.ascontiguousarray(q0s), np.ascontiguousarray(qd0s)
-        per_rollout = (status, last, steps, q_end, v_end, z_end, law_u, law_z, rms, max_err, sat, vel_first)
+        prepared = {}
+        for key, fast in self.runs.items():
+            s = fast.setup
+            gain = np.ones(n) if s.gain is None else np.array(s.gain, dtype=float)
+            lo, hi = np.array(-s.u_lim, dtype=float), np.array(s.u_lim, dtype=float)
+            step, params, sig, law_model = fast.law
+            fixed = (params, law_model, s.update == "discrete", fast.ref[0], fast.ref[1], fast.plant_arrays, gain,
+                     lo, hi, bool(s.limited), int(K), float(T), int(substeps), float(max_speed))
+            prepared[key] = (step, fixed, np.array(s.z0, dtype=float), s, sig)
 
         def group(a: int, b: int) -> None:
             """Rollouts a .. b - 1, with their own scratch logs (groups may run at once on threads)."""
-            mine = (lambda log: log[a:b]) if keep != "metrics" else (lambda log: log)  # metrics: dummies
-            group_logs = [(np.empty(scratch), mine(kept)) for _, kept in logs]
-            group_z = (np.empty((scratch[0], n_z)), mine(z_log[1]))
-            group_refs = [(np.empty(scratch), mine(kept)) for _, kept in refs]
-            batch_loop(self.models, self.plant_of[a:b], self.law_model_of[a:b], self.law_of[a:b], self.ref_of[a:b],
-                       self.codes, self.gains, self.extras, self.aws, self.pid_limited, self.drive, self.volt_gain,
-                       self.lo, self.hi, self.limited, self.vel_lim, self.ref_kind, self.ref_q, self.breaks,
-                       self.n_breaks, self.stacked, self.hold, self.sine, K, float(T), int(substeps),
-                       float(max_speed), q0s[a:b], qd0s[a:b], self.z0, keep_all, 0 if keep == "metrics" else int(dec),
-                       np.empty(K), *group_logs, group_z, *group_refs, *(x[a:b] for x in per_rollout))
-
+            t_log = np.empty(K)
+            scratch = None if keep_all else [np.empty((K, n)) for _ in range(7)]
+            z_scratch = None if keep_all else np.empty((K, n_z))
+            at = np.zeros(1, dtype=np.int64)
+            for i in range(a, b):
+                step, fixed, z0, s, sig = prepared[id(self.setups[i])]
+                if keep_all:
+                    ql, qdl, ul, ucl = (log[i] for log in logs)
+                    rql, rqdl, rqddl = (log[i] for log in refs)
+                    zl = z_log[i]
+                else:
+                    ql, qdl, ul, ucl, rql, rqdl, rqddl = scratch
+                    zl = z_scratch
+                args = fixed + (q0s[i].copy(), qd0s[i].copy(), z0, t_log, ql, qdl, ul, ucl, zl, rql, rqdl, rqddl,
+                                q_end[i], v_end[i], z_end[i], law_u[i], law_z[i], 0, K, False, at)
+                st, la, sp = loop_for(sig, args)(step, *args)
+                status[i], last[i], steps[i] = st, la, sp
+                cnt = la + 1
+                rollout_metrics(cnt, ql, rql, qdl, ul, ucl, np.ascontiguousarray(s.plant.velocity_limits, dtype=float),
+                                rms[i], max_err[i], sat[i], vel_first[i])
+                if keep == "decimate":
+                    kept = slice(0, cnt, dec)
+                    m = len(range(0, cnt, dec))
+                    for log, src in zip(logs + refs, (ql, qdl, ul, ucl, rql, rqdl, rqddl)):
+                        log[i, :m] = src[kept]
+                    z_log[i, :m] = zl[kept]
         bounds = np.linspace(0, N, min(threads, N) + 1).round().astype(int)
         if len(bounds) == 2:
             group(0, N)
@@ -417,8 +386,8 @@ class _Plan:
         kept = samples if keep_all else ((samples - 1) // dec + 1 if keep == "decimate" else np.zeros(N, np.int64))
         arrays = {}
         if keep != "metrics":
-            arrays = dict(q=logs[0][1], qd=logs[1][1], u=logs[2][1], u_commanded=logs[3][1], z=z_log[1],
-                          reference={"q": refs[0][1], "qd": refs[1][1], "qdd": refs[2][1]})
+            arrays = dict(q=logs[0], qd=logs[1], u=logs[2], u_commanded=logs[3], z=z_log,
+                          reference={"q": refs[0], "qd": refs[1], "qdd": refs[2]})
         return BatchResult(
             t=t if keep_all else (t[::dec] if keep == "decimate" else t[:0]), **arrays,
             n_samples=samples, n_kept=kept, success=success, status=status, message=tuple(messages),
@@ -438,17 +407,12 @@ class _Plan:
 
     @staticmethod
     def _message(s: Setup, status, last, K, T, max_speed, q0, q, v, z, law_u, law_z, sat, vel_at) -> str:
-        """Rollout's message, as ``simulate`` words it (FastRun.run, _sampled and ControlPeriod.result)."""
-        message = f"reached t = {(K - 1) * T:g} s"
+        """Rollout's message, as ``simulate`` words it (the same ``_messages`` and ControlPeriod.result's notes)."""
+        message = reached_message(K, T)
         if status == 1:
-            t = last * T
-            message = f"blow-up between t = {t:g} s and t = {t + T:g} s: {blow_up(q, v, z, max_speed, s.state_names)}"
-            message += _likely_cause(s, T, q0)
+            message = blow_up_message(last * T, T, q, v, z, max_speed, s.state_names) + _likely_cause(s, T, q0)
         elif status == 2:
-            t = last * T
-            failure = LawFailure(t, "; ".join(output_problems((law_u, law_z), s.n, s.n_z))
-                                 + nonfinite_states(s.state_names, law_z, z))
-            message = f"controller returned a non-finite output at t = {t:g} s ({failure.text})"
+            message = law_failure_message(last * T, law_u, law_z, z, s.n, s.n_z, s.state_names)
         notes = limit_notes(s.plant, sat, vel_at)
         if notes:
             message += "; " + "; ".join(notes)
@@ -457,17 +421,3 @@ class _Plan:
             if cause:
                 message += "; the limits hold a loop that is unstable at this control period" + cause
         return message
-
-
-def _law_class(law) -> tuple[type, ...]:
-    return (VoltageDrive, type(law.torque_controller)) if type(law) is VoltageDrive else (type(law),)
-
-
-def _law_name(law) -> str:
-    cls = _law_class(law)
-    return cls[0].__name__ if len(cls) == 1 else f"VoltageDrive over {cls[1].__name__}"
-
-
-def _law_model(law):
-    inner = law.torque_controller if type(law) is VoltageDrive else law
-    return inner.model

@@ -32,6 +32,7 @@ from scipy.integrate import solve_ivp
 from .._validation import check_finite_scalar, check_int, check_vector, strict_kwargs
 from ..robot import Robot
 from ._fast import plan
+from ._messages import blow_up_message, law_failure_text_message, reached_message
 from ._loop import ControlPeriod, LawFailure, Setup, blow_up, rk4_hold
 from ._result import Result
 from ._spec import run_spec
@@ -187,7 +188,7 @@ def _sampled(setup: Setup, K: int, q0, qd0, T: float, substeps: int, max_speed: 
     speed2 = max_speed * max_speed
     q, v, z = q0.copy(), qd0.copy(), setup.z0.copy()
     setup.check_first(0.0)
-    success, status, message, last = True, 0, f"reached t = {(K - 1) * T:g} s", K - 1
+    success, status, message, last = True, 0, reached_message(K, T), K - 1
     steps = 0
     fast = plan(setup, (K - 1) * T, T)  # the compiled loop, where it covers the law, reference and robot
     if fast is not None:
@@ -221,7 +222,7 @@ def _sampled_loop(K, T, h, substeps, speed2, max_speed, n_z, discrete, command, 
         except LawFailure as failure:
             period.record_failure(k, t, q, v, z)
             success, status, last = False, 2, k
-            message = f"controller returned a non-finite output at t = {t:g} s ({failure.text})"
+            message = law_failure_text_message(t, failure.text)
             break
         record(k, t, q, v, z, ref, u_cmd, u)
         if k == K - 1:
@@ -234,10 +235,9 @@ def _sampled_loop(K, T, h, substeps, speed2, max_speed, n_z, discrete, command, 
         # hence q finite, since RK4 only adds finite multiples of v to q)
         if v @ v <= speed2 and (not n_z or math.isfinite(z @ z)):
             continue
-        what = blow_up(q, v, z, max_speed, period.s.state_names)
-        if what is not None:
+        if blow_up(q, v, z, max_speed, period.s.state_names) is not None:
             success, status, last = False, 1, k
-            message = f"blow-up between t = {t:g} s and t = {t + T:g} s: {what}"
+            message = blow_up_message(t, T, q, v, z, max_speed, period.s.state_names)
             break
     return last, success, status, message, steps, q, v, z
 
@@ -388,7 +388,7 @@ def _log_continuous(period, t_log, Y, n, K, status, message):
         except LawFailure as failure:
             period.record_failure(k, t, q, v, z)
             K, status = k + 1, 2
-            message = f"controller returned a non-finite output at t = {t:g} s ({failure.text})"
+            message = law_failure_text_message(t, failure.text)
             break
         period.record(k, t, q, v, z, ref, u_cmd, u)
     return K, status, message

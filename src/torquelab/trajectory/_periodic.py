@@ -97,6 +97,32 @@ class Sinusoid(Trajectory):
         self._t_wrap = VALUE_LIMIT / float(np.max(omega))
         self._period = np.stack([1.0 / frequency] * 3)
 
+    def compiled(self, n: int, t_final: float):
+        """``(evaluate, data)`` for the compiled loop (see ``trajectory._compiled``), or None: not compiled.
+
+        Parameters
+        ----------
+        n : int
+            Number of joints of the run.
+        t_final : float
+            End time of the run [s].
+        """
+        from . import _compiled
+
+        if not _compiled.exact(self, Sinusoid):
+            return None
+        omega = 2.0 * np.pi * np.asarray(self.frequency, dtype=float)
+        if float(np.max(omega)) * t_final > _compiled.WRAP:
+            return None
+        a = np.asarray(self.amplitude, dtype=float)
+        p = np.fmod(np.asarray(self.phase, dtype=float), 2.0 * np.pi)
+        sine = np.zeros((4, 3, n))
+        sine[0] = np.stack([a, a * omega, a * omega**2])
+        sine[1] = np.stack([omega, omega, omega])
+        sine[2] = np.stack([p, p + 0.5 * np.pi, p + np.pi])
+        sine[3, 0] = self.offset
+        return _compiled.sinusoid, _compiled.data(c=sine)
+
     def evaluate(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Return ``(q, qd, qdd)``, each of shape ``(n,)``, at time ``t`` [s]."""
         if abs(t) > self._t_wrap:

@@ -128,6 +128,22 @@ class PiecewisePolynomial(Trajectory):
     def _segment(self, k: int, tau: float) -> np.ndarray:
         return self._stacked[k].dot(tau ** self._powers).reshape(3, self.n)
 
+    def compiled(self, n: int, t_final: float):
+        """``(evaluate, data)`` for the compiled loop (see ``trajectory._compiled``), or None: not compiled.
+
+        Parameters
+        ----------
+        n : int
+            Number of joints of the run.
+        t_final : float
+            End time of the run [s].
+        """
+        from . import _compiled
+
+        if not _compiled.exact(self, PiecewisePolynomial):
+            return None
+        return _compiled.piecewise, _compiled.piecewise_data(self.coefficients, self.breaks, self.q_start, self.q_end)
+
     def evaluate(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Return ``(q, qd, qdd)``, each of shape ``(n,)``, at time ``t`` [s].
 

@@ -167,6 +167,22 @@ class Setpoint(Trajectory):
     def __call__(self, t: float) -> Reference:
         return self._ref
 
+    def compiled(self, n: int, t_final: float):
+        """``(evaluate, data)`` for the compiled loop (see ``trajectory._compiled``), or None: not compiled.
+
+        Parameters
+        ----------
+        n : int
+            Number of joints of the run.
+        t_final : float
+            End time of the run [s].
+        """
+        from . import _compiled
+
+        if not _compiled.exact(self, Setpoint):
+            return None
+        return _compiled.setpoint, _compiled.data(self.q_des)
+
     def evaluate(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         return self._ref.q, self._ref.qd, self._ref.qdd
 

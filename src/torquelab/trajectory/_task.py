@@ -181,6 +181,25 @@ class Circle(TaskTrajectory):
         """``2 pi / period`` [rad/s], as evaluated."""
         return self._rate
 
+    def compiled(self, n: int, t_final: float):
+        """``(evaluate, data)`` for the compiled loop (see ``trajectory._compiled``), or None: not compiled.
+
+        Parameters
+        ----------
+        n : int
+            Number of joints of the run.
+        t_final : float
+            End time of the run [s].
+        """
+        from . import _compiled
+
+        if not _compiled.exact(self, Circle):
+            return None
+        u, v = self.basis
+        R = np.eye(3) if self.rotation is None else self.rotation
+        return _compiled.circle, _compiled.data(_compiled.flat(self.center, [self.radius], u, v,
+                                                              [self.angular_rate, self.start_angle], R))
+
     def evaluate(self, t: float):
         a = self.start_angle + self._rate * t
         ca, sa = math.cos(a), math.sin(a)
@@ -294,6 +313,22 @@ class Line(TaskTrajectory):
         """The one :class:`Segment` of the line."""
         return (self._segment,)
 
+    def compiled(self, n: int, t_final: float):
+        """``(evaluate, data)`` for the compiled loop (see ``trajectory._compiled``), or None: not compiled.
+
+        Parameters
+        ----------
+        n : int
+            Number of joints of the run.
+        t_final : float
+            End time of the run [s].
+        """
+        from . import _compiled
+
+        if not _compiled.exact(self, Line):
+            return None
+        return _compiled.segments, _compiled.segments_data(self.segments)
+
     def evaluate(self, t: float):
         return self._segment.evaluate(t)
 
@@ -343,6 +378,22 @@ class PoseWaypoints(TaskTrajectory):
     def segments(self) -> tuple[Segment, ...]:
         """The :class:`Segment` between each pair of consecutive poses."""
         return tuple(self._segments)
+
+    def compiled(self, n: int, t_final: float):
+        """``(evaluate, data)`` for the compiled loop (see ``trajectory._compiled``), or None: not compiled.
+
+        Parameters
+        ----------
+        n : int
+            Number of joints of the run.
+        t_final : float
+            End time of the run [s].
+        """
+        from . import _compiled
+
+        if not _compiled.exact(self, PoseWaypoints):
+            return None
+        return _compiled.segments, _compiled.segments_data(self.segments, self.times)  # the times it searches
 
     def evaluate(self, t: float):
         k = int(np.searchsorted(self.times, t, side="right")) - 1

@@ -1,0 +1,233 @@
+"""The compiled sampled-data loop (numba): one control period, the general loop's order, any compiled law.
+
+:func:`sampled_loop` performs the operations of the general loop
+(``_loop.ControlPeriod`` and ``_simulate``) in the same order: the reference
+(its compiled evaluator), the law (its compiled step), the finiteness check,
+the log, the plant's voltage map, clipping, RK4 with the command held (our ABA
+in place of Pinocchio's), the controller state's Euler step (or the next state
+of a discrete law), and the speed and finiteness checks. The law and the
+reference are first-class function arguments: this loop is compiled once per
+layout of the law's parameters (:func:`loop_for`), each law and reference once
+by itself.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .._jit import jit
+from ..robot._compiled_dynamics import forward, workspace
+from ..robot._compiled_kinematics import frame_kinematics
+from ..robot._compiled_dynamics import task_workspace
+from ..robot.compiled import make_kernel
+from .._compiled_linalg import smallest_singular_value
+
+__all__ = ["loop_for", "task_log", "rollout_metrics", "OK", "BLOW_UP", "LAW_NONFINITE"]
+
+# sampled_loop's status codes (as Result.status)
+OK, BLOW_UP, LAW_NONFINITE = 0, 1, 2
+
+
+def _sampled_loop(law, p, law_model, discrete, ref_fn, rdata, plant, volt_gain, lo, hi, limited, K, T, substeps,
+                  max_speed, q0, qd0, z0, t_log, q_log, qd_log, u_log, uc_log, z_log, rq_log, rqd_log, rqdd_log,
+                  q_out, v_out, z_out, law_u, law_z, k_start, k_end, stop_first, at):
+    """Samples ``k_start .. k_end - 1`` of a run of ``K`` (t = k T) from the state (q0, qd0, z0) at ``k_start``.
+
+    A run in pieces is the run in one (the state is all it carries). With
+    ``stop_first`` the law's output at ``k_start`` is replaced by NaN (a stopped
+    run). Fills the logs and returns ``(status, last, steps)``: status OK,
+    BLOW_UP or LAW_NONFINITE, ``last`` the last logged sample, ``steps`` the
+    plant steps taken. The final state is left in q_out, v_out, z_out; at
+    LAW_NONFINITE the law's output in law_u, law_z. ``at[0]`` is the sample
+    being run (where a law that raised stopped the run). ``volt_gain`` maps the
+    law's output to torque (ones for a torque law).
+    """
+    n = q0.shape[0]
+    n_z = z0.shape[0]
+    pws = workspace(n)
+    lk = make_kernel(law_model)
+    q, v, z = q0.copy(), qd0.copy(), z0.copy()
+    ref = np.zeros((3, max(n, 16)))
+    u_cmd, u, zdot = np.empty(n), np.empty(n), np.empty(n_z)
+    a1, a2, a3, a4 = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
+    q2, v2, q3, v3, q4, v4, tau = np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n), \
+        np.empty(n), np.empty(n)
+    h = T / substeps
+    h2, h6 = 0.5 * h, h / 6.0
+    speed2 = max_speed * max_speed
+    status, last, steps = OK, k_end - 1, 0
+    for k in range(k_start, k_end):
+        at[0] = k
+        t = k * T
+        ref_fn(t, rdata, ref)
+        law(t, q, v, ref, z, p, lk, u_cmd, zdot)
+        if stop_first and k == k_start:
+            for j in range(n):
+                u_cmd[j] = np.nan
+        finite = True
+        for j in range(n):
+            finite = finite and math.isfinite(u_cmd[j])
+        for j in range(n_z):
+            finite = finite and math.isfinite(zdot[j])
+        t_log[k] = t
+        for j in range(n):
+            q_log[k, j], qd_log[k, j] = q[j], v[j]
+        for j in range(rq_log.shape[1]):
+            rq_log[k, j] = ref[0, j]
+        for j in range(rqd_log.shape[1]):
+            rqd_log[k, j], rqdd_log[k, j] = ref[1, j], ref[2, j]
+        for j in range(n_z):
+            z_log[k, j] = z[j]
+        if not finite:
+            for j in range(n):
+                law_u[j] = u_cmd[j]
+            for j in range(n_z):
+                law_z[j] = zdot[j]
+            for j in range(n):
+                u_log[k, j] = uc_log[k, j] = np.nan
+            status, last = LAW_NONFINITE, k
+            break
+        for j in range(n):
+            x = volt_gain[j] * u_cmd[j]
+            uc_log[k, j] = x
+            if limited:
+                x = max(x, lo[j])  # minimum(maximum(u_cmd, lo), hi), as the general loop clips
+                x = min(x, hi[j])
+            u[j] = x
+            u_log[k, j] = x
+        if k == K - 1:
+            break
+        for _ in range(substeps):  # rk4_hold, operation for operation
+            forward(plant, pws, q, v, u, tau, a1)
+            for j in range(n):
+                q2[j] = q[j] + h2 * v[j]
+                v2[j] = v[j] + h2 * a1[j]
+            forward(plant, pws, q2, v2, u, tau, a2)
+            for j in range(n):
+                q3[j] = q[j] + h2 * v2[j]
+                v3[j] = v[j] + h2 * a2[j]
+            forward(plant, pws, q3, v3, u, tau, a3)
+            for j in range(n):
+                q4[j] = q[j] + h * v3[j]
+                v4[j] = v[j] + h * a3[j]
+            forward(plant, pws, q4, v4, u, tau, a4)
+            for j in range(n):
+                q[j] = q[j] + h6 * (v[j] + 2.0 * (v2[j] + v3[j]) + v4[j])
+                v[j] = v[j] + h6 * (a1[j] + 2.0 * (a2[j] + a3[j]) + a4[j])
+        steps += 1
+        if discrete:
+            for j in range(n_z):
+                z[j] = zdot[j]
+        else:
+            for j in range(n_z):
+                z[j] = z[j] + T * zdot[j]
+        vv = 0.0
+        for j in range(n):
+            vv += v[j] * v[j]
+        zz = 0.0
+        for j in range(n_z):
+            zz += z[j] * z[j]
+        if vv <= speed2 and (n_z == 0 or math.isfinite(zz)):
+            continue
+        # blow_up(): a speed past max_speed (or NaN), or a non-finite q or z
+        bad = False
+        for j in range(n):
+            if not (abs(v[j]) <= max_speed) or not math.isfinite(q[j]):
+                bad = True
+        for j in range(n_z):
+            if not math.isfinite(z[j]):
+                bad = True
+        if bad:
+            status, last = BLOW_UP, k
+            break
+    for j in range(n):
+        q_out[j], v_out[j] = q[j], v[j]
+    for j in range(n_z):
+        z_out[j] = z[j]
+    return status, last, steps
+
+
+_LOOPS: dict = {}  # signature -> the loop compiled for it (numba's own registry, keyed by what it was given)
+
+
+def loop_for(law_sig, args: tuple):
+    """The compiled loop for a law of signature ``law_sig`` and the other arguments' types (made once).
+
+    Parameters
+    ----------
+    law_sig : numba signature
+        The law's step signature (``torquelab.control.law_signature``).
+    args : tuple
+        The loop's arguments after ``law`` (their numba types are read).
+
+    Returns
+    -------
+    numba dispatcher
+    """
+    from numba import typeof, types
+
+    arg_types = [types.FunctionType(law_sig)]
+    for i, a in enumerate(args):
+        if i == 3:  # ref_fn: the reference's evaluator, a first-class function of (t, data, out)
+            arg_types.append(types.FunctionType(types.void(types.float64, typeof(args[4]), types.float64[:, ::1])))
+        else:
+            arg_types.append(typeof(a))
+    sig = types.UniTuple(types.int64, 3)(*arg_types)
+    loop = _LOOPS.get(sig)
+    if loop is None:
+        loop = jit(sig)(_sampled_loop)
+        _LOOPS[sig] = loop
+    return loop
+
+
+@jit
+def task_log(model, q_log, K, joint, Rf, pf, rows, poses, sigma):
+    """The logged tool of a task run (sim._task.TaskRun.log): poses (K, 4, 4) and sigma_min (K,) of q_log[:K].
+
+    sigma_min is the smallest singular value of the task rows of the world-aligned
+    Jacobian (0 when the arm has fewer joints than rows); NaN rows for non-finite samples.
+    """
+    n = q_log.shape[1]
+    ws = workspace(n)
+    oR, op, _, J, jdq, _ = task_workspace(n)
+    G = np.empty((n, 6))
+    zero = np.zeros(n)
+    for k in range(K):
+        q = q_log[k]
+        finite = True
+        for j in range(n):
+            finite = finite and math.isfinite(q[j])
+        if not finite:
+            for r in range(4):
+                for c in range(4):
+                    poses[k, r, c] = np.nan
+            sigma[k] = np.nan
+            continue
+        frame_kinematics(model, ws, q, zero, joint, Rf, pf, oR, op, poses[k], J, jdq)
+        sigma[k] = smallest_singular_value(J, rows, G) if n >= rows else 0.0
+
+
+@jit
+def rollout_metrics(cnt, ql, rql, qdl, ul, ucl, vel_lim, rms, max_err, sat, vel_first):
+    """Per joint over samples 0..cnt-1: RMS and max |q - q_des|, the fraction of samples clipped, the first
+    sample past the velocity limit (-1: never)."""
+    n = ql.shape[1]
+    for j in range(n):
+        s2, mx, ns, first = 0.0, 0.0, 0, -1
+        for k in range(cnt):
+            e = ql[k, j] - rql[k, j]
+            s2 += e * e
+            ae = abs(e)
+            if ae > mx or ae != ae:
+                mx = ae
+            x = ul[k, j]
+            if x != ucl[k, j] and math.isfinite(x):
+                ns += 1
+            if first < 0 and abs(qdl[k, j]) > vel_lim[j]:
+                first = k
+        rms[j] = math.sqrt(s2 / cnt)
+        max_err[j] = mx
+        sat[j] = ns / cnt
+        vel_first[j] = first

@@ -1,0 +1,42 @@
+"""The watcher protocol: progress reports and stop requests around a run's law (sim's, implemented elsewhere).
+
+A :class:`Watcher` is a law around a law that reports progress and stops the
+run on request (the experiment's monitor: a progress bar and Ctrl-C). On the
+general loop it acts as a law (its ``controller`` reports and answers NaN once
+stopped); the compiled loop runs the watched law compiled, in pieces between
+report times, and calls the hooks below where ``controller`` would act, so a
+watched run ends at the same sample on both paths.
+"""
+
+from __future__ import annotations
+
+import math
+
+__all__ = ["Watcher"]
+
+
+class Watcher:
+    """Hooks the compiled loop calls on a watched run (subclass with a Controller; see the module docstring)."""
+
+    @property
+    def watched_law(self):
+        """The law that runs (the watcher changes nothing of it)."""
+        raise NotImplementedError
+
+    def next_report(self) -> float:
+        """Simulated time [s] of the next progress report (inf: none)."""
+        return math.inf
+
+    def report(self, t: float) -> bool:
+        """Report progress at the sample at ``t`` [s]; True when a stop was requested."""
+        return False
+
+    def stop_requested(self) -> bool:
+        """True once a stop was requested (the run ends at its next sample)."""
+        return False
+
+    def stopped(self, t: float) -> None:
+        """The run answers NaN from the sample at ``t`` [s] on."""
+
+    def announce(self, text: str) -> None:
+        """A line for the user from the simulator (that it compiles first)."""
