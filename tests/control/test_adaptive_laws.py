@@ -6,7 +6,16 @@ import pytest
 import torquelab as tl
 from torquelab import analysis as A
 from torquelab import control as C
-from torquelab.control.robust import _switch
+
+
+def _switch(w, rho, epsilon):
+    """The robust term of the lecture, written here from the module docstring (an oracle independent of the step)."""
+    norm = float(np.sqrt(w @ w))
+    if norm > epsilon:
+        return (-rho / norm) * w
+    if epsilon > 0:
+        return (-rho / epsilon) * w
+    return np.zeros_like(w)
 
 T = 1e-3  # control period [s] of the sampled runs
 # zero-order hold: the held torque differs from the continuous law by O(T |du/dt|), so V may rise by

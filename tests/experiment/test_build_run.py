@@ -201,7 +201,8 @@ def test_a_stop_request_ends_the_run_marked_interrupted():
     np.testing.assert_array_equal(res.q, full.q[: len(res.t)])  # what was kept is what ran
     assert seen == sorted(seen) and seen[0] == 0.0
     # the general loop (the same law as a user's subclass) reports at the same times and stops at the same sample
-    user = type("UserPDGravity", (type(b.law),), {})
+    parent = type(b.law)
+    user = type("UserPDGravity", (parent,), {"controller": lambda self, *a: parent.controller(self, *a)})
     law = user.__new__(user)
     law.__dict__.update(b.law.__dict__)
     stop, general_seen = StopRequest(), []
@@ -301,14 +302,23 @@ def test_a_subclassed_or_patched_wrapper_runs_the_general_loop():
 
 
 def test_the_first_compiled_run_says_it_compiles(monkeypatch):
-    """A run that will compile numba's loop first tells the user (notice), once; a warm one says nothing."""
+    """A run whose preparation takes long (numba compiling the law's step or the loop) tells the user, once, while
+    it compiles; a warm one says nothing."""
+    import time
+
     from torquelab.sim import _fast
 
     b = experiment(duration=0.05)
     heard = []
     simulate_built(b, notice=heard.append)
-    assert heard == [] and not _fast._cold()  # compiled or loaded in this process by now
-    monkeypatch.setattr(_fast, "_cold", lambda: True)
+    assert heard == []  # compiled or loaded in this process by now: well under the notice's delay
+    real = _fast.check_compiled
+
+    def slow_compile(*args, **kwargs):  # as a compile that takes longer than the notice's delay
+        time.sleep(5 * _fast._NOTICE_AFTER)
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(_fast, "check_compiled", slow_compile)
     res = simulate_built(b, notice=heard.append)
     assert res.path == "fast" and heard == [_fast.COMPILING]
     simulate_built(b)  # no notice callback: nothing to say it to

@@ -1,7 +1,7 @@
 """The fast path's compiled RNEA and ABA equal Pinocchio's on every robot it covers.
 
 Pinocchio stays the one source of dynamics truth: the kernels of
-``torquelab.sim._compiled`` are our own code, so they are compared with it at
+``torquelab.robot._compiled_dynamics`` and ``_compiled_kinematics`` are our own code, so they are compared with it at
 random states on every built-in robot, a prismatic DH robot and a robot with
 every joint type the compiled model reads (RX, RY, RZ, PX, PY, PZ,
 RevoluteUnaligned, PrismaticUnaligned), in a branching tree: M column by
@@ -14,7 +14,10 @@ import pinocchio as pin
 import pytest
 
 import torquelab as tl
-from torquelab.sim import _compiled, _fast
+from torquelab import _compiled_linalg as L
+from torquelab.robot import _compiled_dynamics as D
+from torquelab.robot import _compiled_kinematics as Kin
+from torquelab.robot import compiled as _fast
 
 # Both sides evaluate the same sums in another order (Pinocchio's ABA works in
 # world axes, ours in joint axes): round-off of a few ulp per operation over
@@ -88,7 +91,7 @@ def test_the_joint_types_of_the_robots_are_the_ones_read():
 
 def test_mass_gravity_inverse_forward_equal_pinocchio(robot):
     arrays = _fast.model_arrays(robot)
-    ws = _compiled.workspace(robot.n)
+    ws = D.workspace(robot.n)
     model = robot.pinocchio_model()
     data = model.createData()
     kernel = robot.kernel()
@@ -97,22 +100,22 @@ def test_mass_gravity_inverse_forward_equal_pinocchio(robot):
     zero, out, tau = np.zeros(n), np.empty(n), np.empty(n)
     for _ in range(STATES):
         q, qd, qdd = rng.uniform(-2, 2, (3, n))
-        _compiled.rnea(arrays, ws, q, zero, zero, out)
+        D.rnea(arrays, ws, q, zero, zero, out)
         g = out.copy()
         assert _rel(g, pin.computeGeneralizedGravity(model, data, q)) < REL
         M = np.empty((n, n))
         for k in range(n):  # M e_k = rnea(q, 0, e_k) - g(q)
-            _compiled.rnea(arrays, ws, q, zero, np.eye(n)[k], out)
+            D.rnea(arrays, ws, q, zero, np.eye(n)[k], out)
             M[:, k] = out - g
         assert _rel(M, pin.crba(model, data, q)) < REL
-        _compiled.rnea(arrays, ws, q, qd, qdd, out)
+        D.rnea(arrays, ws, q, qd, qdd, out)
         assert _rel(out, pin.rnea(model, data, q, qd, qdd)) < REL
-        _compiled.inverse(arrays, ws, q, qd, qdd, out)
+        D.inverse(arrays, ws, q, qd, qdd, out)
         assert _rel(out, kernel.inverse(q, qd, qdd)) < REL
         u = rng.uniform(-5, 5, n)
-        _compiled.aba(arrays, ws, q, qd, u, out)
+        D.aba(arrays, ws, q, qd, u, out)
         assert _rel(out, pin.aba(model, data, q, qd, u)) < REL
-        _compiled.forward(arrays, ws, q, qd, u, tau, out)
+        D.forward(arrays, ws, q, qd, u, tau, out)
         assert _rel(out, kernel.forward(q, qd, u)) < REL
 
 
@@ -120,12 +123,12 @@ def test_friction_at_rest_and_damping_enter_as_the_kernel_has_them():
     """sign(0) = 0: a joint at rest feels no Coulomb torque; B qd is added (every-joint robot has both)."""
     robot = every_joint_type()
     arrays = _fast.model_arrays(robot)
-    ws = _compiled.workspace(robot.n)
+    ws = D.workspace(robot.n)
     q = np.linspace(-1, 1, robot.n)
     qd = np.zeros(robot.n)
     qd[::2] = [0.5, -0.5, 1e-300, -2.0]
     a, out = np.zeros(robot.n), np.empty(robot.n)
-    _compiled.inverse(arrays, ws, q, qd, a, out)
+    D.inverse(arrays, ws, q, qd, a, out)
     assert _rel(out, robot.kernel().inverse(q, qd, a)) < REL
 
 
@@ -149,7 +152,7 @@ def test_reference_regressor_kernels_equal_the_kernel(robot):
     rng = np.random.default_rng(11)
     kernel = robot.kernel()
     arrays = _fast.model_arrays(robot)
-    ws = _compiled.workspace(robot.n)
+    ws = D.workspace(robot.n)
     n = robot.n
     theta = rng.normal(size=13 * n)
     out, w = np.empty(n), np.empty(13 * n)
@@ -157,10 +160,10 @@ def test_reference_regressor_kernels_equal_the_kernel(robot):
         q, qd, v, a, r = (rng.uniform(-2, 2, n) for _ in range(5))
         qd[0] = 0.0  # sign(0) = 0 in both
         Y = kernel.reference_regressor(q, qd, v, a)
-        _compiled.passivity_kinematics(arrays, ws, q, qd, v, a, r)
-        _compiled.passivity_torque(arrays, ws, theta, qd, v, a, out)
+        Kin.passivity_kinematics(arrays, ws, q, qd, v, a, r)
+        Kin.passivity_torque(arrays, ws, theta, qd, v, a, out)
         assert _rel(out, Y @ theta) < REL
-        _compiled.passivity_transpose(arrays, ws, qd, v, a, r, w)
+        Kin.passivity_transpose(arrays, ws, qd, v, a, r, w)
         assert _rel(w, Y.T @ r) < REL
 
 
@@ -173,7 +176,7 @@ def test_crba_and_frame_kinematics_equal_the_kernel(robot):
     rng = np.random.default_rng(5)
     kernel = robot.kernel()
     arrays = _fast.model_arrays(robot)
-    ws = _compiled.workspace(robot.n)
+    ws = D.workspace(robot.n)
     n = robot.n
     model = robot.pinocchio_model()
     fid = robot.frame_id(None)
@@ -182,12 +185,12 @@ def test_crba_and_frame_kinematics_equal_the_kernel(robot):
     joint = int(frame.parentJoint) - 1
     Q = arrays[2][joint]
     Rf, pf = Q.T @ frame.placement.rotation, Q.T @ frame.placement.translation
-    oR, op, pose, J, jdq, M = _compiled.task_workspace(n)
+    oR, op, pose, J, jdq, M = D.task_workspace(n)
     for _ in range(STATES):
         q, qd = rng.uniform(-2, 2, n), rng.uniform(-2, 2, n)
-        _compiled.crba(arrays, ws, q, M)
+        D.crba(arrays, ws, q, M)
         assert _rel(M, kernel.mass(q)) < REL
-        _compiled.frame_kinematics(arrays, ws, q, qd, joint, Rf, pf, oR, op, pose, J, jdq)
+        Kin.frame_kinematics(arrays, ws, q, qd, joint, Rf, pf, oR, op, pose, J, jdq)
         P, J_ref, a_ref = kernel.kinematics(q, qd, fid)
         assert _rel(pose, P) < REL
         assert _rel(J, J_ref) < REL
@@ -204,10 +207,10 @@ def test_log3_and_exp3_equal_pinocchio():
                              np.pi - 10.0 ** rng.uniform(-7, -3, 10), [0.0, 1e-300, 0.05, np.pi - 1e-3] * 2 + [3.0, 1.0]])
     for axis, angle in zip(axes, angles):
         phi = angle * axis
-        _compiled.exp3(*phi, E)
+        L.exp3(*phi, E)
         R = pin.exp3(phi)
         np.testing.assert_allclose(E, R, rtol=0, atol=1e-15)
-        _compiled.log3(R, out)
+        L.log3(R, out)
         ref = pin.log3(R)
         # near a half turn the rotation vector is ill-conditioned (d phi ~ dR / sin(theta)): compare the rotations
         tol = 1e-12 if angle < np.pi - 1e-3 else 1e-7

@@ -14,9 +14,30 @@ import numpy as np
 import pytest
 
 from torquelab.control._compiled_projection import project_physical_into
-from torquelab.control.adaptive import project_physical
 from torquelab.robot import _rotations
 from torquelab.robot._compiled_euler import CONVENTION_CODES, euler_motion, euler_rate_matrix
+
+
+def project_physical(theta, n):
+    """The projection as written in Python before the law's step took it over (the independent oracle)."""
+    out = np.array(theta, dtype=float)
+    for k in range(n):
+        m, hx, hy, hz, ixx, ixy, iyy, ixz, iyz, izz = out[10 * k : 10 * k + 10]
+        I_o = np.array([[ixx, ixy, ixz], [ixy, iyy, iyz], [ixz, iyz, izz]])
+        h = np.array([hx, hy, hz])
+        J = np.zeros((4, 4))
+        J[:3, :3] = 0.5 * np.trace(I_o) * np.eye(3) - I_o
+        J[:3, 3] = J[3, :3] = h
+        J[3, 3] = m
+        w, V = np.linalg.eigh(J)
+        if w[0] >= 0.0:
+            continue
+        J = (V * np.maximum(w, 0.0)) @ V.T
+        S = J[:3, :3]
+        I_o = np.trace(S) * np.eye(3) - S
+        out[10 * k : 10 * k + 10] = [J[3, 3], *J[:3, 3], I_o[0, 0], I_o[0, 1], I_o[1, 1], I_o[0, 2], I_o[1, 2], I_o[2, 2]]
+    np.maximum(out[10 * n :], 0.0, out=out[10 * n :])
+    return out
 
 # Rates and accelerations: Cramer's rule (compiled) against LU (np.linalg.solve), max-norm relative;
 # measured <= 6e-14 even at |det T| = 1.01e-6 (<= 4e-15 for |det T| > 0.1).

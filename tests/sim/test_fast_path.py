@@ -1,9 +1,10 @@
 """The compiled fast path: taken by itself where it applies, equal to the general loop, never a wrong answer.
 
-The general loop is forced by running the same law through a subclass that
-changes nothing (the fast path takes only the exact built-in classes, so a
-subclass is a user's law): both runs then compute the same closed loop, the
-general one with Pinocchio's dynamics, the fast one with the compiled kernels.
+The general loop is forced by running the same law through a subclass whose
+``controller`` calls the parent's (a subclass that overrides ``controller`` is
+a user's law): both runs then compute the same closed loop with the same
+compiled step (the law's one definition), the general one with Pinocchio's
+dynamics for the plant, the fast one with the compiled kernels.
 
 Tolerance: the two runs differ by round-off only. The compiled RNEA/ABA equal
 Pinocchio's to <= 5e-16 relative per evaluation (test_compiled_dynamics), the
@@ -29,11 +30,15 @@ FIELDS = ("q", "qd", "u", "u_commanded", "z")
 
 
 def general(law, n=None):
-    """The same law (sized for n joints) as a user's subclass: the general loop runs it."""
+    """The same law (sized for n joints) as a user's subclass overriding controller: the general loop runs it."""
     if n is not None:
         law = law.sized(n)
     cls = type(law)
-    sub = type(f"User{cls.__name__}", (cls,), {})
+
+    def controller(self, t, q, qd, ref, z):
+        return cls.controller(self, t, q, qd, ref, z)
+
+    sub = type(f"User{cls.__name__}", (cls,), {"controller": controller})
     copy = sub.__new__(sub)
     copy.__dict__.update(law.__dict__)
     return copy
@@ -96,6 +101,8 @@ def _laws(robot, q0):
         "PassivityBasedRobust": PassivityBasedRobust(robot, lam=10.0, kd=kd, rho=0.01, epsilon=1.0),
         "SlotineLi": SlotineLi(robot, lam=10.0, kd=kd, gamma=200.0),
         "AdaptiveInverseDynamics": tl.control.AdaptiveInverseDynamics(robot, kp=225.0, kd=30.0, gamma=500.0),
+        "SlotineLi-projection": SlotineLi(robot, lam=10.0, kd=kd, gamma=200.0, projection=True,
+                                          control_period=2e-3),
     }
 
 
@@ -217,8 +224,10 @@ def test_fallbacks_take_the_general_loop(robots, monkeypatch):
     law, ref = PD(kp=30.0, kd=5.0), tl.trajectory.Setpoint([0.2, 0.1])
     opts = dict(t_final=0.1, q0=[0.0, 0.0])
     assert tl.simulate(robot, law, ref, **opts).path == "fast"
-    # a user's law (a subclass), and a built-in law whose controller was replaced on the instance
+    # a user's law (a subclass overriding controller), and a built-in law whose controller was replaced
     assert tl.simulate(robot, general(law), ref, **opts).path == "general"
+    # a subclass that changes nothing is the same law: compiled
+    assert tl.simulate(robot, type("Same", (PD,), {})(kp=30.0, kd=5.0), ref, **opts).path == "fast"
     patched = PD(kp=30.0, kd=5.0)
     patched.controller = lambda t, q, qd, r, z: (np.zeros(2), np.zeros(0))
     replaced = tl.simulate(robot, patched, ref, **opts)
@@ -232,9 +241,9 @@ def test_fallbacks_take_the_general_loop(robots, monkeypatch):
     drive = VoltageDrive(general(PD(kp=50.0, kd=5.0)), puma.actuators)
     assert tl.simulate(puma, drive, tl.trajectory.Setpoint(np.zeros(6)), t_final=0.05, q0=np.zeros(6)).path \
         == "general"
-    # Slotine-Li with its projected (discrete) update
+    # Slotine-Li with its projected (discrete) update: compiled too
     projected = SlotineLi(robot, lam=5.0, kd=2.0, gamma=100.0, projection=True, control_period=1e-3)
-    assert tl.simulate(robot, projected, ref, t_final=0.1, q0=[0.0, 0.0], control_period=1e-3).path == "general"
+    assert tl.simulate(robot, projected, ref, t_final=0.1, q0=[0.0, 0.0], control_period=1e-3).path == "fast"
     assert tl.simulate(robot, SlotineLi(robot, lam=5.0, kd=2.0, gamma=100.0), ref, **opts).path == "fast"
     # numba missing
     monkeypatch.setattr(_fast, "_numba_available", lambda: False)
@@ -306,12 +315,13 @@ def test_task_space_laws_equal_the_general_loop(robots, name):
 
 
 def test_task_space_fallbacks(robots):
-    """The analytic (Euler-angle) variant and a user's task reference run the general loop."""
+    """The analytic (Euler-angle) variant is compiled (equal to the general loop); a user's task reference is not."""
     ur5 = robots["ur5"]
     q0 = np.array([0.3, -1.2, 1.5, -1.9, -0.8, 0.4])
     circle = _task_references(ur5, q0)[0]
-    analytic = tl.control.TaskSpaceInverseDynamics(ur5, 400.0, 40.0, jacobian="analytic")
-    assert tl.simulate(ur5, analytic, circle, t_final=0.05, q0=q0).path == "general"
+    for cls in (tl.control.TaskSpaceInverseDynamics, tl.control.OperationalSpace):
+        for euler in ("ZYX", "ZYZ", "XYZ"):
+            both(ur5, cls(ur5, 400.0, 40.0, jacobian="analytic", euler=euler), circle, t_final=0.2, q0=q0)
     assert tl.simulate(ur5, tl.control.TaskSpaceInverseDynamics(ur5, 400.0, 40.0), circle, t_final=0.05,
                        q0=q0).path == "fast"
 
@@ -321,7 +331,7 @@ def test_task_space_fallbacks(robots):
 
     assert tl.simulate(ur5, tl.control.TaskSpaceInverseDynamics(ur5, 400.0, 40.0), Held(), t_final=0.05,
                        q0=q0).path == "general"
-    # a public method the law's controller calls, replaced on the instance: a user's law
+    # a public method replaced on the instance: a user's law (the general loop)
     held = tl.control.TaskSpaceInverseDynamics(ur5, 400.0, 40.0)
     original = held.task_acceleration
     held.task_acceleration = lambda q, qd, ref: (0.0 * original(q, qd, ref)[0], original(q, qd, ref)[1])
@@ -341,10 +351,14 @@ def _with_singular_values(rng, s: np.ndarray, s_min: float) -> np.ndarray:
 
 
 def test_the_compiled_filtered_pseudoinverse_equals_the_laws():
-    """Both branches of _compiled._filtered_pinv (Cholesky where no singular value is filtered, else the SVD)
+    """Both branches of _compiled_linalg.filtered_pinv (Cholesky where no singular value is filtered, else the SVD)
     against control._task._filtered_pinv: full rank, one singular value below the damping, rank deficient."""
-    from torquelab.control._task import _filtered_pinv
-    from torquelab.sim import _compiled
+    from torquelab._compiled_linalg import filtered_pinv
+
+    def _filtered_pinv(J, damping):  # the definition of the module docstring of control/_task.py, by LAPACK's SVD
+        U, s, Vt = np.linalg.svd(J, full_matrices=False)
+        inv = s / np.maximum(s * s, damping * damping) if damping > 0 else np.where(s > 0, 1.0 / np.where(s > 0, s, 1.0), 0.0)
+        return (Vt.T * inv) @ U.T
 
     rng = np.random.default_rng(3)
     for d in (3, 6):
@@ -354,14 +368,14 @@ def test_the_compiled_filtered_pseudoinverse_equals_the_laws():
                 if s_min == 0.0 and damping == 0.0:
                     continue  # 1 / (round-off) in both: no common answer
                 want = _filtered_pinv(J, damping)
-                got = _compiled._filtered_pinv(np.ascontiguousarray(J), damping)
+                got = filtered_pinv(np.ascontiguousarray(J), damping)
                 # the Cholesky branch squares J's condition number (<= 2 / 3e-3 here): 1e-10 relative
                 np.testing.assert_allclose(got, want, rtol=0, atol=1e-10 * np.abs(want).max())
 
 
 def test_the_compiled_smallest_singular_value():
     """One-sided Jacobi against LAPACK's SVD: well conditioned, nearly singular, rank deficient (3 and 6 rows)."""
-    from torquelab.sim import _compiled
+    from torquelab._compiled_linalg import smallest_singular_value
 
     rng = np.random.default_rng(4)
     G = np.empty((7, 6))
@@ -369,7 +383,7 @@ def test_the_compiled_smallest_singular_value():
         for s_min in (0.7, 1e-6, 0.0):
             J = np.zeros((6, 7))
             J[:rows] = _with_singular_values(rng, np.linspace(3.0, 1.0, rows), s_min)
-            got = _compiled._smallest_singular_value(J, rows, G)
+            got = smallest_singular_value(J, rows, G)
             want = np.linalg.svd(J[:rows], compute_uv=False)[-1]
             assert abs(got - want) <= 1e-14 * 3.0 + 1e-9 * want, (rows, s_min, got, want)
 

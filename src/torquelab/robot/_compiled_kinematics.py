@@ -14,7 +14,7 @@ import math
 import numpy as np
 
 from .._jit import jit
-from ._compiled_dynamics import _CONTRACT, _act_force, _act_inv, _bias_tuple, _motion_inv, _placement, _sym_times, rnea
+from ._compiled_dynamics import _CONTRACT, _act_force, _act_inv, _bias_force, _bias_tuple, _motion_inv, _placement, _sym_times, rnea
 from ._compiled_dynamics import sign as _sign
 
 __all__ = ["frame_kinematics", "passivity_kinematics", "passivity_transpose", "passivity_torque"]

@@ -79,58 +79,6 @@ def _z_frame(u: np.ndarray) -> np.ndarray:
 
 
 def model_arrays(robot) -> tuple | None:
-    """The compiled kernels' model tuple of a Robot (see ``_compiled``), or None when a joint is not covered.
-
-    Read once from the robot's public Pinocchio model, damping and Coulomb
-    friction. Every array is a fresh writable C-contiguous copy (numba
-    compiles one signature for those).
-    """
-    model = robot.pinocchio_model()
-    n = robot.n
-    if model.njoints != n + 1 or model.nq != n or model.nv != n:
-        return None
-    parent = np.empty(n, dtype=np.int64)
-    jtype = np.empty(n, dtype=np.int64)
-    frame, rot, trans = np.empty((n, 3, 3)), np.empty((n, 3, 3)), np.empty((n, 3))
-    inertia, armature = np.empty((n, 21)), np.empty(n)
-    arm = np.asarray(model.armature, dtype=float)
-    for i in range(1, n + 1):
-        joint = model.joints[i]
-        name = joint.shortname()
-        if joint.nv != 1 or joint.nq != 1 or joint.idx_v != i - 1 or joint.idx_q != i - 1:
-            return None
-        if name in _REVOLUTE or name in _PRISMATIC:
-            u = np.array(_REVOLUTE.get(name) or _PRISMATIC[name])
-            jtype[i - 1] = 0 if name in _REVOLUTE else 1
-        elif name in ("JointModelRevoluteUnaligned", "JointModelPrismaticUnaligned"):
-            u = np.array(joint.extract().axis, dtype=float)
-            jtype[i - 1] = 0 if name == "JointModelRevoluteUnaligned" else 1
-        else:
-            return None
-        k = model.parents[i] - 1
-        parent[i - 1] = k
-        Q = _z_frame(u)
-        Qp = frame[k] if k >= 0 else np.eye(3)
-        placement = model.jointPlacements[i]
-        frame[i - 1] = Q
-        rot[i - 1] = Qp.T @ placement.rotation @ Q
-        trans[i - 1] = Qp.T @ placement.translation
-        X = np.zeros((6, 6))
-        X[:3, :3] = X[3:, 3:] = Q
-        inertia[i - 1] = _packed(X.T @ model.inertias[i].matrix() @ X)
-        armature[i - 1] = arm[i - 1]
-    a0 = np.zeros(6)
-    a0[:3] = -np.asarray(model.gravity.linear, dtype=float)
-    damping = np.array(np.diag(robot.damping), dtype=float)
-    coulomb = np.array(robot.coulomb, dtype=float)
-    arrays = (parent, jtype, frame, rot, trans, inertia, armature, a0, damping, coulomb)
-    if not all(np.all(np.isfinite(a)) for a in arrays[2:]):
-        return None
-    return arrays
-
-
-
-def model_arrays(robot) -> tuple | None:
     """The compiled kernels' model tuple of a Robot, or None when a joint is not covered.
 
     Read once from the robot's public Pinocchio model, damping and Coulomb
