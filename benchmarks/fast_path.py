@@ -7,7 +7,7 @@ computed torque, timed three ways in the same process:
 - ``bare``: the loop of ``simulate_panda.py``, written directly against
   Pinocchio (rnea/aba per call from Python), same law, limits and logging;
 - ``general``: ``torquelab.simulate`` on the general loop (the same law as a
-  user's subclass, which the fast path leaves alone);
+  subclass that overrides ``controller``, a law of Python's own);
 - ``fast``: ``torquelab.simulate`` on the built-in law, which takes the
   compiled loop (``Result.path == "fast"``).
 
@@ -64,7 +64,8 @@ def main() -> None:
     steps = int(round(T_FINAL / T))
     rows = []
     for name, law in laws.items():
-        user = type(f"User{type(law).__name__}", (type(law),), {})
+        parent = type(law)  # a subclass overriding controller: a law of Python's own, the general loop
+        user = type(f"User{parent.__name__}", (parent,), {"controller": lambda self, *a: parent.controller(self, *a)})
         general = user.__new__(user)
         general.__dict__.update(law.__dict__)
         tl.simulate(robot, law, ref, t_final=0.01, q0=q0)  # compiled (or loaded from the cache) before timing

@@ -12,7 +12,10 @@ every sample. Figures, in steps (control periods) per second:
   compiled rnea/aba the Python bindings call: the ratio to it is the interpreter's cost alone), and
   header-only with -march=native (rnea/aba compiled here for this CPU);
 - ``bare Python loop``: ``bare_loop`` of simulate_panda.py, Pinocchio called from Python;
-- ``general path``: ``torquelab.simulate`` on a user's subclass of the law (the fast path leaves it alone);
+- ``general path``: ``torquelab.simulate`` on a subclass of the law that overrides ``controller`` (a law of
+  Python's own: the general loop calls it every sample);
+- ``user``: the same law written as a user's ``CompiledLaw`` in ``benchmarks/user_laws.py`` (a file outside the
+  package), on the compiled loop;
 - ``fast path``: ``torquelab.simulate`` on the built-in law (``Result.path == "fast"``);
 - ``simulate_batch N``: N = 1, 10, 100, 1000 rollouts from perturbed initial poses, ``keep="metrics"``,
   in rollout-steps per second, t_final shortened as N grows (1e4 to 1e5 rollout-steps a figure);
@@ -417,19 +420,26 @@ def build_figures(robot, q0, ref, cpp_builds, scratch) -> tuple[list[Figure], di
         fig.fn = timed(lambda n=law_name: bare_loop(model, damping, limits, q0, n, ref))
         figures.append(fig)  # the reference of every check
 
-        user = type(f"User{type(law).__name__}", (type(law),), {})
-        general = user.__new__(user)
+        from user_laws import UserComputedTorque, UserPDGravity
+
+        mine = (UserComputedTorque(robot, law.kp, law.kd) if law_name == "computed-torque"
+                else UserPDGravity(robot, law.kp, law.kd))  # the same law, written in a user's file
+        parent = type(law)
+        general = type(f"User{parent.__name__}", (parent,), {"controller": lambda self, *a: parent.controller(self, *a)})
+        general = general.__new__(general)
         general.__dict__.update(law.__dict__)
-        for key, label, controller, path in (("general", "torquelab.simulate, general path (a user's subclass)",
+        for key, label, controller, path in (("general", "torquelab.simulate, general path (controller overridden)",
                                               general, "general"),
-                                             ("fast", "torquelab.simulate, fast path", law, "fast")):
+                                             ("fast", "torquelab.simulate, fast path", law, "fast"),
+                                             ("user", "torquelab.simulate, fast path, a user's CompiledLaw", mine,
+                                              "fast")):
             fig = Figure(key, label, law_name, STEPS)
             figures.append(fig)
             try:
                 t0 = time.perf_counter()
                 res = tl.simulate(robot, controller, ref, t_final=T_FINAL, q0=q0, control_period=T)
-                if key == "fast":
-                    first[f"simulate {law_name}"] = time.perf_counter() - t0  # cache load or compile, and the run
+                if key in ("fast", "user"):
+                    first[f"simulate {label[len('torquelab.simulate, '):]} {law_name}"] = time.perf_counter() - t0
                 if res.path != path or not res.success:
                     raise RuntimeError(f"ran on path {res.path!r}, success {res.success}: {res.message}")
                 fig.check = float(np.abs(res.q - bare_logs[0]).max())

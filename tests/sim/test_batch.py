@@ -45,8 +45,9 @@ def assert_rollout(res, ref, rel=SAME):
 
 
 def general(law):
-    """The same law as a user's subclass: simulate runs it on the general loop."""
-    sub = type(f"User{type(law).__name__}", (type(law),), {})
+    """The same law as a user's subclass overriding controller: simulate runs it on the general loop."""
+    cls = type(law)
+    sub = type(f"User{cls.__name__}", (cls,), {"controller": lambda self, *a: cls.controller(self, *a)})
     copy = sub.__new__(sub)
     copy.__dict__.update(law.__dict__)
     return copy
@@ -305,11 +306,11 @@ def _call(**kw):
     (dict(keep="decimate", decimate=True), r"decimate"),
     (dict(decimate=5), r"decimate: only with keep='decimate'"),
     (dict(plants=[tl.robots.load("planar2"), "planar2"]), r"plants: entry 1 is a str, expected a Robot"),
-    (dict(controllers=[PD(kp=10.0, kd=2.0), PDGravity(tl.robots.load("planar2"), 10.0, 2.0)]),
-     r"controllers: rollout 1 runs a PDGravity, rollout 0 a PD; a batch runs one class"),
-    (dict(controllers=general(PD(kp=10.0, kd=2.0))), r"controllers: UserPD .* is not a built-in law.*torquelab.simulate"),
+    (dict(controllers=[PD(kp=10.0, kd=2.0), tl.control.PID(10.0, 1.0, 2.0)]),
+     r"controllers: rollout 1's PID has 2 states, rollout 0's PD 0; a batch's laws share one state size"),
+    (dict(controllers=general(PD(kp=10.0, kd=2.0))), r"controllers: UserPD .* has no compiled step.*torquelab.simulate"),
     (dict(references=lambda t: None), r"references: reference\(0\) must return an object with .q .*\(rollout 0\)"),
-    (dict(references=_Wave()), r"references: _Wave \(rollout 0\) is not a built-in joint reference.*torquelab.simulate"),
+    (dict(references=_Wave()), r"references: _Wave \(rollout 0\) is not a joint reference the compiled batch runs.*torquelab.simulate"),
     (dict(q0s=[["a", "b"], ["c", "d"]]), r"q0s: expected an \(N, n\) array of real numbers, got list of dtype <U1"),
     (dict(q0s=[[0.0], [0.0, 1.0]]), r"q0s: expected an \(N, n\) array of real numbers"),
     (dict(q0s=[[np.inf, 0.0], [0.0, 0.0]]), r"q0s: expected finite values, got inf"),
@@ -332,7 +333,7 @@ def test_unknown_option_and_structure():
 
 
 def test_laws_the_compiled_loop_does_not_cover_are_refused():
-    """A task-space law and Slotine-Li's projected (discrete) update (built-in, not batched) say to use simulate."""
+    """A task-space law says to use simulate; Slotine-Li's projected (discrete) update is batched, as simulate runs it."""
     ur5 = tl.robots.load("ur5")
     task = tl.control.TaskSpaceInverseDynamics(ur5, 100.0, 20.0)
     pose = ur5.frame_pose(np.full(6, 0.3))
@@ -341,13 +342,17 @@ def test_laws_the_compiled_loop_does_not_cover_are_refused():
         simulate_batch(ur5, task, line, q0s=np.zeros((1, 6)), t_final=0.01)
     del pose
     projected = tl.control.SlotineLi(ur5, lam=5.0, kd=10.0, gamma=1.0, projection=True, control_period=1e-3)
-    with pytest.raises(ValueError, match="controllers: SlotineLi .* is not a built-in law the compiled batch runs"):
-        simulate_batch(ur5, projected, line, q0s=np.zeros((1, 6)), t_final=0.01, control_period=1e-3)
+    batch = simulate_batch(ur5, projected, line, q0s=np.zeros((1, 6)), t_final=0.01, control_period=1e-3)
+    np.testing.assert_array_equal(batch.z[0], tl.simulate(ur5, projected, line, q0=np.zeros(6), t_final=0.01).z)
 
 
 
 def test_an_uncovered_joint_is_refused(monkeypatch):
-    monkeypatch.setattr(_batch, "model_arrays", lambda r: None)
+    from torquelab.robot import compiled
+    from torquelab.sim import _fast
+
+    monkeypatch.setattr(_fast, "model_arrays", lambda r: None)
+    monkeypatch.setattr(compiled, "model_arrays", lambda r: None)
     with pytest.raises(ValueError, match="plants: 'planar2' of rollout 0 has a joint the compiled loop does not cover"):
         _call()
 

@@ -66,9 +66,53 @@ class Controller:
     reference_kind: str = "joint"
     state_update: str = "continuous"
 
+    #: the unit of the state entries in plots (PID: "rad s"), or None
+    state_units: str | None = None
+
     def initial_state(self) -> np.ndarray:
         """z at t = 0, shape (n_states,)."""
         return np.zeros(self.n_states)
+
+    @classmethod
+    def default_gains(cls, model, q0, *, bandwidth: float, damping_ratio: float) -> dict[str, Any] | None:
+        """The constructor's gains for ``model`` at ``q0`` from a bandwidth, or None (this law has none).
+
+        What an experiment gives a law named without gains
+        (``torquelab.control._defaults`` derives the formulas).
+
+        Parameters
+        ----------
+        model : Robot
+            The law's model of the robot.
+        q0 : array_like, shape (n,)
+            The pose whose inertia sizes the gains.
+        bandwidth : float
+            Natural frequency omega [rad/s], > 0.
+        damping_ratio : float
+            zeta, > 0.
+
+        Returns
+        -------
+        dict or None
+        """
+        return None
+
+    def lyapunov(self, result: Any, plant: Any) -> tuple[Any, str] | None:
+        """The theory's Lyapunov function along a run of this law, ``(LyapunovTrace, units)``, or None.
+
+        Parameters
+        ----------
+        result : Result
+            A run of this law.
+        plant : Robot
+            The plant it ran on.
+
+        Returns
+        -------
+        tuple or None
+            None where the law has none, or the run is not one it applies to.
+        """
+        return None
 
     def controller(
         self, t: float, q: np.ndarray, qd: np.ndarray, ref: Reference, z: np.ndarray

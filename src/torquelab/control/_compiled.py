@@ -61,7 +61,13 @@ __all__ = ["CompiledLaw", "check_compiled", "compiled_pair", "law_signature", "r
 
 
 def ref_width(n: int) -> int:
-    """Columns m of a reference sample (3, m): room for n joints and a 4 x 4 pose."""
+    """Columns m of a reference sample (3, m): room for n joints and a 4 x 4 pose.
+
+    Parameters
+    ----------
+    n : int
+        Joints.
+    """
     return max(int(n), 16)
 
 

@@ -349,8 +349,22 @@ class _TaskLaw(CompiledLaw):
         self._fid = fid
         self._d = d
 
+    @classmethod
+    def default_gains(cls, model, q0, *, bandwidth, damping_ratio):
+        """``K0 = omega^2``, ``K1 = 2 zeta omega`` on every task row: the gains multiply accelerations, as
+        computed torque's (the error obeys ``e'' + K1 e' + K0 e = 0``)."""
+        from ._defaults import acceleration_gains
+
+        return {k: v[0] for k, v in acceleration_gains(1, bandwidth, damping_ratio).items()}
+
     def parameters(self, n: int) -> tuple:
-        """``task_acceleration_into``'s parameters: the frame on its joint, the gains, the null-space term."""
+        """``task_acceleration_into``'s parameters: the frame on its joint, the gains, the null-space term.
+
+        Parameters
+        ----------
+        n : int
+            Joints of the plant.
+        """
         arrays = model_arrays(self.model)
         where = None if arrays is None else frame_arrays(self.model, self._fid, arrays)
         if where is None:

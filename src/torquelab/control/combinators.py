@@ -71,11 +71,23 @@ class Around(CompiledLaw):
         return robot() if callable(robot) else None
 
     def own_parameters(self, n: int) -> tuple | None:
-        """This law's own parameters, after the inner step's pair (None: no compiled form)."""
+        """This law's own parameters, after the inner step's pair (None: no compiled form).
+
+        Parameters
+        ----------
+        n : int
+            Joints of the plant.
+        """
         raise NotImplementedError
 
     def compiled(self, n: int):
-        """``(step, (inner step, inner parameters, *own))``, or None when the inner law has no compiled form."""
+        """``(step, (inner step, inner parameters, *own))``, or None when the inner law has no compiled form.
+
+        Parameters
+        ----------
+        n : int
+            Joints of the plant.
+        """
         pair = compiled_pair(self.inner, n)
         own = self.own_parameters(n)
         if pair is None or own is None:
@@ -83,7 +95,18 @@ class Around(CompiledLaw):
         return type(self).step, (pair[0], pair[1], *own)
 
     def python_controller(self, t, q, qd, ref, z):
-        """The law around an inner law that runs as Python."""
+        """The law around an inner law that runs as Python.
+
+        Parameters
+        ----------
+        t, q, qd, ref, z : float, ndarray
+            As ``Controller.controller``.
+
+        Returns
+        -------
+        tuple of ndarray
+            ``(u, z_out)``.
+        """
         raise NotImplementedError
 
     @runs_the_step
@@ -140,7 +163,13 @@ class Disturbance:
         return d
 
     def sample(self, t: np.ndarray) -> np.ndarray:
-        """d at each time, shape (T, n) [N m]."""
+        """d at each time, shape (T, n) [N m].
+
+        Parameters
+        ----------
+        t : array_like, shape (T,)
+            Times [s].
+        """
         rows, ones = self.rows(), np.ones(self.n)
         out = np.zeros((np.size(t), self.n))
         for k, s in enumerate(np.asarray(t, dtype=float).ravel()):
@@ -198,7 +227,13 @@ class Disturbed(Around):
         self._scale = None if self.output == "torque" else 1.0 / np.asarray(plant_gain, dtype=float)
 
     def own_parameters(self, n: int) -> tuple | None:
-        """``(rows, scale)`` of an exact :class:`Disturbance`, else None (a callable of the user's: Python)."""
+        """``(rows, scale)`` of an exact :class:`Disturbance`, else None (a callable of the user's: Python).
+
+        Parameters
+        ----------
+        n : int
+            Joints of the plant.
+        """
         d = self.disturbance
         if type(d) is not Disturbance or any(name in vars(d) for name in ("__call__", "sample", "rows")):
             return None
@@ -206,6 +241,18 @@ class Disturbed(Around):
         return d.rows(), scale
 
     def python_controller(self, t, q, qd, ref, z):
+        """The law around an inner law that runs as Python.
+
+        Parameters
+        ----------
+        t, q, qd, ref, z : float, ndarray
+            As ``Controller.controller``.
+
+        Returns
+        -------
+        tuple of ndarray
+            ``(u, z_out)``.
+        """
         u, z_out = self.inner.controller(t, q, qd, ref, z)
         d = self.disturbance(t)
         return np.asarray(u, dtype=float) + (d if self._scale is None else self._scale * d), z_out
@@ -272,11 +319,25 @@ class Measured(Around):
             self._enc = np.array([dq, dq / control_period])
 
     def own_parameters(self, n: int) -> tuple:
-        """``(n_q (K, n), n_qd (K, n), encoder steps (2,), T)``."""
+        """``(n_q (K, n), n_qd (K, n), encoder steps (2,), T)``.
+
+        Parameters
+        ----------
+        n : int
+            Joints of the plant.
+        """
         return self._nq, self._nqd, self._enc, float(self.control_period)
 
     def measure(self, t: float, q: np.ndarray, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """What the sensors report at t for the true (q, qd): shapes (n,), (n,)."""
+        """What the sensors report at t for the true (q, qd): shapes (n,), (n,).
+
+        Parameters
+        ----------
+        t : float
+            Time [s] (sample ``round(t / T)``).
+        q, qd : ndarray, shape (n,)
+            The true joint positions and velocities.
+        """
         n = np.shape(q)[0]
         qm, qdm = np.empty(n), np.empty(n)
         measure_into(float(t), np.asarray(q, dtype=float), np.asarray(qd, dtype=float), self._nq, self._nqd,
@@ -284,5 +345,17 @@ class Measured(Around):
         return qm, qdm
 
     def python_controller(self, t, q, qd, ref, z):
+        """The law around an inner law that runs as Python.
+
+        Parameters
+        ----------
+        t, q, qd, ref, z : float, ndarray
+            As ``Controller.controller``.
+
+        Returns
+        -------
+        tuple of ndarray
+            ``(u, z_out)``.
+        """
         qm, qdm = self.measure(t, q, qd)
         return self.inner.controller(t, qm, qdm, ref, z)

@@ -122,8 +122,38 @@ class ComputedTorque(CompiledLaw):
 
     step = computed_torque_step
 
+    @classmethod
+    def default_gains(cls, model, q0, *, bandwidth, damping_ratio):
+        """``K0 = omega^2``, ``K1 = 2 zeta omega`` (as :meth:`from_bandwidth`)."""
+        from ._defaults import acceleration_gains
+
+        return acceleration_gains(_check_model(model), bandwidth, damping_ratio)
+
+    def lyapunov(self, result, plant):
+        """``V = x'Px`` of the error system along the run (``analysis.computed_torque_lyapunov``).
+
+        Parameters
+        ----------
+        result : Result
+            A run of this law.
+        plant : Robot
+            The plant it ran on.
+        """
+        from ..analysis import computed_torque_lyapunov
+
+        try:
+            return computed_torque_lyapunov(result, self.kp, self.kd), "x'Px, x = [e; de/dt]"
+        except ValueError:
+            return None
+
     def parameters(self, n: int) -> tuple:
-        """``(kp, kd)``, shape (n,) each."""
+        """``(kp, kd)``, shape (n,) each.
+
+        Parameters
+        ----------
+        n : int
+            Joints of the plant.
+        """
         return (self.kp, self.kd)
 
     def __repr__(self) -> str:

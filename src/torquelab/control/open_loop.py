@@ -40,8 +40,22 @@ class ConstantTorque(CompiledLaw):
 
     step = constant_step
 
+    @classmethod
+    def default_gains(cls, model, q0, *, bandwidth, damping_ratio):
+        """``u0 = g(q0)`` of the model: with an exact model the arm stays at q0 (the bandwidth is not used)."""
+        from ._defaults import checked
+
+        model, q0, *_ = checked(model, q0, bandwidth, damping_ratio)
+        return {"u0": model.gravity_torque(q0).tolist()}
+
     def parameters(self, n: int) -> tuple:
-        """``(u0,)``, shape (n,)."""
+        """``(u0,)``, shape (n,).
+
+        Parameters
+        ----------
+        n : int
+            Joints of the plant.
+        """
         return (self.u0,)
 
     def __repr__(self) -> str:

@@ -65,8 +65,38 @@ class PD(CompiledLaw):
 
     step = pd_step
 
+    @classmethod
+    def default_gains(cls, model, q0, *, bandwidth, damping_ratio):
+        """``kp = m omega^2``, ``kd = 2 zeta omega m - b`` per joint (``control._defaults.pd_gains``)."""
+        from ._defaults import pd_gains
+
+        return pd_gains(model, q0, bandwidth, damping_ratio)
+
+    def lyapunov(self, result, plant):
+        """The PD Lyapunov function along a setpoint run (``analysis.pd_lyapunov``), in J; None otherwise.
+
+        Parameters
+        ----------
+        result : Result
+            A run of this law.
+        plant : Robot
+            The plant it ran on.
+        """
+        from ..analysis import pd_lyapunov
+
+        try:
+            return pd_lyapunov(result, plant, self.kp), "J"
+        except ValueError:  # not a setpoint, or no rest point near
+            return None
+
     def parameters(self, n: int) -> tuple:
-        """``(kp, kd)``, shape (n,) each (scalar gains broadcast)."""
+        """``(kp, kd)``, shape (n,) each (scalar gains broadcast).
+
+        Parameters
+        ----------
+        n : int
+            Joints of the plant.
+        """
         return _gains(n, self.kp, self.kd)
 
     def __repr__(self) -> str:
@@ -100,8 +130,38 @@ class PDGravity(CompiledLaw):
 
     step = pd_gravity_step
 
+    @classmethod
+    def default_gains(cls, model, q0, *, bandwidth, damping_ratio):
+        """``kp = m omega^2``, ``kd = 2 zeta omega m - b`` per joint (``control._defaults.pd_gains``)."""
+        from ._defaults import pd_gains
+
+        return pd_gains(model, q0, bandwidth, damping_ratio)
+
+    def lyapunov(self, result, plant):
+        """The PD Lyapunov function along a setpoint run (``analysis.pd_lyapunov``), in J; None otherwise.
+
+        Parameters
+        ----------
+        result : Result
+            A run of this law.
+        plant : Robot
+            The plant it ran on.
+        """
+        from ..analysis import pd_lyapunov
+
+        try:
+            return pd_lyapunov(result, plant, self.kp, compensation=self.model), "J"
+        except ValueError:  # not a setpoint, or no rest point near
+            return None
+
     def parameters(self, n: int) -> tuple:
-        """``(kp, kd)``, shape (n,) each."""
+        """``(kp, kd)``, shape (n,) each.
+
+        Parameters
+        ----------
+        n : int
+            Joints of the plant.
+        """
         return _gains(n, self.kp, self.kd)
 
     def __repr__(self) -> str:

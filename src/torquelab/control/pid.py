@@ -181,8 +181,23 @@ class PID(CompiledLaw):
         return PID(float(self.kp[0]), float(self.ki[0]), float(self.kd[0]), u_max=first["u_max"],
                    anti_windup=self.anti_windup, tracking_time=first["tracking_time"], n=n)
 
+    state_units = "rad s"  # the integral of e
+
+    @classmethod
+    def default_gains(cls, model, q0, *, bandwidth, damping_ratio):
+        """Roots of ``(s + omega)(s^2 + 2 zeta omega s + omega^2)`` per joint (``control._defaults.pid_gains``)."""
+        from ._defaults import pid_gains
+
+        return pid_gains(model, q0, bandwidth, damping_ratio)
+
     def compiled(self, n: int) -> tuple:
-        """The unlimited step, or the limited one with this law's anti-windup (see :meth:`CompiledLaw.compiled`)."""
+        """The unlimited step, or the limited one with this law's anti-windup (see :meth:`CompiledLaw.compiled`).
+
+        Parameters
+        ----------
+        n : int
+            Joints of the plant.
+        """
         if not self._limited:
             return pid_step, (self.kp, self.ki, self.kd)
         return pid_limited_step, (self.kp, self.ki, self.kd, self.u_max, self._back_gain, _AW_CODE[self.anti_windup])

@@ -380,8 +380,6 @@ def _reference(block, robot, q0: np.ndarray, source: str):
 def _law(block: S.ControllerBlock, model, q0: np.ndarray, where: str, source: str):
     """(law, gains as used) for a controller block."""
     from ..control import available
-    from ._gains import default_gains
-
     cls = available()[block.name]
     given = block.parameters
     params = S._law_parameters(cls)
@@ -401,14 +399,10 @@ def _law(block: S.ControllerBlock, model, q0: np.ndarray, where: str, source: st
         return law, {"torque_controller": {"name": inner_block.name, **inner_gains}}
     missing = [p for p in params if p not in given]
     defaults: dict[str, Any] = {}
-    if missing and block.name in ("TaskSpaceInverseDynamics", "OperationalSpace"):
-        # task-space gains multiply accelerations, as computed torque's: the error obeys e'' + K1 e' + K0 e = 0
-        omega, zeta = block.bandwidth, block.damping_ratio
-        defaults = {"kp": omega**2, "kd": 2.0 * zeta * omega}
-    elif missing and block.name in ("PD", "PDGravity", "PID", "ComputedTorque", "ConstantTorque"):
+    if missing:  # what the law declares (its default_gains), where it has any
         try:
-            defaults = default_gains(block.name, model, q0, bandwidth=block.bandwidth,
-                                     damping_ratio=block.damping_ratio)
+            defaults = cls.default_gains(model, q0, bandwidth=block.bandwidth, damping_ratio=block.damping_ratio) \
+                or {}
         except ValueError as exc:
             raise _fail(source, where, exc) from None
     args = {**{k: v for k, v in defaults.items() if k in missing}, **given}

@@ -194,25 +194,11 @@ def failure_text(built: Built | None, result) -> str | None:
 
 def lyapunov_trace(built: Built, result):
     """(LyapunovTrace, units) of the law's Lyapunov function along the run, or None where there is none."""
-    from ..analysis import computed_torque_lyapunov, pd_lyapunov
-    from ..control import PD, ComputedTorque, PDGravity, VoltageDrive
-
-    law = built.law
-    if isinstance(law, VoltageDrive):
-        law = law.torque_controller
     finite = np.all(np.isfinite(result.q), axis=1) & np.all(np.isfinite(result.qd), axis=1)
     if len(result.t) < 2 or not finite.all():
         return None
-    try:
-        if isinstance(law, PDGravity):
-            return pd_lyapunov(result, built.plant, law.kp, compensation=law.model), "J"
-        if isinstance(law, PD):
-            return pd_lyapunov(result, built.plant, law.kp), "J"
-        if isinstance(law, ComputedTorque):
-            return computed_torque_lyapunov(result, law.kp, law.kd), "x'Px, x = [e; de/dt]"
-    except ValueError:  # not a setpoint (PD's function needs one), or no rest point near
-        return None
-    return None
+    method = getattr(built.law, "lyapunov", None)  # what the law declares
+    return method(result, built.plant) if callable(method) else None
 
 
 def figures(runs: dict[str, Any]) -> list[tuple[str, str, Any]]:
@@ -324,11 +310,7 @@ def write_run(folder: str, built: Built | None, result, *, animate: bool = False
         items.append(("lyapunov.png", f"Lyapunov function: {trace[0].name}",
                       plot.lyapunov({label: trace[0]}, units=trace[1])))
     if result.z.shape[1] and plots:
-        from ..control import PID, VoltageDrive
-
-        law = built.law.torque_controller if built is not None and isinstance(built.law, VoltageDrive) else \
-            (built.law if built is not None else None)
-        units = "rad s" if isinstance(law, PID) else None  # PID's state is the integral of e
+        units = getattr(built.law, "state_units", None) if built is not None else None  # the law's own
         items.append(("controller_state.png", "Controller state z, named by the law: integrals of e, "
                       "parameter estimates", plot.controller_state({label: result}, units=units)))
     images = write_figures(folder, items)

@@ -28,7 +28,13 @@ class Watcher:
         return math.inf
 
     def report(self, t: float) -> bool:
-        """Report progress at the sample at ``t`` [s]; True when a stop was requested."""
+        """Report progress at the sample at ``t`` [s]; True when a stop was requested.
+
+        Parameters
+        ----------
+        t : float
+            Simulated time [s].
+        """
         return False
 
     def stop_requested(self) -> bool:
@@ -36,7 +42,19 @@ class Watcher:
         return False
 
     def stopped(self, t: float) -> None:
-        """The run answers NaN from the sample at ``t`` [s] on."""
+        """The run answers NaN from the sample at ``t`` [s] on.
+
+        Parameters
+        ----------
+        t : float
+            Simulated time [s] of the stop.
+        """
 
     def announce(self, text: str) -> None:
-        """A line for the user from the simulator (that it compiles first)."""
+        """A line for the user from the simulator (that it compiles first).
+
+        Parameters
+        ----------
+        text : str
+            The line.
+        """
