@@ -30,6 +30,33 @@ __all__ = ["loop_for", "task_log", "rollout_metrics", "OK", "BLOW_UP", "LAW_NONF
 OK, BLOW_UP, LAW_NONFINITE = 0, 1, 2
 
 
+@jit
+def rk4_hold(plant, pws, q, v, u, h, substeps, rk):
+    """``substeps`` RK4 steps of size h of the plant with u held, in place (``_loop.rk4_hold``, operation for
+    operation); rk: (11, n) scratch. Compiled once for every law (the loop calls it)."""
+    n = q.shape[0]
+    a1, a2, a3, a4, q2, v2, q3, v3, q4, v4, tau = rk[0], rk[1], rk[2], rk[3], rk[4], rk[5], rk[6], rk[7], rk[8], \
+        rk[9], rk[10]
+    h2, h6 = 0.5 * h, h / 6.0
+    for _ in range(substeps):
+        forward(plant, pws, q, v, u, tau, a1)
+        for j in range(n):
+            q2[j] = q[j] + h2 * v[j]
+            v2[j] = v[j] + h2 * a1[j]
+        forward(plant, pws, q2, v2, u, tau, a2)
+        for j in range(n):
+            q3[j] = q[j] + h2 * v2[j]
+            v3[j] = v[j] + h2 * a2[j]
+        forward(plant, pws, q3, v3, u, tau, a3)
+        for j in range(n):
+            q4[j] = q[j] + h * v3[j]
+            v4[j] = v[j] + h * a3[j]
+        forward(plant, pws, q4, v4, u, tau, a4)
+        for j in range(n):
+            q[j] = q[j] + h6 * (v[j] + 2.0 * (v2[j] + v3[j]) + v4[j])
+            v[j] = v[j] + h6 * (a1[j] + 2.0 * (a2[j] + a3[j]) + a4[j])
+
+
 def _sampled_loop(law, p, law_model, discrete, ref_fn, rdata, plant, volt_gain, lo, hi, limited, K, T, substeps,
                   max_speed, q0, qd0, z0, t_log, q_log, qd_log, u_log, uc_log, z_log, rq_log, rqd_log, rqdd_log,
                   q_out, v_out, z_out, law_u, law_z, k_start, k_end, stop_first, at):
@@ -51,11 +78,8 @@ def _sampled_loop(law, p, law_model, discrete, ref_fn, rdata, plant, volt_gain, 
     q, v, z = q0.copy(), qd0.copy(), z0.copy()
     ref = np.zeros((3, max(n, 16)))
     u_cmd, u, zdot = np.empty(n), np.empty(n), np.empty(n_z)
-    a1, a2, a3, a4 = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
-    q2, v2, q3, v3, q4, v4, tau = np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty(n), \
-        np.empty(n), np.empty(n)
+    rk = np.empty((11, n))
     h = T / substeps
-    h2, h6 = 0.5 * h, h / 6.0
     speed2 = max_speed * max_speed
     status, last, steps = OK, k_end - 1, 0
     for k in range(k_start, k_end):
@@ -99,23 +123,7 @@ def _sampled_loop(law, p, law_model, discrete, ref_fn, rdata, plant, volt_gain, 
             u_log[k, j] = x
         if k == K - 1:
             break
-        for _ in range(substeps):  # rk4_hold, operation for operation
-            forward(plant, pws, q, v, u, tau, a1)
-            for j in range(n):
-                q2[j] = q[j] + h2 * v[j]
-                v2[j] = v[j] + h2 * a1[j]
-            forward(plant, pws, q2, v2, u, tau, a2)
-            for j in range(n):
-                q3[j] = q[j] + h2 * v2[j]
-                v3[j] = v[j] + h2 * a2[j]
-            forward(plant, pws, q3, v3, u, tau, a3)
-            for j in range(n):
-                q4[j] = q[j] + h * v3[j]
-                v4[j] = v[j] + h * a3[j]
-            forward(plant, pws, q4, v4, u, tau, a4)
-            for j in range(n):
-                q[j] = q[j] + h6 * (v[j] + 2.0 * (v2[j] + v3[j]) + v4[j])
-                v[j] = v[j] + h6 * (a1[j] + 2.0 * (a2[j] + a3[j]) + a4[j])
+        rk4_hold(plant, pws, q, v, u, h, substeps, rk)
         steps += 1
         if discrete:
             for j in range(n_z):
@@ -170,7 +178,9 @@ def loop_for(law_sig, args: tuple):
 
     arg_types = [types.FunctionType(law_sig)]
     for i, a in enumerate(args):
-        if i == 3:  # ref_fn: the reference's evaluator, a first-class function of (t, data, out)
+        if i == 0:  # the law's parameters, typed as its step sees them (a law's step inside: a first-class function)
+            arg_types.append(law_sig.args[5])
+        elif i == 3:  # ref_fn: the reference's evaluator, a first-class function of (t, data, out)
             arg_types.append(types.FunctionType(types.void(types.float64, typeof(args[4]), types.float64[:, ::1])))
         else:
             arg_types.append(typeof(a))
