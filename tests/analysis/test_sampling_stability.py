@@ -180,7 +180,7 @@ def test_several_configurations_take_the_worst_inertia():
 
 @pytest.mark.parametrize("call, match", [
     (lambda r: sampling_stability(tl.control.ConstantTorque([0.0]), 1e-3, plant=r, q=[0]),
-     "controller: expected a PD, PDGravity, PID or ComputedTorque law, got ConstantTorque"),
+     "controller: expected a law with a PD-type joint loop .*got ConstantTorque"),
     (lambda r: sampling_stability(PD(1.0, 1.0), 1e-3, q=[0.0]), "plant: PD has no model of the robot"),
     (lambda r: sampling_stability(PD(1.0, 1.0), 1e-3, plant=r), r"q: PD's loop depends on M\(q\)"),
     (lambda r: sampling_stability(PD(1.0, 1.0), 0.0, plant=r, q=[0.0]), "control_period: expected"),

@@ -221,3 +221,23 @@ def test_the_cache_knows_what_a_function_calls():
     assert all((package / rel).exists() for rel in _jit.COMPILED_MODULES)
     # a user's module that uses the kernels is stamped too
     assert _jit._uses_torquelab(_example().sliding_step.py_func)
+
+
+def test_sim_holds_the_loop_not_the_laws_nor_the_diagnosis():
+    """sim/ names no law and calls nothing in analysis/ (the diagnosis of an unstable loop is asked of analysis)."""
+    sim = ROOT / "src" / "torquelab" / "sim"
+    for path in sim.glob("*.py"):
+        text = path.read_text()
+        assert "from ..analysis" not in text and "import torquelab.analysis" not in text, path.name
+        for name in available():
+            assert f"import {name}" not in text and f" {name}," not in text.split('"""')[-1], (path.name, name)
+
+
+def test_the_diagnosis_reads_what_the_law_declares(puma):
+    """sampling_stability takes any law with a joint loop: a VoltageDrive over PD + gravity judges its torque law."""
+    law = tl.control.PDGravity(puma, kp=100.0, kd=20.0)
+    drive = tl.control.VoltageDrive(law, puma.actuators)
+    q0 = np.zeros(6)
+    a = tl.analysis.sampling_stability(law, 1e-3, q=q0)
+    b = tl.analysis.sampling_stability(drive, 1e-3, plant=puma, q=q0)
+    np.testing.assert_array_equal(a.spectral_radius, b.spectral_radius)

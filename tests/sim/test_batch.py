@@ -116,7 +116,7 @@ def test_a_failed_rollout_stops_and_keeps_its_samples_while_the_others_go_on():
     for i in range(3):
         ref_run = tl.simulate(panda, laws[i], ref, t_final=1.0, q0=q0)
         assert_rollout(batch[i], ref_run)
-    assert "blow-up between" in batch.message[1] and "likely cause" in batch.message[1]
+    assert "blow-up between" in batch.message[1] and "likely cause" in tl.analysis.likely_cause(batch[1])
 
 
 def test_pid_states_limits_and_voltage_drive():

@@ -314,10 +314,11 @@ def test_a_loop_held_only_by_the_limits_is_called_unstable():
     q = robot.poses["ready"]
     res = tl.simulate(robot, tl.control.PDGravity(robot, 200.0, 20.0), Setpoint(q), t_final=0.3, q0=q + 0.1)
     assert res.success and res.saturation_fraction[6] > 0.25
-    assert "the limits hold a loop that is unstable at this control period" in res.message
-    assert "joint 7 (panda_joint7): kd T / M_77" in res.message
+    told = tl.analysis.with_likely_cause(res).message
+    assert "the limits hold a loop that is unstable at this control period" in told
+    assert "joint 7 (panda_joint7): kd T / M_77" in told
     calm = tl.simulate(robot, tl.control.PDGravity(robot, 200.0, 2.0), Setpoint(q), t_final=0.3, q0=q + 0.1)
-    assert "unstable" not in calm.message
+    assert "unstable" not in tl.analysis.with_likely_cause(calm).message
 
 
 # ------------------------------------------------------- review findings (each failed before its fix)

@@ -22,7 +22,7 @@ from ._lyapunov_adaptive import (adaptive_inverse_dynamics_lyapunov, passivity_r
                                  robust_inverse_dynamics_lyapunov, slotine_li_lyapunov)
 from ._metrics import TrackingMetrics, tracking_metrics
 from ._properties import PropertiesReport, PropertyCheck, check_properties
-from ._sampling import SamplingStability, sampling_stability
+from ._sampling import SamplingStability, likely_cause, sampling_stability, with_likely_cause
 
 __all__ = [
     "IdentificationResult",
@@ -42,6 +42,8 @@ __all__ = [
     "pd_lyapunov",
     "robust_inverse_dynamics_lyapunov",
     "sampling_stability",
+    "likely_cause",
+    "with_likely_cause",
     "slotine_li_lyapunov",
     "tracking_metrics",
 ]

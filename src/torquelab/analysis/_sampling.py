@@ -48,12 +48,11 @@ import numpy as np
 from scipy.linalg import expm
 
 from .._validation import check_finite_scalar, check_vector, strict_kwargs
-from ..control import PD, PID, ComputedTorque, PDGravity
 from ..robot import check_robot
 
-__all__ = ["SamplingStability", "sampling_stability"]
+__all__ = ["SamplingStability", "sampling_stability", "likely_cause", "with_likely_cause"]
 
-_LAWS = (PD, PDGravity, PID, ComputedTorque)
+LONG_SATURATION = 0.25  # a joint at its limit this fraction of a run: ask whether the sampled loop is unstable
 
 
 @dataclass(frozen=True, eq=False)
@@ -162,17 +161,8 @@ def _joint(m: float, b: float, kp: float, kd: float, ki: float | None, T: float)
     return radius, radius_pd, p_minus_one, det, kd_limit, kp_limit
 
 
-def _gains(law, n: int) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
-    def full(v):
-        return np.broadcast_to(np.asarray(v, dtype=float), (n,)).copy()
-
-    ki = full(law.ki) if isinstance(law, PID) else None
-    return full(law.kp), full(law.kd), ki
-
-
-def _reason(i: int, name: str, law, m, kp, kd, ki, T, radius, radius_pd, p_minus, det_, kd_lim, kp_lim) -> str:
+def _reason(i: int, name: str, ct: bool, m, kp, kd, ki, T, radius, radius_pd, p_minus, det_, kd_lim, kp_lim) -> str:
     j = i + 1
-    ct = isinstance(law, ComputedTorque)
     what = f"joint {j} ({name}): "
     if radius_pd >= 1.0 and p_minus <= 0.0:
         ratio = f"kd T = {kd * T:.3g}" if ct else f"kd T / M_{j}{j} = {kd * T / m:.3g}"
@@ -197,9 +187,11 @@ def sampling_stability(controller, control_period: float, *, plant=None, q=None)
 
     Parameters
     ----------
-    controller : PD, PDGravity, PID or ComputedTorque
-        The law and its gains. kp, kd (and ki) are torque gains for PD,
-        PDGravity and PID, acceleration gains for ComputedTorque.
+    controller : Controller
+        A law that declares its joint loop (``joint_loop(n)``: PD, PDGravity,
+        PID, ComputedTorque, and VoltageDrive over one of them). kp, kd (and
+        ki) are torque gains, or acceleration gains where the loop says so
+        (ComputedTorque).
     control_period : float
         T [s], > 0.
     plant : Robot, optional
@@ -221,15 +213,19 @@ def sampling_stability(controller, control_period: float, *, plant=None, q=None)
     Raises
     ------
     ValueError
-        If the controller is not one of these laws, or an argument is bad.
+        If the controller declares no joint loop, or an argument is bad.
     """
-    if not isinstance(controller, _LAWS):
-        raise ValueError("controller: expected a PD, PDGravity, PID or ComputedTorque law, "
-                         f"got {type(controller).__name__}")
+    declared = getattr(controller, "joint_loop", None)
+    n_guess = getattr(controller, "n", None) or (check_robot(plant, "plant").n if plant is not None else None)
+    loop = declared(n_guess or 1) if callable(declared) else None
+    if loop is None:
+        raise ValueError("controller: expected a law with a PD-type joint loop (one that declares joint_loop: PD, "
+                         f"PDGravity, PID, ComputedTorque, VoltageDrive over one), got {type(controller).__name__}")
     T = check_finite_scalar(control_period, "control_period", positive=True)
     law_name = type(controller).__name__
-    if isinstance(controller, ComputedTorque):
-        model = controller.model
+    acceleration = bool(loop["acceleration"])
+    if acceleration:
+        model = loop["model"]
         if plant is not None and check_robot(plant, "plant").n != model.n:
             raise ValueError(f"plant: expected a robot with {model.n} joints (the law's model), got {plant.n}")
         n = model.n
@@ -238,9 +234,9 @@ def sampling_stability(controller, control_period: float, *, plant=None, q=None)
         damping = np.zeros(n)
     else:
         if plant is None:
-            if not isinstance(controller, PDGravity):
+            if loop["model"] is None:
                 raise ValueError(f"plant: {law_name} has no model of the robot; give the plant whose inertia the loop sees")
-            plant = controller.model
+            plant = loop["model"]
         plant = check_robot(plant, "plant")
         n = plant.n
         n_law = getattr(controller, "n", None)
@@ -259,7 +255,8 @@ def sampling_stability(controller, control_period: float, *, plant=None, q=None)
             k, i = map(int, np.argwhere(bad)[0])
             raise ValueError(f"plant: M_{i + 1}{i + 1} = {inertia_rows[k, i]:.3g} at q[{k}] is not a positive finite "
                              "inertia, so no sampled loop can be judged")
-    kp, kd, ki = _gains(controller, n)
+    loop = declared(n)
+    kp, kd, ki = loop["kp"], loop["kd"], loop["ki"]
 
     out = {key: np.zeros(n) for key in ("inertia", "radius", "kd_limit", "kp_limit")}
     worst = np.zeros(n, dtype=int)
@@ -274,7 +271,7 @@ def sampling_stability(controller, control_period: float, *, plant=None, q=None)
         worst[i] = k
         out["inertia"][i], out["radius"][i], out["kd_limit"][i], out["kp_limit"][i] = m, radius, kd_lim, kp_lim
         if radius >= 1.0:
-            reasons.append(_reason(i, names[i], controller, m, kp[i], kd[i], None if ki is None else ki[i], T,
+            reasons.append(_reason(i, names[i], acceleration, m, kp[i], kd[i], None if ki is None else ki[i], T,
                                    radius, radius_pd, p_minus, det_, kd_lim, kp_lim))
     stable = out["radius"] < 1.0
     for v in (*out.values(), worst, damping, stable):
@@ -284,3 +281,70 @@ def sampling_stability(controller, control_period: float, *, plant=None, q=None)
         spectral_radius=out["radius"], stable=stable, kd_limit=out["kd_limit"], kp_limit=out["kp_limit"],
         configuration=worst, reasons=tuple(reasons),
     )
+
+
+def likely_cause(result, *, controller=None, plant=None) -> str:
+    """Why a sampled run blew up, or rang at its limits, when its PD-type loop is unstable at its period; else "".
+
+    The sampling-stability check (:func:`sampling_stability`) of the run's law
+    at its control period and initial pose: ``"likely cause: joint 7 (...): kd T
+    / M_77 = 2.99 exceeds 2: lower kd or the control period"``. It is asked for
+    a run that blew up (status 1) and for one that reached its end with a
+    joint at its limit at least a quarter of the time (an unstable loop held
+    by the limits rings there instead of blowing up).
+
+    Parameters
+    ----------
+    result : Result
+        A sampled run.
+    controller, plant : optional
+        The run's law and plant; default rebuilt from ``result.spec`` (where
+        the run's parts are torquelab's own).
+
+    Returns
+    -------
+    str
+        "" where nothing applies (another mode or law, a stable loop).
+    """
+    T = getattr(result, "control_period", None)
+    if getattr(result, "mode", None) != "sampled" or T is None or len(result.t) == 0:
+        return ""
+    ringing = result.success and result.saturation_fraction.max(initial=0.0) >= LONG_SATURATION
+    if result.status != 1 and not ringing:
+        return ""
+    if controller is None or plant is None:
+        try:
+            from ..sim import from_spec
+
+            parts = from_spec(result.spec)
+        except (ValueError, TypeError):
+            return ""
+        controller = parts["controller"] if controller is None else controller
+        plant = parts["plant"] if plant is None else plant
+    try:
+        report = sampling_stability(controller, T, plant=plant, q=result.q[0])
+    except Exception:  # noqa: BLE001 - a diagnosis never raises (not a PD-type law, an odd M)
+        return ""
+    return "likely cause: " + "; ".join(report.reasons) if report.reasons else ""
+
+
+def with_likely_cause(result, *, controller=None, plant=None):
+    """The Result with :func:`likely_cause` added to its message (the same Result where there is none).
+
+    Parameters
+    ----------
+    result : Result
+    controller, plant : optional
+        As for :func:`likely_cause`.
+
+    Returns
+    -------
+    Result
+    """
+    import dataclasses
+
+    cause = likely_cause(result, controller=controller, plant=plant)
+    if not cause:
+        return result
+    lead = "the limits hold a loop that is unstable at this control period; " if result.status != 1 else ""
+    return dataclasses.replace(result, message=f"{result.message}; {lead}{cause}")

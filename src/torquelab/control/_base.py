@@ -97,6 +97,22 @@ class Controller:
         """
         return None
 
+    def joint_loop(self, n: int) -> dict[str, Any] | None:
+        """The per-joint PD-type loop this law closes (``kp, kd, ki, acceleration, model``), or None.
+
+        ``torquelab.analysis.sampling_stability`` judges a sampled loop from it.
+
+        Parameters
+        ----------
+        n : int
+            Joints of the plant.
+
+        Returns
+        -------
+        dict or None
+        """
+        return None
+
     def lyapunov(self, result: Any, plant: Any) -> tuple[Any, str] | None:
         """The theory's Lyapunov function along a run of this law, ``(LyapunovTrace, units)``, or None.
 

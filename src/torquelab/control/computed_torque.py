@@ -122,6 +122,24 @@ class ComputedTorque(CompiledLaw):
 
     step = computed_torque_step
 
+    def joint_loop(self, n: int) -> dict:
+        """The per-joint loop this law closes, for ``torquelab.analysis.sampling_stability``.
+
+        Parameters
+        ----------
+        n : int
+            Joints of the plant.
+
+        Returns
+        -------
+        dict
+            ``kp``, ``kd`` (n,), ``ki`` (n,) or None, ``acceleration`` (the
+            gains act on accelerations: an exact model leaves a double
+            integrator) and ``model`` (the law's Robot, or None).
+        """
+        return {"kp": np.broadcast_to(np.asarray(self.kp, dtype=float), (n,)).copy(), "kd": np.broadcast_to(np.asarray(self.kd, dtype=float), (n,)).copy(),
+                "ki": None, "acceleration": True, "model": self.model}
+
     @classmethod
     def default_gains(cls, model, q0, *, bandwidth, damping_ratio):
         """``K0 = omega^2``, ``K1 = 2 zeta omega`` (as :meth:`from_bandwidth`)."""

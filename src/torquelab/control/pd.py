@@ -65,6 +65,24 @@ class PD(CompiledLaw):
 
     step = pd_step
 
+    def joint_loop(self, n: int) -> dict:
+        """The per-joint loop this law closes, for ``torquelab.analysis.sampling_stability``.
+
+        Parameters
+        ----------
+        n : int
+            Joints of the plant.
+
+        Returns
+        -------
+        dict
+            ``kp``, ``kd`` (n,), ``ki`` (n,) or None, ``acceleration`` (the
+            gains act on accelerations: an exact model leaves a double
+            integrator) and ``model`` (the law's Robot, or None).
+        """
+        return {"kp": np.broadcast_to(np.asarray(self.kp, dtype=float), (n,)).copy(), "kd": np.broadcast_to(np.asarray(self.kd, dtype=float), (n,)).copy(),
+                "ki": None, "acceleration": False, "model": None}
+
     @classmethod
     def default_gains(cls, model, q0, *, bandwidth, damping_ratio):
         """``kp = m omega^2``, ``kd = 2 zeta omega m - b`` per joint (``control._defaults.pd_gains``)."""
@@ -129,6 +147,24 @@ class PDGravity(CompiledLaw):
         self.kp.flags.writeable = self.kd.flags.writeable = False
 
     step = pd_gravity_step
+
+    def joint_loop(self, n: int) -> dict:
+        """The per-joint loop this law closes, for ``torquelab.analysis.sampling_stability``.
+
+        Parameters
+        ----------
+        n : int
+            Joints of the plant.
+
+        Returns
+        -------
+        dict
+            ``kp``, ``kd`` (n,), ``ki`` (n,) or None, ``acceleration`` (the
+            gains act on accelerations: an exact model leaves a double
+            integrator) and ``model`` (the law's Robot, or None).
+        """
+        return {"kp": np.broadcast_to(np.asarray(self.kp, dtype=float), (n,)).copy(), "kd": np.broadcast_to(np.asarray(self.kd, dtype=float), (n,)).copy(),
+                "ki": None, "acceleration": False, "model": self.model}
 
     @classmethod
     def default_gains(cls, model, q0, *, bandwidth, damping_ratio):

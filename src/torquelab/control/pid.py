@@ -190,6 +190,24 @@ class PID(CompiledLaw):
 
         return pid_gains(model, q0, bandwidth, damping_ratio)
 
+    def joint_loop(self, n: int) -> dict:
+        """The per-joint loop this law closes, for ``torquelab.analysis.sampling_stability``.
+
+        Parameters
+        ----------
+        n : int
+            Joints of the plant.
+
+        Returns
+        -------
+        dict
+            ``kp``, ``kd`` (n,), ``ki`` (n,) or None, ``acceleration`` (the
+            gains act on accelerations: an exact model leaves a double
+            integrator) and ``model`` (the law's Robot, or None).
+        """
+        return {"kp": np.broadcast_to(np.asarray(self.kp, dtype=float), (n,)).copy(), "kd": np.broadcast_to(np.asarray(self.kd, dtype=float), (n,)).copy(),
+                "ki": np.broadcast_to(np.asarray(self.ki, dtype=float), (n,)).copy(), "acceleration": False, "model": None}
+
     def compiled(self, n: int) -> tuple:
         """The unlimited step, or the limited one with this law's anti-windup (see :meth:`CompiledLaw.compiled`).
 

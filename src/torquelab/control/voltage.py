@@ -128,6 +128,17 @@ class VoltageDrive(Around):
         method = getattr(self.torque_controller, "lyapunov", None)
         return method(result, plant) if callable(method) else None
 
+    def joint_loop(self, n: int) -> dict | None:
+        """The torque law's joint loop (the drive maps its torques exactly).
+
+        Parameters
+        ----------
+        n : int
+            Joints of the plant.
+        """
+        method = getattr(self.torque_controller, "joint_loop", None)
+        return method(n) if callable(method) else None
+
     def own_parameters(self, n: int) -> tuple:
         """``(1 / gain,)``, shape (n,).
 

@@ -61,13 +61,14 @@ def simulate_built(built: Built, *, stop: StopRequest | None = None,
     -------
     Result
     """
+    from ..analysis import with_likely_cause
     from ..sim import simulate
 
     stop = stop or StopRequest()
     law = Monitor(built.controller, stop, progress, built.options["t_final"] / _PROGRESS_STEPS, notice)
     res = simulate(built.plant, law, built.reference, **built.options)
-    if stop.at is None:
-        return res
+    if stop.at is None:  # the run says why an unstable sampled loop blew up or rang (analysis.likely_cause)
+        return with_likely_cause(res, controller=built.law, plant=built.plant)
     K = len(res.t)
     if K > 1 and not np.all(np.isfinite(res.u[-1])):
         K -= 1  # the sample where the stop answered NaN: nothing was applied there
@@ -179,16 +180,6 @@ def failure_text(built: Built | None, result) -> str | None:
             f"(status {result.status}: {STATUS.get(result.status, 'unknown')}). {result.message}")
     if built is None:
         return text
-    if result.status == 1 and built.options.get("control_period") and "likely cause" not in result.message:
-        from ..analysis import sampling_stability
-
-        try:
-            check = sampling_stability(built.law, built.options["control_period"], plant=built.plant,
-                                       q=built.options["q0"])
-            if check.reasons:
-                text = text.rstrip(".") + ". Likely cause: " + "; ".join(check.reasons) + "."
-        except ValueError:
-            pass
     return text
 
 

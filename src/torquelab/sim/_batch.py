@@ -32,7 +32,7 @@ from ._fast import _numba_available, plan as fast_plan
 from ._loop import Setup, limit_notes
 from ._messages import blow_up_message, law_failure_message, reached_message
 from ._batch_result import BatchResult, Rollout
-from ._simulate import _LONG_SATURATION, _MAX_LOG_BYTES, _likely_cause
+from ._simulate import _MAX_LOG_BYTES
 from ._spec import run_spec
 
 __all__ = ["BatchResult", "simulate_batch", "batch_memory"]
@@ -410,14 +410,10 @@ class _Plan:
         """Rollout's message, as ``simulate`` words it (the same ``_messages`` and ControlPeriod.result's notes)."""
         message = reached_message(K, T)
         if status == 1:
-            message = blow_up_message(last * T, T, q, v, z, max_speed, s.state_names) + _likely_cause(s, T, q0)
+            message = blow_up_message(last * T, T, q, v, z, max_speed, s.state_names)
         elif status == 2:
             message = law_failure_message(last * T, law_u, law_z, z, s.n, s.n_z, s.state_names)
         notes = limit_notes(s.plant, sat, vel_at)
         if notes:
             message += "; " + "; ".join(notes)
-        if status == 0 and sat.max(initial=0.0) >= _LONG_SATURATION:
-            cause = _likely_cause(s, T, q0)
-            if cause:
-                message += "; the limits hold a loop that is unstable at this control period" + cause
         return message

@@ -42,7 +42,6 @@ __all__ = ["simulate"]
 _METHODS = ("RK45", "RK23", "DOP853", "Radau", "BDF", "LSODA")
 _CHUNKS = 20  # output segments integrated one after another, so a failure keeps what came before
 _MAX_LOG_BYTES = 4 * 2**30  # a run's log may take at most this much memory (4 GiB)
-_LONG_SATURATION = 0.25  # a joint at its limit this fraction of a run: check whether the sampled loop is unstable
 _CONTINUOUS_ONLY = ("method", "rtol", "atol", "output_period", "max_evaluations")
 
 
@@ -199,18 +198,10 @@ def _sampled(setup: Setup, K: int, q0, qd0, T: float, substeps: int, max_speed: 
             last, success, status, message, steps, q, v, z = _sampled_loop(
                 K, T, h, substeps, speed2, max_speed, n_z, discrete, command, record, period, fd, q, v, z,
                 success, status, message, last, steps)
-    if status == 1:
-        message += _likely_cause(setup, T, q0)
     res = period.result(last + 1, success=success, message=message, status=status, mode="sampled",
                         control_period=T, substeps=substeps, nfev=4 * substeps * steps, spec=spec,
                         path="general" if fast is None else "fast")
-    if res.success and res.saturation_fraction.max(initial=0.0) >= _LONG_SATURATION:
-        # an unstable sampled loop can ring at the limits instead of blowing up: say so
-        cause = _likely_cause(setup, T, q0)
-        if cause:
-            object.__setattr__(res, "message", res.message + "; the limits hold a loop that is unstable at this "
-                               "control period" + cause)
-    return res
+    return res  # why an unstable sampled loop blew up or rang at its limits: analysis.likely_cause, asked by the caller
 
 
 def _sampled_loop(K, T, h, substeps, speed2, max_speed, n_z, discrete, command, record, period, fd, q, v, z,
@@ -240,17 +231,6 @@ def _sampled_loop(K, T, h, substeps, speed2, max_speed, n_z, discrete, command, 
             message = blow_up_message(t, T, q, v, z, max_speed, period.s.state_names)
             break
     return last, success, status, message, steps, q, v, z
-
-
-def _likely_cause(setup: Setup, T: float, q0: np.ndarray) -> str:
-    """"; likely cause: ..." from the sampling-stability check of a PD-type law at q0, else ""."""
-    from ..analysis import sampling_stability  # here: torquelab.analysis imports the control laws
-
-    try:
-        report = sampling_stability(setup.controller, T, plant=setup.plant, q=q0)
-    except Exception:  # noqa: BLE001 - a diagnosis must never make a run raise (not a PD-type law, odd M)
-        return ""
-    return f"; likely cause: {'; '.join(report.reasons)}" if report.reasons else ""
 
 
 class _OutOfBudget(Exception):
