@@ -67,8 +67,11 @@ def test_public_callable_is_documented(qualname, obj):
     params = parameters(obj)
     if inspect.isclass(obj) and (obj.__init__ is object.__init__ or issubclass(obj, Exception)):
         return
-    # a method that only overrides the protocol (controller(t, q, ...)) is documented on Controller
-    if qualname.endswith(".controller") or qualname.endswith(".evaluate"):
+    # a method that only overrides the protocol (controller(t, q, ...), a compiled law's hooks) is documented on its
+    # base class (Controller, CompiledLaw, Around, the reference classes)
+    hooks = (".controller", ".evaluate", ".parameters", ".compiled", ".own_parameters", ".python_controller",
+             ".joint_loop", ".default_gains", ".lyapunov")
+    if qualname.endswith(hooks) and not qualname.split(".")[-2] in ("Controller", "CompiledLaw", "Around"):
         return
     missing = [p for p in params if p not in documented_names(doc)]
     assert not missing, f"{qualname}: parameters {missing} are not documented"

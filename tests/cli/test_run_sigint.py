@@ -21,7 +21,18 @@ LONG = {"robot": {"name": "panda"}, "initial": {"q": [0.0, -0.785, 0.0, -2.356, 
         "duration": 300.0}
 
 
+def _warm(tmp_path):
+    """Run a short LONG once, so that the process below finds its law, loop and reference compiled on disk (a
+    signal during the compile ends the run at its first sample, which this test is not about)."""
+    from torquelab.experiment import build, load, simulate_built
+
+    short = tmp_path / "short.yaml"
+    short.write_text(yaml.safe_dump({**LONG, "duration": 0.01}))
+    assert simulate_built(build(load(short)[0])).path == "fast"
+
+
 def test_sigint_writes_the_partial_run_and_exits_130(tmp_path):
+    _warm(tmp_path)
     exp = tmp_path / "long.yaml"
     exp.write_text(yaml.safe_dump(LONG))
     out = tmp_path / "out"

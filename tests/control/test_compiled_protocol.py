@@ -100,7 +100,7 @@ def test_every_built_in_law_and_reference_kind_takes_the_compiled_loop(puma):
             assert res.path == "fast", (name, type(ref).__name__, res.message)
             kinds.add(type(ref).__name__)
     shipped = {cls.__name__ for cls in vars(tl.trajectory).values()
-               if isinstance(cls, type) and callable(getattr(cls, "compiled", None))}
+               if isinstance(cls, type) and "compiled" in vars(cls)}  # the kinds that declare a compiled form
     assert shipped <= kinds, f"reference kinds with a compiled form but no run here: {shipped - kinds}"
 
 

@@ -271,7 +271,24 @@ class CompiledLaw(Controller):
         return cached
 
     def controller(self, t, q, qd, ref, z):
-        """The law's step at one sample (see the module docstring); returns new arrays ``(u, z_out)``."""
+        """The law's step at one sample (see the module docstring); returns new arrays ``(u, z_out)``.
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+        q, qd : ndarray, shape (n,)
+            Measured joint positions and velocities.
+        ref : Reference or TaskReference
+            The reference at t (of the law's ``reference_kind``).
+        z : ndarray, shape (n_states,)
+            Controller state.
+
+        Returns
+        -------
+        u : ndarray, shape (n,)
+        z_out : ndarray, shape (n_states,)
+        """
         q = np.array(q, dtype=float)
         n = q.shape[0]
         _, step, params, K, rows = self._bound(n)

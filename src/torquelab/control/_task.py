@@ -358,13 +358,7 @@ class _TaskLaw(CompiledLaw):
         return {k: v[0] for k, v in acceleration_gains(1, bandwidth, damping_ratio).items()}
 
     def parameters(self, n: int) -> tuple:
-        """``task_acceleration_into``'s parameters: the frame on its joint, the gains, the null-space term.
-
-        Parameters
-        ----------
-        n : int
-            Joints of the plant.
-        """
+        """``task_acceleration_into``'s parameters: the frame on its joint, the gains, the null-space term."""
         arrays = model_arrays(self.model)
         where = None if arrays is None else frame_arrays(self.model, self._fid, arrays)
         if where is None:

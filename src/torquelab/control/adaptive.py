@@ -260,13 +260,7 @@ class SlotineLi(CompiledLaw):
     step = slotine_li_step
 
     def parameters(self, n: int) -> tuple:
-        """``(Lambda, K, diagonal Gamma^-1?, Gamma^-1 rows, (projection, T))``.
-
-        Parameters
-        ----------
-        n : int
-            Joints of the plant.
-        """
+        """``(Lambda, K, diagonal Gamma^-1?, Gamma^-1 rows, (projection, T))``."""
         diagonal, G = gamma_rows(self._gamma_inv)
         proj = np.array([1.0 if self.projection else 0.0, self.control_period or 0.0])
         return (np.ascontiguousarray(self.lam), np.ascontiguousarray(self.kd), diagonal, G, proj)
@@ -345,13 +339,7 @@ class AdaptiveInverseDynamics(CompiledLaw):
     step = adaptive_step
 
     def parameters(self, n: int) -> tuple:
-        """``(Kp, Kd, B'P, (tau,), diagonal Gamma^-1?, Gamma^-1 rows)``.
-
-        Parameters
-        ----------
-        n : int
-            Joints of the plant.
-        """
+        """``(Kp, Kd, B'P, (tau,), diagonal Gamma^-1?, Gamma^-1 rows)``."""
         diagonal, G = gamma_rows(self._gamma_inv)
         return (np.ascontiguousarray(self.kp), np.ascontiguousarray(self.kd), np.ascontiguousarray(self._BP),
                 np.array([self.tau]), diagonal, G)

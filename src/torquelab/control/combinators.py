@@ -35,7 +35,32 @@ from .._jit import jit
 from ._base import check_protocol
 from ._compiled import CompiledLaw, compiled_pair, runs_the_step
 
-__all__ = ["Around", "Disturbance", "Disturbed", "Measured", "disturbance_into", "measure_into"]
+__all__ = ["Around", "Disturbance", "Disturbed", "Measured", "disturbance_into", "measure_into", "pass_through"]
+
+
+def pass_through(law: Any, inner: Any) -> None:
+    """Give ``law``, a law around ``inner``, the inner law's declarations (state, output, kind, update, names).
+
+    Parameters
+    ----------
+    law : object
+        The law around (set here: ``inner``, ``n``, ``n_states``, ``output``,
+        ``reference_kind``, ``state_update``, and where the inner law has them
+        ``state_names``, a task law's ``frame`` and ``position_only``).
+    inner : object
+        The law inside (checked against the Controller protocol).
+    """
+    n_states, output, kind, update = check_protocol(inner, "controller")
+    law.inner = inner
+    law.n = getattr(inner, "n", None)
+    law.n_states = n_states
+    law.output, law.reference_kind, law.state_update = output, kind, update
+    names = getattr(inner, "state_names", None)
+    if names is not None:
+        law.state_names = names  # the law's names for its state (estimates, integrals) reach the Result
+    for name in ("frame", "position_only"):  # a task law's: the run logs the frame it controls, its rows
+        if hasattr(inner, name):
+            setattr(law, name, getattr(inner, name))
 
 
 class Around(CompiledLaw):
@@ -50,17 +75,7 @@ class Around(CompiledLaw):
     listed = False
 
     def __init__(self, inner: Any) -> None:
-        n_states, output, kind, update = check_protocol(inner, "controller")
-        self.inner = inner
-        self.n = getattr(inner, "n", None)
-        self.n_states = n_states
-        self.output, self.reference_kind, self.state_update = output, kind, update
-        names = getattr(inner, "state_names", None)
-        if names is not None:
-            self.state_names = names  # the law's names for its state (estimates, integrals) reach the Result
-        for name in ("frame", "position_only"):  # a task law's: the run logs the frame it controls, its rows
-            if hasattr(inner, name):
-                setattr(self, name, getattr(inner, name))
+        pass_through(self, inner)
 
     def initial_state(self) -> np.ndarray:
         return np.asarray(self.inner.initial_state(), dtype=float)
@@ -71,23 +86,11 @@ class Around(CompiledLaw):
         return robot() if callable(robot) else None
 
     def own_parameters(self, n: int) -> tuple | None:
-        """This law's own parameters, after the inner step's pair (None: no compiled form).
-
-        Parameters
-        ----------
-        n : int
-            Joints of the plant.
-        """
+        """This law's own parameters, after the inner step's pair (None: no compiled form)."""
         raise NotImplementedError
 
     def compiled(self, n: int):
-        """``(step, (inner step, inner parameters, *own))``, or None when the inner law has no compiled form.
-
-        Parameters
-        ----------
-        n : int
-            Joints of the plant.
-        """
+        """``(step, (inner step, inner parameters, *own))``, or None when the inner law has no compiled form."""
         pair = compiled_pair(self.inner, n)
         own = self.own_parameters(n)
         if pair is None or own is None:
@@ -95,18 +98,7 @@ class Around(CompiledLaw):
         return type(self).step, (pair[0], pair[1], *own)
 
     def python_controller(self, t, q, qd, ref, z):
-        """The law around an inner law that runs as Python.
-
-        Parameters
-        ----------
-        t, q, qd, ref, z : float, ndarray
-            As ``Controller.controller``.
-
-        Returns
-        -------
-        tuple of ndarray
-            ``(u, z_out)``.
-        """
+        """The law around an inner law that runs as Python."""
         raise NotImplementedError
 
     @runs_the_step
@@ -227,13 +219,7 @@ class Disturbed(Around):
         self._scale = None if self.output == "torque" else 1.0 / np.asarray(plant_gain, dtype=float)
 
     def own_parameters(self, n: int) -> tuple | None:
-        """``(rows, scale)`` of an exact :class:`Disturbance`, else None (a callable of the user's: Python).
-
-        Parameters
-        ----------
-        n : int
-            Joints of the plant.
-        """
+        """``(rows, scale)`` of an exact :class:`Disturbance`, else None (a callable of the user's: Python)."""
         d = self.disturbance
         if type(d) is not Disturbance or any(name in vars(d) for name in ("__call__", "sample", "rows")):
             return None
@@ -241,18 +227,7 @@ class Disturbed(Around):
         return d.rows(), scale
 
     def python_controller(self, t, q, qd, ref, z):
-        """The law around an inner law that runs as Python.
-
-        Parameters
-        ----------
-        t, q, qd, ref, z : float, ndarray
-            As ``Controller.controller``.
-
-        Returns
-        -------
-        tuple of ndarray
-            ``(u, z_out)``.
-        """
+        """The law around an inner law that runs as Python."""
         u, z_out = self.inner.controller(t, q, qd, ref, z)
         d = self.disturbance(t)
         return np.asarray(u, dtype=float) + (d if self._scale is None else self._scale * d), z_out
@@ -319,13 +294,7 @@ class Measured(Around):
             self._enc = np.array([dq, dq / control_period])
 
     def own_parameters(self, n: int) -> tuple:
-        """``(n_q (K, n), n_qd (K, n), encoder steps (2,), T)``.
-
-        Parameters
-        ----------
-        n : int
-            Joints of the plant.
-        """
+        """``(n_q (K, n), n_qd (K, n), encoder steps (2,), T)``."""
         return self._nq, self._nqd, self._enc, float(self.control_period)
 
     def measure(self, t: float, q: np.ndarray, qd: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -345,17 +314,6 @@ class Measured(Around):
         return qm, qdm
 
     def python_controller(self, t, q, qd, ref, z):
-        """The law around an inner law that runs as Python.
-
-        Parameters
-        ----------
-        t, q, qd, ref, z : float, ndarray
-            As ``Controller.controller``.
-
-        Returns
-        -------
-        tuple of ndarray
-            ``(u, z_out)``.
-        """
+        """The law around an inner law that runs as Python."""
         qm, qdm = self.measure(t, q, qd)
         return self.inner.controller(t, qm, qdm, ref, z)

@@ -23,6 +23,7 @@ from .._validation import check_gain, strict_kwargs
 from ..robot import check_robot
 from ..robot.compiled import inverse
 from ._compiled import CompiledLaw
+from .pd import _gains
 
 __all__ = ["ComputedTorque", "computed_torque_step"]
 
@@ -123,21 +124,9 @@ class ComputedTorque(CompiledLaw):
     step = computed_torque_step
 
     def joint_loop(self, n: int) -> dict:
-        """The per-joint loop this law closes, for ``torquelab.analysis.sampling_stability``.
-
-        Parameters
-        ----------
-        n : int
-            Joints of the plant.
-
-        Returns
-        -------
-        dict
-            ``kp``, ``kd`` (n,), ``ki`` (n,) or None, ``acceleration`` (the
-            gains act on accelerations: an exact model leaves a double
-            integrator) and ``model`` (the law's Robot, or None).
-        """
-        return {"kp": np.broadcast_to(np.asarray(self.kp, dtype=float), (n,)).copy(), "kd": np.broadcast_to(np.asarray(self.kd, dtype=float), (n,)).copy(),
+        """The per-joint loop this law closes, for ``torquelab.analysis.sampling_stability``."""
+        kp, kd = _gains(n, self.kp, self.kd)
+        return {"kp": kp, "kd": kd,
                 "ki": None, "acceleration": True, "model": self.model}
 
     @classmethod
@@ -148,15 +137,7 @@ class ComputedTorque(CompiledLaw):
         return acceleration_gains(_check_model(model), bandwidth, damping_ratio)
 
     def lyapunov(self, result, plant):
-        """``V = x'Px`` of the error system along the run (``analysis.computed_torque_lyapunov``).
-
-        Parameters
-        ----------
-        result : Result
-            A run of this law.
-        plant : Robot
-            The plant it ran on.
-        """
+        """``V = x'Px`` of the error system along the run (``analysis.computed_torque_lyapunov``)."""
         from ..analysis import computed_torque_lyapunov
 
         try:
@@ -165,13 +146,7 @@ class ComputedTorque(CompiledLaw):
             return None
 
     def parameters(self, n: int) -> tuple:
-        """``(kp, kd)``, shape (n,) each.
-
-        Parameters
-        ----------
-        n : int
-            Joints of the plant.
-        """
+        """``(kp, kd)``, shape (n,) each."""
         return (self.kp, self.kd)
 
     def __repr__(self) -> str:

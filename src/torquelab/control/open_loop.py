@@ -49,13 +49,7 @@ class ConstantTorque(CompiledLaw):
         return {"u0": model.gravity_torque(q0).tolist()}
 
     def parameters(self, n: int) -> tuple:
-        """``(u0,)``, shape (n,).
-
-        Parameters
-        ----------
-        n : int
-            Joints of the plant.
-        """
+        """``(u0,)``, shape (n,)."""
         return (self.u0,)
 
     def __repr__(self) -> str:

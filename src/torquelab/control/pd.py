@@ -66,21 +66,9 @@ class PD(CompiledLaw):
     step = pd_step
 
     def joint_loop(self, n: int) -> dict:
-        """The per-joint loop this law closes, for ``torquelab.analysis.sampling_stability``.
-
-        Parameters
-        ----------
-        n : int
-            Joints of the plant.
-
-        Returns
-        -------
-        dict
-            ``kp``, ``kd`` (n,), ``ki`` (n,) or None, ``acceleration`` (the
-            gains act on accelerations: an exact model leaves a double
-            integrator) and ``model`` (the law's Robot, or None).
-        """
-        return {"kp": np.broadcast_to(np.asarray(self.kp, dtype=float), (n,)).copy(), "kd": np.broadcast_to(np.asarray(self.kd, dtype=float), (n,)).copy(),
+        """The per-joint loop this law closes, for ``torquelab.analysis.sampling_stability``."""
+        kp, kd = _gains(n, self.kp, self.kd)
+        return {"kp": kp, "kd": kd,
                 "ki": None, "acceleration": False, "model": None}
 
     @classmethod
@@ -91,15 +79,7 @@ class PD(CompiledLaw):
         return pd_gains(model, q0, bandwidth, damping_ratio)
 
     def lyapunov(self, result, plant):
-        """The PD Lyapunov function along a setpoint run (``analysis.pd_lyapunov``), in J; None otherwise.
-
-        Parameters
-        ----------
-        result : Result
-            A run of this law.
-        plant : Robot
-            The plant it ran on.
-        """
+        """The PD Lyapunov function along a setpoint run (``analysis.pd_lyapunov``), in J; None otherwise."""
         from ..analysis import pd_lyapunov
 
         try:
@@ -108,13 +88,7 @@ class PD(CompiledLaw):
             return None
 
     def parameters(self, n: int) -> tuple:
-        """``(kp, kd)``, shape (n,) each (scalar gains broadcast).
-
-        Parameters
-        ----------
-        n : int
-            Joints of the plant.
-        """
+        """``(kp, kd)``, shape (n,) each (scalar gains broadcast)."""
         return _gains(n, self.kp, self.kd)
 
     def __repr__(self) -> str:
@@ -149,21 +123,9 @@ class PDGravity(CompiledLaw):
     step = pd_gravity_step
 
     def joint_loop(self, n: int) -> dict:
-        """The per-joint loop this law closes, for ``torquelab.analysis.sampling_stability``.
-
-        Parameters
-        ----------
-        n : int
-            Joints of the plant.
-
-        Returns
-        -------
-        dict
-            ``kp``, ``kd`` (n,), ``ki`` (n,) or None, ``acceleration`` (the
-            gains act on accelerations: an exact model leaves a double
-            integrator) and ``model`` (the law's Robot, or None).
-        """
-        return {"kp": np.broadcast_to(np.asarray(self.kp, dtype=float), (n,)).copy(), "kd": np.broadcast_to(np.asarray(self.kd, dtype=float), (n,)).copy(),
+        """The per-joint loop this law closes, for ``torquelab.analysis.sampling_stability``."""
+        kp, kd = _gains(n, self.kp, self.kd)
+        return {"kp": kp, "kd": kd,
                 "ki": None, "acceleration": False, "model": self.model}
 
     @classmethod
@@ -174,15 +136,7 @@ class PDGravity(CompiledLaw):
         return pd_gains(model, q0, bandwidth, damping_ratio)
 
     def lyapunov(self, result, plant):
-        """The PD Lyapunov function along a setpoint run (``analysis.pd_lyapunov``), in J; None otherwise.
-
-        Parameters
-        ----------
-        result : Result
-            A run of this law.
-        plant : Robot
-            The plant it ran on.
-        """
+        """The PD Lyapunov function along a setpoint run (``analysis.pd_lyapunov``), in J; None otherwise."""
         from ..analysis import pd_lyapunov
 
         try:
@@ -191,13 +145,7 @@ class PDGravity(CompiledLaw):
             return None
 
     def parameters(self, n: int) -> tuple:
-        """``(kp, kd)``, shape (n,) each.
-
-        Parameters
-        ----------
-        n : int
-            Joints of the plant.
-        """
+        """``(kp, kd)``, shape (n,) each."""
         return _gains(n, self.kp, self.kd)
 
     def __repr__(self) -> str:

@@ -34,6 +34,7 @@ import numpy as np
 from .._jit import jit
 from .._validation import check_gain, check_int, strict_kwargs
 from ._compiled import CompiledLaw
+from .pd import _gains
 
 __all__ = ["PID", "pid_step", "pid_limited_step"]
 
@@ -191,31 +192,13 @@ class PID(CompiledLaw):
         return pid_gains(model, q0, bandwidth, damping_ratio)
 
     def joint_loop(self, n: int) -> dict:
-        """The per-joint loop this law closes, for ``torquelab.analysis.sampling_stability``.
-
-        Parameters
-        ----------
-        n : int
-            Joints of the plant.
-
-        Returns
-        -------
-        dict
-            ``kp``, ``kd`` (n,), ``ki`` (n,) or None, ``acceleration`` (the
-            gains act on accelerations: an exact model leaves a double
-            integrator) and ``model`` (the law's Robot, or None).
-        """
-        return {"kp": np.broadcast_to(np.asarray(self.kp, dtype=float), (n,)).copy(), "kd": np.broadcast_to(np.asarray(self.kd, dtype=float), (n,)).copy(),
-                "ki": np.broadcast_to(np.asarray(self.ki, dtype=float), (n,)).copy(), "acceleration": False, "model": None}
+        """The per-joint loop this law closes, for ``torquelab.analysis.sampling_stability``."""
+        kp, kd, ki = _gains(n, self.kp, self.kd, self.ki)
+        return {"kp": kp, "kd": kd,
+                "ki": ki, "acceleration": False, "model": None}
 
     def compiled(self, n: int) -> tuple:
-        """The unlimited step, or the limited one with this law's anti-windup (see :meth:`CompiledLaw.compiled`).
-
-        Parameters
-        ----------
-        n : int
-            Joints of the plant.
-        """
+        """The unlimited step, or the limited one with this law's anti-windup (see :meth:`CompiledLaw.compiled`)."""
         if not self._limited:
             return pid_step, (self.kp, self.ki, self.kd)
         return pid_limited_step, (self.kp, self.ki, self.kd, self.u_max, self._back_gain, _AW_CODE[self.anti_windup])

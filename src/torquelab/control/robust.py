@@ -188,13 +188,7 @@ class RobustInverseDynamics(CompiledLaw):
     step = robust_step
 
     def parameters(self, n: int) -> tuple:
-        """``(Kp (n, n), Kd (n, n), B'P (n, 2 n), (rho, epsilon))``.
-
-        Parameters
-        ----------
-        n : int
-            Joints of the plant.
-        """
+        """``(Kp (n, n), Kd (n, n), B'P (n, 2 n), (rho, epsilon))``."""
         return (np.ascontiguousarray(self.kp), np.ascontiguousarray(self.kd), np.ascontiguousarray(self._BP),
                 np.array([self.rho, self.epsilon]))
 
@@ -241,13 +235,7 @@ class PassivityBasedRobust(CompiledLaw):
     step = passivity_robust_step
 
     def parameters(self, n: int) -> tuple:
-        """``(Lambda (n, n), K (n, n), theta_0 (13 n,), (rho, epsilon))``.
-
-        Parameters
-        ----------
-        n : int
-            Joints of the plant.
-        """
+        """``(Lambda (n, n), K (n, n), theta_0 (13 n,), (rho, epsilon))``."""
         return (np.ascontiguousarray(self.lam), np.ascontiguousarray(self.kd), np.ascontiguousarray(self.theta0),
                 np.array([self.rho, self.epsilon]))
 

@@ -116,52 +116,21 @@ class VoltageDrive(Around):
         return getattr(self.torque_controller, "state_units", None)
 
     def lyapunov(self, result, plant):
-        """The torque law's Lyapunov function (the drive maps its torques exactly).
-
-        Parameters
-        ----------
-        result : Result
-            A run of this law.
-        plant : Robot
-            The plant it ran on.
-        """
+        """The torque law's Lyapunov function (the drive maps its torques exactly)."""
         method = getattr(self.torque_controller, "lyapunov", None)
         return method(result, plant) if callable(method) else None
 
     def joint_loop(self, n: int) -> dict | None:
-        """The torque law's joint loop (the drive maps its torques exactly).
-
-        Parameters
-        ----------
-        n : int
-            Joints of the plant.
-        """
+        """The torque law's joint loop (the drive maps its torques exactly)."""
         method = getattr(self.torque_controller, "joint_loop", None)
         return method(n) if callable(method) else None
 
     def own_parameters(self, n: int) -> tuple:
-        """``(1 / gain,)``, shape (n,).
-
-        Parameters
-        ----------
-        n : int
-            Joints of the plant.
-        """
+        """``(1 / gain,)``, shape (n,)."""
         return (self._inv_gain,)
 
     def python_controller(self, t, q, qd, ref, z):
-        """The law around an inner law that runs as Python.
-
-        Parameters
-        ----------
-        t, q, qd, ref, z : float, ndarray
-            As ``Controller.controller``.
-
-        Returns
-        -------
-        tuple of ndarray
-            ``(u, z_out)``.
-        """
+        """The law around an inner law that runs as Python."""
         """The law around an inner law that runs as Python (``Controller.controller``'s arguments and outputs)."""
         u, z_dot = self.torque_controller.controller(t, q, qd, ref, z)
         return self._inv_gain * u, z_dot

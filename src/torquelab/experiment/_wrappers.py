@@ -22,8 +22,8 @@ from typing import Any, Callable
 
 import numpy as np
 
-from ..control import Controller, check_protocol
-from ..control.combinators import Disturbance, Disturbed, Measured
+from ..control import Controller
+from ..control.combinators import Disturbance, Disturbed, Measured, pass_through
 from ..sim import Watcher
 
 __all__ = ["Disturbance", "Disturbed", "Measured", "Monitor", "StopRequest"]
@@ -31,17 +31,7 @@ __all__ = ["Disturbance", "Disturbed", "Measured", "Monitor", "StopRequest"]
 
 class _Wrapper(Controller):
     def __init__(self, inner: Any) -> None:
-        n_states, output, kind, update = check_protocol(inner, "controller")
-        self.inner = inner
-        self.n = getattr(inner, "n", None)
-        self.n_states = n_states
-        self.output, self.reference_kind, self.state_update = output, kind, update
-        names = getattr(inner, "state_names", None)
-        if names is not None:
-            self.state_names = names  # the law's names for its state (estimates, integrals) reach the Result
-        for name in ("frame", "position_only"):  # a task law's: the run logs the frame it controls, its rows
-            if hasattr(inner, name):
-                setattr(self, name, getattr(inner, name))
+        pass_through(self, inner)
 
     def initial_state(self) -> np.ndarray:
         return np.asarray(self.inner.initial_state(), dtype=float)

@@ -98,15 +98,7 @@ class Sinusoid(Trajectory):
         self._period = np.stack([1.0 / frequency] * 3)
 
     def compiled(self, n: int, t_final: float):
-        """``(evaluate, data)`` for the compiled loop (see ``trajectory._compiled``), or None: not compiled.
-
-        Parameters
-        ----------
-        n : int
-            Number of joints of the run.
-        t_final : float
-            End time of the run [s].
-        """
+        """``(evaluate, data)`` for the compiled loop (see ``trajectory._compiled``), or None: not compiled."""
         from . import _compiled
 
         if not _compiled.exact(self, Sinusoid):

@@ -129,15 +129,7 @@ class PiecewisePolynomial(Trajectory):
         return self._stacked[k].dot(tau ** self._powers).reshape(3, self.n)
 
     def compiled(self, n: int, t_final: float):
-        """``(evaluate, data)`` for the compiled loop (see ``trajectory._compiled``), or None: not compiled.
-
-        Parameters
-        ----------
-        n : int
-            Number of joints of the run.
-        t_final : float
-            End time of the run [s].
-        """
+        """``(evaluate, data)`` for the compiled loop (see ``trajectory._compiled``), or None: not compiled."""
         from . import _compiled
 
         if not _compiled.exact(self, PiecewisePolynomial):

@@ -64,6 +64,26 @@ class Described:
     :class:`Trajectory` (joint references) and the task references derive from it.
     """
 
+    def compiled(self, n: int, t_final: float):
+        """``(evaluate, data)``: this reference's compiled evaluator and its arrays, or None (not compiled).
+
+        The compiled loop evaluates a reference that gives one (the built-in
+        kinds, see ``torquelab.trajectory._compiled``); any other runs the
+        general loop.
+
+        Parameters
+        ----------
+        n : int
+            Number of joints of the run.
+        t_final : float
+            End time of the run [s].
+
+        Returns
+        -------
+        tuple or None
+        """
+        return None
+
     def spec(self) -> dict | None:
         """A JSON description that rebuilds this reference, or None when none can.
 
@@ -168,15 +188,7 @@ class Setpoint(Trajectory):
         return self._ref
 
     def compiled(self, n: int, t_final: float):
-        """``(evaluate, data)`` for the compiled loop (see ``trajectory._compiled``), or None: not compiled.
-
-        Parameters
-        ----------
-        n : int
-            Number of joints of the run.
-        t_final : float
-            End time of the run [s].
-        """
+        """``(evaluate, data)`` for the compiled loop (see ``trajectory._compiled``), or None: not compiled."""
         from . import _compiled
 
         if not _compiled.exact(self, Setpoint):

@@ -182,15 +182,7 @@ class Circle(TaskTrajectory):
         return self._rate
 
     def compiled(self, n: int, t_final: float):
-        """``(evaluate, data)`` for the compiled loop (see ``trajectory._compiled``), or None: not compiled.
-
-        Parameters
-        ----------
-        n : int
-            Number of joints of the run.
-        t_final : float
-            End time of the run [s].
-        """
+        """``(evaluate, data)`` for the compiled loop (see ``trajectory._compiled``), or None: not compiled."""
         from . import _compiled
 
         if not _compiled.exact(self, Circle):
@@ -314,15 +306,7 @@ class Line(TaskTrajectory):
         return (self._segment,)
 
     def compiled(self, n: int, t_final: float):
-        """``(evaluate, data)`` for the compiled loop (see ``trajectory._compiled``), or None: not compiled.
-
-        Parameters
-        ----------
-        n : int
-            Number of joints of the run.
-        t_final : float
-            End time of the run [s].
-        """
+        """``(evaluate, data)`` for the compiled loop (see ``trajectory._compiled``), or None: not compiled."""
         from . import _compiled
 
         if not _compiled.exact(self, Line):
@@ -380,15 +364,7 @@ class PoseWaypoints(TaskTrajectory):
         return tuple(self._segments)
 
     def compiled(self, n: int, t_final: float):
-        """``(evaluate, data)`` for the compiled loop (see ``trajectory._compiled``), or None: not compiled.
-
-        Parameters
-        ----------
-        n : int
-            Number of joints of the run.
-        t_final : float
-            End time of the run [s].
-        """
+        """``(evaluate, data)`` for the compiled loop (see ``trajectory._compiled``), or None: not compiled."""
         from . import _compiled
 
         if not _compiled.exact(self, PoseWaypoints):
