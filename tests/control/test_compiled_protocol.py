@@ -241,3 +241,44 @@ def test_the_diagnosis_reads_what_the_law_declares(puma):
     a = tl.analysis.sampling_stability(law, 1e-3, q=q0)
     b = tl.analysis.sampling_stability(drive, 1e-3, plant=puma, q=q0)
     np.testing.assert_array_equal(a.spectral_radius, b.spectral_radius)
+
+
+_LAW_FILE = '''
+import numba, numpy as np
+import torquelab as tl
+
+@numba.njit(cache=True)
+def step(t, q, qd, ref, z, p, K, u, z_out):
+    for j in range(q.shape[0]):
+        u[j] = -p[0][j] * (q[j] - ref[0, j]) - p[1][j] * qd[j]
+
+class Mine(tl.control.CompiledLaw):
+    step = step
+    def __init__(self, n):
+        self.n, self.kp, self.kd = n, np.full(n, 30.0), np.full(n, 5.0)
+    def parameters(self, n):
+        return (self.kp, self.kd)
+
+if __name__ == "__main__":
+    robot = tl.robots.load("planar2")
+    print(tl.simulate(robot, Mine(2), tl.trajectory.Setpoint([0.2, 0.1]), t_final=0.05, q0=[0.0, 0.0]).path)
+'''
+
+
+def test_a_law_file_run_as_a_script_and_loaded_by_path_shares_numba_s_cache(tmp_path):
+    """numba cannot load a step cached by a module of another name (a script, then a file loaded by path): the
+    step is compiled again rather than the run failing."""
+    import subprocess
+    import sys
+
+    path = tmp_path / "mylaw.py"
+    path.write_text(_LAW_FILE)
+    robot = tl.robots.load("planar2")
+    for attempt in range(2):  # loaded by path (cached as '<dynamic>'), then as a script (the other way round)
+        spec = importlib.util.spec_from_file_location(f"by_path{attempt}", path)
+        module = importlib.util.module_from_spec(spec)  # not in sys.modules: numba records it as '<dynamic>'
+        spec.loader.exec_module(module)
+        res = tl.simulate(robot, module.Mine(2), tl.trajectory.Setpoint([0.2, 0.1]), t_final=0.05, q0=[0.0, 0.0])
+        assert res.path == "fast" and res.success
+        out = subprocess.run([sys.executable, str(path)], capture_output=True, text=True, timeout=300)
+        assert out.stdout.split()[-1:] == ["fast"], out.stderr[-2000:]

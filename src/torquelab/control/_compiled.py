@@ -50,6 +50,7 @@ state so that an index error names the law before any run.
 
 from __future__ import annotations
 
+import pickle
 from typing import Any
 
 import numpy as np
@@ -343,7 +344,15 @@ def check_compiled(law: Any, n: int, kernel: tuple, *, trial: tuple | None = Non
     except ValueError as exc:
         raise ValueError(f"controller: {exc}") from None
     try:
-        step.compile(sig)
+        try:
+            step.compile(sig)
+        except (ImportError, AttributeError, EOFError, pickle.UnpicklingError):
+            # numba could not load the step from its disk cache (e.g. compiled by a module run under another name,
+            # or a file executed without a module): compile it again, without the cache
+            from numba.core.caching import NullCache
+
+            step._cache = NullCache()
+            step.compile(sig)
     except Exception as exc:  # numba's TypingError and friends: say which law, keep numba's first lines
         text = str(exc).strip().splitlines()
         head = " ".join(line.strip() for line in text[:6] if line.strip())
