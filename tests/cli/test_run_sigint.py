@@ -24,7 +24,8 @@ LONG = {"robot": {"name": "panda"}, "initial": {"q": [0.0, -0.785, 0.0, -2.356, 
 def _warm(tmp_path):
     """Run a short LONG once, so that the process below finds its law, loop and reference compiled on disk (a
     signal during the compile ends the run at its first sample, which this test is not about)."""
-    from torquelab.experiment import build, load, simulate_built
+    from torquelab.experiment import build, load
+    from torquelab.experiment._run import simulate_built
 
     short = tmp_path / "short.yaml"
     short.write_text(yaml.safe_dump({**LONG, "duration": 0.01}))
