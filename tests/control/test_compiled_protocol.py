@@ -175,7 +175,6 @@ def _raises(t, q, qd, ref, z, p, K, u, z_out):
     (lambda *a: None, (np.ones(2),), "expected a numba.njit function"),
     (_ok_step, [np.ones(2)], "expected a tuple of arrays, got list"),
     (_ok_step, (np.array(["a", "b"]),), r"parameters\(2\)\[0\]: expected a float64, int64 or bool array"),
-    (_ok_step, (np.ones((2, 2))[:, 0],), "C-contiguous"),
     (_ok_step, ({"kp": 1.0},), "expected arrays, numbers, tuples and steps, got dict"),
     (_untyped, (np.ones(2),), "the step of _Bad .* does not compile"),
     (_past_the_end, (np.ones(2),), "indexes outside an array on a trial call"),
@@ -282,3 +281,88 @@ def test_a_law_file_run_as_a_script_and_loaded_by_path_shares_numba_s_cache(tmp_
         assert res.path == "fast" and res.success
         out = subprocess.run([sys.executable, str(path)], capture_output=True, text=True, timeout=300)
         assert out.stdout.split()[-1:] == ["fast"], out.stderr[-2000:]
+
+
+@numba.njit
+def _gravity_only(t, q, qd, ref, z, p, K, u, z_out):
+    from torquelab.robot.compiled import gravity  # noqa: F401 - (a module-level import is what users write)
+
+
+@numba.njit
+def _half_state(t, q, qd, ref, z, p, K, u, z_out):
+    for j in range(q.shape[0]):
+        u[j] = -q[j]
+    z_out[0] = 1.0
+
+
+@numba.njit
+def _far_past_the_end(t, q, qd, ref, z, p, K, u, z_out):
+    for j in range(q.shape[0] + 50):
+        u[j] = 0.0
+
+
+class _WithModel(CompiledLaw):
+    def __init__(self, model, step, n_states=0):
+        self.model, self.n_states, self._step = model, n_states, step
+
+    def compiled(self, n):
+        return self._step, (np.ones(n),)
+
+
+def test_review_findings_stay_fixed():
+    """Found by an independent review: each is the same on the general and the compiled loop, or refused."""
+    planar = tl.robots.load("planar2")
+    ref = tl.trajectory.Setpoint([0.2, 0.1])
+    # gains changed after a first call: both loops read the law as it is now
+    pd = tl.control.PD(kp=10.0, kd=1.0)
+    r0 = tl.trajectory.Reference(np.zeros(2), np.zeros(2), np.zeros(2))
+    assert pd.controller(0.0, np.ones(2), np.zeros(2), r0, np.zeros(0))[0][0] == -10.0
+    pd.kp = np.array([1000.0, 1000.0])
+    assert pd.controller(0.0, np.ones(2), np.zeros(2), r0, np.zeros(0))[0][0] == -1000.0
+    fast = tl.simulate(planar, pd, ref, t_final=0.01, q0=[0.0, 0.0])
+    slow = tl.simulate(planar, _general(pd), ref, t_final=0.01, q0=[0.0, 0.0])
+    np.testing.assert_allclose(fast.u_commanded[0], slow.u_commanded[0])
+    # a law's model of another size than the plant: refused, not a write past the end of u
+    with pytest.raises(ValueError, match="model 'puma560' has 6 joints, but the plant 'planar2' has 2"):
+        tl.simulate(planar, _WithModel(tl.robots.load("puma560"), _ok_step), ref, t_final=0.01, q0=[0.0, 0.0])
+    # a state the step leaves unwritten is named before the run (and NaN, not memory garbage, on either loop)
+    with pytest.raises(ValueError, match=r"left z_out\[1\] unwritten"):
+        tl.simulate(planar, _WithModel(planar, _half_state, n_states=2), ref, t_final=0.01, q0=[0.0, 0.0])
+    u, z = _WithModel(planar, _half_state, n_states=2).controller(0.0, np.ones(2), np.zeros(2), r0, np.zeros(2))
+    assert z[0] == 1.0 and np.isnan(z[1])
+    # strided or read-only parameter arrays are copied for numba, not refused
+    strided = _Bad(_ok_step, (np.ones((2, 2))[:, 0],))
+    assert tl.simulate(planar, strided, ref, t_final=0.01, q0=[0.1, 0.0]).path == "fast"
+    # a user's law inside the experiment's wrappers is trial-checked too
+    law = tl.control.Disturbed(_WithModel(planar, _far_past_the_end), tl.control.Disturbance([], 2))
+    with pytest.raises(ValueError, match="indexes outside an array"):
+        tl.simulate(planar, law, ref, t_final=0.01, q0=[0.0, 0.0])
+    # an inner step that does not compile is named, not numba's TypeError from inside the loop
+    with pytest.raises(ValueError, match=r"controller: the step _untyped inside .* does not compile"):
+        tl.simulate(planar, tl.control.Disturbed(_WithModel(planar, _untyped), tl.control.Disturbance([], 2)), ref,
+                    t_final=0.01, q0=[0.0, 0.0])
+    # scalar and vector gains: the same parameter layout (read-only arrays are copied writable)
+    from torquelab.robot.compiled import kernel
+
+    K = kernel(planar)
+    sigs = {str(tl.control.law_signature(tl.control.compiled_pair(law, 2)[1], K))
+            for law in (tl.control.PD(kp=1.0, kd=1.0), tl.control.PD(kp=[1.0, 2.0], kd=[1.0, 2.0]),
+                        tl.control.PDGravity(planar, 1.0, 1.0), tl.control.ComputedTorque(planar, 1.0, 1.0))}
+    assert len(sigs) == 1
+
+
+def test_controller_is_thread_safe():
+    """Two threads calling one law's controller: each gets its own answers (per-thread kernel scratch)."""
+    from concurrent.futures import ThreadPoolExecutor
+
+    puma = tl.robots.load("puma560")
+    law = tl.control.ComputedTorque.from_bandwidth(puma, 10.0)
+    zero = tl.trajectory.Reference(np.zeros(6), np.zeros(6), np.zeros(6))
+
+    def run(q):
+        want = law.controller(0.0, q, np.zeros(6), zero, np.zeros(0))[0]
+        return all(np.array_equal(law.controller(0.0, q, np.zeros(6), zero, np.zeros(0))[0], want)
+                   for _ in range(3000))
+
+    with ThreadPoolExecutor(2) as pool:
+        assert all(pool.map(run, [np.full(6, 0.1), np.full(6, -0.7)]))

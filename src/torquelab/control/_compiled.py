@@ -24,8 +24,9 @@ with, at one sample of the run,
     each followed by its own parameters (a law around a law calls it);
 ``K`` : tuple
     the kernel of the law's own model (``torquelab.robot.compiled``: call
-    ``inverse(K, ...)``, ``gravity(K, ...)``, ``mass(K, ...)`` ... on it; the
-    plant's when the law has no ``model``), with scratch space;
+    ``inverse(K, ...)``, ``gravity(K, ...)``, ``mass(K, ...)`` ... on it; a
+    law without a ``model`` gets a massless arm's, whose dynamics are zero:
+    a law is built with its own model), with scratch space;
 ``u`` : (n,), written
     the command: joint torques [N m], or motor voltages [V] for a law whose
     ``output`` is ``"voltage"``;
@@ -51,6 +52,7 @@ state so that an index error names the law before any run.
 from __future__ import annotations
 
 import pickle
+import threading
 from typing import Any
 
 import numpy as np
@@ -58,7 +60,7 @@ import numpy as np
 from ._base import Controller
 
 __all__ = ["CompiledLaw", "check_compiled", "compiled_pair", "law_signature", "reference_rows", "ref_width",
-           "dummy_kernel", "is_step", "patched", "runs_the_step"]
+           "dummy_kernel", "dummy_model", "is_step", "patched", "runs_the_step", "normalized", "user_law"]
 
 
 def ref_width(n: int) -> int:
@@ -105,13 +107,53 @@ def reference_rows(ref: Any, kind: str, n: int, out: np.ndarray | None = None) -
     return rows
 
 
+def dummy_model(n: int) -> tuple:
+    """The model arrays of a law with no model: n massless revolute joints on the base (its dynamics are zero).
+
+    Parameters
+    ----------
+    n : int
+        Joints.
+    """
+    rot = np.tile(np.eye(3), (n, 1, 1))
+    return (np.full(n, -1, dtype=np.int64), np.zeros(n, dtype=np.int64), rot.copy(), rot, np.zeros((n, 3)),
+            np.zeros((n, 21)), np.zeros(n), np.zeros(6), np.zeros(n), np.zeros(n))
+
+
 def dummy_kernel(n: int) -> tuple:
-    """A kernel of the compiled type for a law with no model: an n-joint model of nothing, never to be read."""
+    """The kernel of :func:`dummy_model` (a law without a model of its own).
+
+    Parameters
+    ----------
+    n : int
+        Joints.
+    """
     from ..robot.compiled import make_kernel
 
-    model = (np.full(n, -1, dtype=np.int64), np.zeros(n, dtype=np.int64), np.zeros((n, 3, 3)), np.zeros((n, 3, 3)),
-             np.zeros((n, 3)), np.zeros((n, 21)), np.zeros(n), np.zeros(6), np.zeros(n), np.zeros(n))
-    return make_kernel(model)
+    return make_kernel(dummy_model(n))
+
+
+def normalized(params: Any) -> Any:
+    """The parameters as numba should see them: a read-only or strided array copied writable and C-contiguous.
+
+    (numba types a read-only array apart from a writable one: without this a
+    law with vector gains, stored read-only, and one with scalar gains would
+    compile two loops.) Anything else is returned as it is.
+
+    Parameters
+    ----------
+    params : object
+        What ``parameters(n)`` returned (or an entry of it).
+
+    Returns
+    -------
+    object
+    """
+    if isinstance(params, tuple):
+        return tuple(normalized(p) for p in params)
+    if isinstance(params, np.ndarray) and (not params.flags.writeable or not params.flags.c_contiguous):
+        return np.array(params, order="C", copy=True)
+    return params
 
 
 def _numba_type(value: Any, kernel_type: Any, where: str):
@@ -125,7 +167,9 @@ def _numba_type(value: Any, kernel_type: Any, where: str):
                 if i + 1 >= len(value):
                     raise ValueError(f"{where}[{i}]: a step must be followed by its parameters")
                 inner = _numba_type(value[i + 1], kernel_type, f"{where}[{i + 1}]")
-                out.append(types.FunctionType(_signature(inner, kernel_type)))
+                sig = _signature(inner, kernel_type)
+                _compile(item, sig, f"the step {getattr(item, '__name__', item)} inside {where}")
+                out.append(types.FunctionType(sig))
             else:
                 out.append(_numba_type(item, kernel_type, f"{where}[{i}]"))
         return types.Tuple(out) if len(set(out)) != 1 or not out else types.UniTuple(out[0], len(out))
@@ -254,25 +298,35 @@ class CompiledLaw(Controller):
         """The Robot whose kernel the step gets (the law's ``model``), or None (the plant's)."""
         return getattr(self, "model", None)
 
-    def _bound(self, n: int):
-        """(n, step, parameters, kernel, ref rows) for calls from Python, made once per n."""
-        cached = self.__dict__.get("_bound_cache")
-        if cached is not None and cached[0] == n:
-            return cached
-        step, params = self.compiled(n)
+    def _kernel_for(self, n: int):
+        """The kernel the step gets from Python: the law's model's, else a massless arm's (one per thread)."""
         robot = self.law_robot()
-        if robot is not None:
-            from ..robot.compiled import kernel
+        if robot is not None and robot.n != n:
+            raise ValueError(f"controller: {type(self).__name__}'s model {robot.name!r} has {robot.n} joints, the run "
+                             f"{n}")
+        key = (threading.get_ident(), n, id(robot))
+        cache = self.__dict__.setdefault("_bound_cache", {})
+        found = cache.get(key)
+        if found is None or found[0] is not robot:
+            if robot is not None:
+                from ..robot.compiled import kernel
 
-            K = kernel(robot)
-        else:
-            K = dummy_kernel(n)
-        cached = (n, step, params, K, np.zeros((3, ref_width(n))))
-        self.__dict__["_bound_cache"] = cached
-        return cached
+                K = kernel(robot)
+            else:
+                K = dummy_kernel(n)
+            found = (robot, K, np.zeros((3, ref_width(n))))
+            if len(cache) > 64:  # threads come and go: keep the memo small
+                cache.clear()
+            cache[key] = found
+        return found[1], found[2]
 
     def controller(self, t, q, qd, ref, z):
         """The law's step at one sample (see the module docstring); returns new arrays ``(u, z_out)``.
+
+        The step's parameters are read from the law at every call (as the
+        compiled loop reads them at the start of a run); its kernel is the
+        law's ``model``'s (a law without a model gets a massless arm's, whose
+        dynamics are zero, on either loop: a law is built with its own model).
 
         Parameters
         ----------
@@ -292,15 +346,24 @@ class CompiledLaw(Controller):
         """
         q = np.array(q, dtype=float)
         n = q.shape[0]
-        _, step, params, K, rows = self._bound(n)
+        if self.n_states is None or (self.n is not None and self.n != n):
+            sized = self.sized(n) if callable(getattr(self, "sized", None)) else self
+            if sized is self:
+                raise ValueError(f"controller: {type(self).__name__} is built for {self.n} joints, called with {n}")
+            return sized.controller(t, q, qd, ref, z)
+        pair = self.compiled(n)
+        if pair is None:
+            raise ValueError(f"controller: {type(self).__name__} has no compiled step for these options")
+        step, params = pair[0], normalized(pair[1])
+        K, rows = self._kernel_for(n)
         reference_rows(ref, self.reference_kind, n, rows)
-        u, z_out = np.empty(n), np.empty(int(self.n_states))
+        u, z_out = np.full(n, np.nan), np.full(int(self.n_states), np.nan)  # what the step does not write is NaN
         step(float(t), q, np.array(qd, dtype=float), rows, np.array(z, dtype=float), params, K, u, z_out)
-        return u, z_out
+        return u, z_out.copy()
 
     def __getstate__(self):
         state = dict(self.__dict__)
-        state.pop("_bound_cache", None)  # scratch and compiled pointers: made again where it lands
+        state.pop("_bound_cache", None)  # kernel scratch: made again where it lands
         return state
 
 
@@ -333,9 +396,12 @@ def check_compiled(law: Any, n: int, kernel: tuple, *, trial: tuple | None = Non
     """
     name = type(law).__name__
     try:
-        step, params = law.compiled(n)
+        pair = law.compiled(n)
     except ValueError as exc:
-        raise ValueError(f"controller: {name}.compiled({n}): {exc}") from None
+        raise ValueError(f"controller: {name}.compiled({n}): {str(exc).removeprefix('controller: ')}") from None
+    if not isinstance(pair, tuple) or len(pair) != 2:
+        raise ValueError(f"controller: {name}.compiled({n}): expected a pair (step, parameters), got {pair!r:.60}")
+    step, params = pair[0], normalized(pair[1])
     if not is_step(step):
         raise ValueError(f"controller: {name}.step: expected a numba.njit function step(t, q, qd, ref, z, p, K, u, "
                          f"z_out), got {type(step).__name__}")
@@ -343,6 +409,29 @@ def check_compiled(law: Any, n: int, kernel: tuple, *, trial: tuple | None = Non
         sig = law_signature(params, kernel, f"{name}.parameters({n})")
     except ValueError as exc:
         raise ValueError(f"controller: {exc}") from None
+    _compile(step, sig, f"the step of {name} ({getattr(step, '__name__', step)})")
+    if trial is not None:
+        t, q, qd, rows, z = trial
+        u, z_out = np.full(n, np.nan), np.full(int(law.n_states), np.nan)
+        try:
+            _py(step)(float(t), q.copy(), qd.copy(), rows.copy(), z.copy(), _as_python(params), kernel, u, z_out)
+        except IndexError as exc:
+            raise ValueError(f"controller: the step of {name} indexes outside an array on a trial call at t = {t:g} s "
+                             f"(u has {n} entries, z_out {int(law.n_states)}): {exc}") from None
+        except Exception:  # noqa: BLE001 - any other failure shows in the run itself, at its sample
+            pass
+        else:
+            for label, out in (("u", u), ("z_out", z_out)):
+                unwritten = np.nonzero(np.isnan(out))[0]
+                if unwritten.size:
+                    raise ValueError(f"controller: the step of {name} left {label}{unwritten.tolist()} unwritten on a "
+                                     f"trial call at t = {t:g} s (it must write all {out.shape[0]} entries; n_states "
+                                     f"= {int(law.n_states)})")
+    return step, params, sig
+
+
+def _compile(step, sig, what: str) -> None:
+    """Compile ``step`` for ``sig``, or a ValueError saying ``what`` does not compile (numba's first lines)."""
     try:
         try:
             step.compile(sig)
@@ -356,19 +445,14 @@ def check_compiled(law: Any, n: int, kernel: tuple, *, trial: tuple | None = Non
     except Exception as exc:  # numba's TypingError and friends: say which law, keep numba's first lines
         text = str(exc).strip().splitlines()
         head = " ".join(line.strip() for line in text[:6] if line.strip())
-        raise ValueError(f"controller: the step of {name} ({getattr(step, '__name__', step)}) does not compile for "
-                         f"its parameters: {head[:600]}") from None
-    if trial is not None:
-        t, q, qd, rows, z = trial
-        u, z_out = np.zeros(n), np.zeros(int(law.n_states))
-        try:
-            _py(step)(float(t), q.copy(), qd.copy(), rows.copy(), z.copy(), params, kernel, u, z_out)
-        except IndexError as exc:
-            raise ValueError(f"controller: the step of {name} indexes outside an array on a trial call at t = {t:g} s "
-                             f"(u has {n} entries, z_out {int(law.n_states)}): {exc}") from None
-        except Exception:  # noqa: BLE001 - any other failure shows in the run itself, at its sample
-            pass
-    return step, params, sig
+        raise ValueError(f"controller: {what} does not compile for its parameters: {head[:600]}") from None
+
+
+def _as_python(params):
+    """The parameters with every step inside replaced by its Python function (a trial call checks them all)."""
+    if isinstance(params, tuple):
+        return tuple(_as_python(p) for p in params)
+    return _py(params) if is_step(params) else params
 
 
 def _py(step):
@@ -417,4 +501,25 @@ def compiled_pair(law: Any, n: int) -> tuple[Any, tuple] | None:
     """
     if not isinstance(law, CompiledLaw) or not getattr(type(law).controller, "runs_the_step", False) or patched(law):
         return None
-    return law.compiled(n)
+    pair = law.compiled(n)
+    return None if pair is None else (pair[0], normalized(pair[1]))
+
+
+def user_law(law: Any) -> bool:
+    """Is ``law``, or a law inside it (``inner``, a drive's ``torque_controller``), not one of torquelab's own?
+
+    Parameters
+    ----------
+    law : object
+
+    Returns
+    -------
+    bool
+    """
+    seen = 0
+    while law is not None and seen < 64:
+        if not type(law).__module__.startswith("torquelab."):
+            return True
+        law = getattr(law, "inner", None)
+        seen += 1
+    return False

@@ -131,7 +131,6 @@ class VoltageDrive(Around):
 
     def python_controller(self, t, q, qd, ref, z):
         """The law around an inner law that runs as Python."""
-        """The law around an inner law that runs as Python (``Controller.controller``'s arguments and outputs)."""
         u, z_dot = self.torque_controller.controller(t, q, qd, ref, z)
         return self._inv_gain * u, z_dot
 

@@ -151,7 +151,7 @@ def simulate_batch(
     decimate: int | None = None,
     threads: int = 1,
 ) -> "BatchResult":
-    """Run N sampled-data rollouts of built-in laws on one time grid, in one compiled loop.
+    """Run N sampled-data rollouts of compiled laws on one time grid, each one call of the compiled loop.
 
     Rollout ``i`` is ``simulate(plants[i], controllers[i], references[i],
     t_final=t_final, q0=q0s[i], qd0=qd0s[i], control_period=...,
@@ -206,7 +206,7 @@ def simulate_batch(
     ------
     ValueError
         For bad arguments; N that disagree; plants of different joint
-        structure; controllers of different classes; a law, reference or
+        structure; controllers of different state sizes; a law, reference or
         robot the compiled loop does not cover (a law with no compiled step, a
         task-space law or reference, a joint that is not 1-dof revolute or
         prismatic); or a

@@ -86,6 +86,10 @@ def _sampled_loop(law, p, law_model, discrete, ref_fn, rdata, plant, volt_gain, 
         at[0] = k
         t = k * T
         ref_fn(t, rdata, ref)
+        for j in range(n):  # what the step does not write is NaN: the run stops there, naming it
+            u_cmd[j] = np.nan
+        for j in range(n_z):
+            zdot[j] = np.nan
         law(t, q, v, ref, z, p, lk, u_cmd, zdot)
         if stop_first and k == k_start:
             for j in range(n):

@@ -32,7 +32,8 @@ from contextlib import contextmanager
 
 import numpy as np
 
-from ..control import CompiledLaw, check_compiled, compiled_pair, law_signature, ref_width
+from ..control import CompiledLaw, check_compiled, compiled_pair, ref_width
+from ..control._compiled import dummy_model, user_law
 from ..robot.compiled import frame_arrays, make_kernel, model_arrays
 from ._loop import Setup
 from ._messages import law_failure_message, blow_up_message, reached_message
@@ -225,10 +226,19 @@ def plan(setup: Setup, t_final: float, T: float) -> FastRun | None:
     controller, watcher = setup.controller, None
     if isinstance(controller, Watcher):
         watcher, controller = controller, controller.watched_law
-    if not isinstance(controller, CompiledLaw) or compiled_pair(controller, setup.n) is None:
+    if not isinstance(controller, CompiledLaw):
         return None
+    try:
+        if compiled_pair(controller, setup.n) is None:
+            return None
+    except ValueError as exc:
+        raise ValueError(f"controller: {type(controller).__name__}.compiled({setup.n}): "
+                         f"{str(exc).removeprefix('controller: ')}") from None
     robot = controller.law_robot()
-    law_model = plant_arrays if robot is None else model_arrays(robot)
+    if robot is not None and robot.n != setup.n:
+        raise ValueError(f"controller: {type(controller).__name__}'s model {robot.name!r} has {robot.n} joints, but "
+                         f"the plant {setup.plant.name!r} has {setup.n}")
+    law_model = dummy_model(setup.n) if robot is None else model_arrays(robot)  # no model: a massless arm's
     if law_model is None:
         return None
     compiled_ref = getattr(setup.reference, "compiled", None)
@@ -237,9 +247,8 @@ def plan(setup: Setup, t_final: float, T: float) -> FastRun | None:
         return None
     K = make_kernel(law_model)
     trial = None
-    if not type(controller).__module__.startswith("torquelab."):  # a user's step: one checked call as Python first
+    if user_law(controller):  # a user's step (or one inside a wrapper): one checked call as Python first
         rows = np.zeros((3, ref_width(setup.n)))
-        from ..trajectory._compiled import data  # noqa: F401 - the evaluator is a numba function, callable here
         ref[0](0.0, ref[1], rows)
         trial = (0.0, np.zeros(setup.n), np.zeros(setup.n), rows, np.array(setup.z0, dtype=float))
     announce = getattr(watcher, "announce", None)
@@ -248,5 +257,4 @@ def plan(setup: Setup, t_final: float, T: float) -> FastRun | None:
         from numba import typeof, types
 
         ref[0].compile(types.void(types.float64, typeof(ref[1]), types.float64[:, ::1]))
-    law_signature(params, K)  # the same signature the loop is built for
     return FastRun(setup, plant_arrays, (step, params, sig, law_model), ref, watcher)
