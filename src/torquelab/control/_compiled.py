@@ -364,6 +364,7 @@ class CompiledLaw(Controller):
     def __getstate__(self):
         state = dict(self.__dict__)
         state.pop("_bound_cache", None)  # kernel scratch: made again where it lands
+        state.pop("_frame_cache", None)
         return state
 
 

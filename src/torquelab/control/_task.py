@@ -359,8 +359,13 @@ class _TaskLaw(CompiledLaw):
 
     def parameters(self, n: int) -> tuple:
         """``task_acceleration_into``'s parameters: the frame on its joint, the gains, the null-space term."""
-        arrays = model_arrays(self.model)
-        where = None if arrays is None else frame_arrays(self.model, self._fid, arrays)
+        key = (id(self.model), self._fid)
+        cached = self.__dict__.get("_frame_cache")
+        if cached is None or cached[0] != key or cached[1] is not self.model:  # read once per model and frame
+            arrays = model_arrays(self.model)
+            cached = (key, self.model, None if arrays is None else frame_arrays(self.model, self._fid, arrays))
+            self.__dict__["_frame_cache"] = cached
+        where = cached[2]
         if where is None:
             raise ValueError(f"frame: {self.frame!r} is fixed to the world (no joint moves it): no task to control")
         joint, Rf, pf = where
@@ -390,10 +395,11 @@ class _TaskLaw(CompiledLaw):
         J : ndarray, shape (d, n)
             The geometric Jacobian's task rows.
         """
-        from ._compiled import reference_rows
+        from ._compiled import normalized, reference_rows
 
         n = self.n
-        _, _, params, K, rows = self._bound(n)
+        params = normalized(self.parameters(n))
+        K, rows = self._kernel_for(n)
         reference_rows(ref, "task", n, rows)
         b = np.empty(self._d)
         J = task_acceleration_into(np.array(q, dtype=float), np.array(qd, dtype=float), rows, params, K, b)
