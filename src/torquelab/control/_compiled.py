@@ -223,6 +223,9 @@ def law_signature(params: tuple, kernel: tuple, where: str = "parameters"):
     return _signature(_numba_type(params, typeof(kernel), where), typeof(kernel))
 
 
+_MEMOS = ("_bound_cache", "_frame_cache")  # what a law keeps for calls from Python (not its parameters)
+
+
 class CompiledLaw(Controller):
     """Base class of laws written once as a compiled step (see the module docstring).
 
@@ -298,35 +301,55 @@ class CompiledLaw(Controller):
         """The Robot whose kernel the step gets (the law's ``model``), or None (the plant's)."""
         return getattr(self, "model", None)
 
+    def _state_key(self) -> tuple:
+        """The law's attribute values (held, so that identities stay unique): a change means new parameters."""
+        return tuple(v for k, v in self.__dict__.items() if k not in _MEMOS)
+
+    def _bound(self, n: int):
+        """``(key, step, parameters, kernel, ref rows, n_states)`` for calls from Python, per thread and n.
+
+        Made again when an attribute of the law was replaced since (the
+        compiled loop reads the parameters at the start of every run; this
+        keeps the general loop's answers the same).
+        """
+        key = self._state_key()
+        cache = self.__dict__.setdefault("_bound_cache", {})
+        slot = (threading.get_ident(), n)
+        found = cache.get(slot)
+        if found is not None and len(found[0]) == len(key) and all(a is b for a, b in zip(found[0], key)):
+            return found
+        pair = self.compiled(n)
+        if pair is None:
+            raise ValueError(f"controller: {type(self).__name__} has no compiled step for these options")
+        K, rows = self._kernel_for(n)
+        found = (key, pair[0], normalized(pair[1]), K, rows, int(self.n_states))
+        if len(cache) > 64:  # threads come and go: keep the memo small
+            cache.clear()
+        cache[slot] = found
+        return found
+
     def _kernel_for(self, n: int):
-        """The kernel the step gets from Python: the law's model's, else a massless arm's (one per thread)."""
+        """The kernel the step gets from Python: the law's model's, else a massless arm's (made per call of _bound)."""
         robot = self.law_robot()
         if robot is not None and robot.n != n:
             raise ValueError(f"controller: {type(self).__name__}'s model {robot.name!r} has {robot.n} joints, the run "
                              f"{n}")
-        key = (threading.get_ident(), n, id(robot))
-        cache = self.__dict__.setdefault("_bound_cache", {})
-        found = cache.get(key)
-        if found is None or found[0] is not robot:
-            if robot is not None:
-                from ..robot.compiled import kernel
+        if robot is not None:
+            from ..robot.compiled import kernel
 
-                K = kernel(robot)
-            else:
-                K = dummy_kernel(n)
-            found = (robot, K, np.zeros((3, ref_width(n))))
-            if len(cache) > 64:  # threads come and go: keep the memo small
-                cache.clear()
-            cache[key] = found
-        return found[1], found[2]
+            K = kernel(robot)
+        else:
+            K = dummy_kernel(n)
+        return K, np.zeros((3, ref_width(n)))
 
     def controller(self, t, q, qd, ref, z):
         """The law's step at one sample (see the module docstring); returns new arrays ``(u, z_out)``.
 
-        The step's parameters are read from the law at every call (as the
-        compiled loop reads them at the start of a run); its kernel is the
-        law's ``model``'s (a law without a model gets a massless arm's, whose
-        dynamics are zero, on either loop: a law is built with its own model).
+        The step's parameters are the law's as they are now (made again when
+        an attribute was replaced since the last call, as the compiled loop
+        reads them at the start of a run); its kernel is the law's ``model``'s
+        (a law without a model gets a massless arm's, whose dynamics are zero,
+        on either loop: a law is built with its own model).
 
         Parameters
         ----------
@@ -351,20 +374,16 @@ class CompiledLaw(Controller):
             if sized is self:
                 raise ValueError(f"controller: {type(self).__name__} is built for {self.n} joints, called with {n}")
             return sized.controller(t, q, qd, ref, z)
-        pair = self.compiled(n)
-        if pair is None:
-            raise ValueError(f"controller: {type(self).__name__} has no compiled step for these options")
-        step, params = pair[0], normalized(pair[1])
-        K, rows = self._kernel_for(n)
+        _, step, params, K, rows, n_z = self._bound(n)
         reference_rows(ref, self.reference_kind, n, rows)
-        u, z_out = np.full(n, np.nan), np.full(int(self.n_states), np.nan)  # what the step does not write is NaN
+        u, z_out = np.full(n, np.nan), np.full(n_z, np.nan)  # what the step does not write is NaN
         step(float(t), q, np.array(qd, dtype=float), rows, np.array(z, dtype=float), params, K, u, z_out)
-        return u, z_out.copy()
+        return u, z_out
 
     def __getstate__(self):
         state = dict(self.__dict__)
-        state.pop("_bound_cache", None)  # kernel scratch: made again where it lands
-        state.pop("_frame_cache", None)
+        for memo in _MEMOS:  # kernel scratch and read-once arrays: made again where it lands
+            state.pop(memo, None)
         return state
 
 

@@ -395,11 +395,10 @@ class _TaskLaw(CompiledLaw):
         J : ndarray, shape (d, n)
             The geometric Jacobian's task rows.
         """
-        from ._compiled import normalized, reference_rows
+        from ._compiled import reference_rows
 
         n = self.n
-        params = normalized(self.parameters(n))
-        K, rows = self._kernel_for(n)
+        _, _, params, K, rows, _ = self._bound(n)
         reference_rows(ref, "task", n, rows)
         b = np.empty(self._d)
         J = task_acceleration_into(np.array(q, dtype=float), np.array(qd, dtype=float), rows, params, K, b)

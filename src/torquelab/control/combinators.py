@@ -85,6 +85,11 @@ class Around(CompiledLaw):
         robot = getattr(self.inner, "law_robot", None)
         return robot() if callable(robot) else None
 
+    def _state_key(self) -> tuple:
+        """This law's attribute values and the inner law's (a change inside changes the parameters too)."""
+        inner = getattr(self.inner, "_state_key", None)
+        return CompiledLaw._state_key(self) + (inner() if callable(inner) else ())
+
     def own_parameters(self, n: int) -> tuple | None:
         """This law's own parameters, after the inner step's pair (None: no compiled form)."""
         raise NotImplementedError
