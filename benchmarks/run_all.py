@@ -12,8 +12,8 @@ every sample. Figures, in steps (control periods) per second:
   compiled rnea/aba the Python bindings call: the ratio to it is the interpreter's cost alone), and
   header-only with -march=native (rnea/aba compiled here for this CPU);
 - ``bare Python loop``: ``bare_loop`` of simulate_panda.py, Pinocchio called from Python;
-- ``general path``: ``torquelab.simulate`` on a subclass of the law that overrides ``controller`` (a law of
-  Python's own: the general loop calls it every sample);
+- ``general path``: ``torquelab.simulate`` on the same law written as a law of Python's own (numpy and
+  ``robot.kernel()``, ``benchmarks/user_laws.py``): the general loop calls it every sample;
 - ``user``: the same law written as a user's ``CompiledLaw`` in ``benchmarks/user_laws.py`` (a file outside the
   package), on the compiled loop;
 - ``fast path``: ``torquelab.simulate`` on the built-in law (``Result.path == "fast"``);
@@ -420,15 +420,12 @@ def build_figures(robot, q0, ref, cpp_builds, scratch) -> tuple[list[Figure], di
         fig.fn = timed(lambda n=law_name: bare_loop(model, damping, limits, q0, n, ref))
         figures.append(fig)  # the reference of every check
 
-        from user_laws import UserComputedTorque, UserPDGravity
+        from user_laws import PythonComputedTorque, PythonPDGravity, UserComputedTorque, UserPDGravity
 
-        mine = (UserComputedTorque(robot, law.kp, law.kd) if law_name == "computed-torque"
-                else UserPDGravity(robot, law.kp, law.kd))  # the same law, written in a user's file
-        parent = type(law)
-        general = type(f"User{parent.__name__}", (parent,), {"controller": lambda self, *a: parent.controller(self, *a)})
-        general = general.__new__(general)
-        general.__dict__.update(law.__dict__)
-        for key, label, controller, path in (("general", "torquelab.simulate, general path (controller overridden)",
+        ct = law_name == "computed-torque"  # the same law, written in a user's file: compiled, and as Python
+        mine = (UserComputedTorque if ct else UserPDGravity)(robot, law.kp, law.kd)
+        general = (PythonComputedTorque if ct else PythonPDGravity)(robot, law.kp, law.kd)
+        for key, label, controller, path in (("general", "torquelab.simulate, general path (a law of Python's own)",
                                               general, "general"),
                                              ("fast", "torquelab.simulate, fast path", law, "fast"),
                                              ("user", "torquelab.simulate, fast path, a user's CompiledLaw", mine,

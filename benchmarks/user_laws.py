@@ -45,3 +45,21 @@ class UserComputedTorque(_Gains):
 
 class UserPDGravity(_Gains):
     step = user_pd_gravity_step
+
+
+class PythonComputedTorque(tl.control.Controller):
+    """Computed torque as a law of Python's own (numpy and robot.kernel()): what the general loop runs."""
+
+    def __init__(self, model, kp, kd):
+        self.n, self.n_states = model.n, 0
+        self.kp, self.kd, self._k = np.asarray(kp, dtype=float), np.asarray(kd, dtype=float), model.kernel()
+
+    def controller(self, t, q, qd, ref, z):
+        return self._k.inverse(q, qd, ref.qdd - self.kp * (q - ref.q) - self.kd * (qd - ref.qd)), np.zeros(0)
+
+
+class PythonPDGravity(PythonComputedTorque):
+    """PD + gravity as a law of Python's own."""
+
+    def controller(self, t, q, qd, ref, z):
+        return -self.kp * (q - ref.q) - self.kd * (qd - ref.qd) + self._k.gravity(q), np.zeros(0)

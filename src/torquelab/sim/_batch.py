@@ -337,7 +337,13 @@ class _Plan:
             step, params, sig, law_model = fast.law
             fixed = (params, law_model, s.update == "discrete", fast.ref[0], fast.ref[1], fast.plant_arrays, gain,
                      lo, hi, bool(s.limited), int(K), float(T), int(substeps), float(max_speed))
-            prepared[key] = (step, fixed, np.array(s.z0, dtype=float), s, sig)
+            z0 = np.array(s.z0, dtype=float)
+            probe = fixed + (q0s[0].copy(), qd0s[0].copy(), z0, np.empty(K), *(np.empty((K, n)) for _ in range(4)),
+                             np.empty((K, n_z)), *(np.empty((K, n)) for _ in range(3)), q_end[0], v_end[0], z_end[0],
+                             law_u[0], law_z[0], 0, K, False, np.zeros(1, dtype=np.int64))
+            prepared[key] = (step, fixed, z0, s, loop_for(sig, probe))  # the loop, found once per distinct run
+
+        vel_limits = {id(s): np.ascontiguousarray(s.plant.velocity_limits, dtype=float) for s in self.setups}
 
         def group(a: int, b: int) -> None:
             """Rollouts a .. b - 1, with their own scratch logs (groups may run at once on threads)."""
@@ -346,7 +352,7 @@ class _Plan:
             z_scratch = None if keep_all else np.empty((K, n_z))
             at = np.zeros(1, dtype=np.int64)
             for i in range(a, b):
-                step, fixed, z0, s, sig = prepared[id(self.setups[i])]
+                step, fixed, z0, s, loop = prepared[id(self.setups[i])]
                 if keep_all:
                     ql, qdl, ul, ucl = (log[i] for log in logs)
                     rql, rqdl, rqddl = (log[i] for log in refs)
@@ -356,11 +362,11 @@ class _Plan:
                     zl = z_scratch
                 args = fixed + (q0s[i].copy(), qd0s[i].copy(), z0, t_log, ql, qdl, ul, ucl, zl, rql, rqdl, rqddl,
                                 q_end[i], v_end[i], z_end[i], law_u[i], law_z[i], 0, K, False, at)
-                st, la, sp = loop_for(sig, args)(step, *args)
+                st, la, sp = loop(step, *args)
                 status[i], last[i], steps[i] = st, la, sp
                 cnt = la + 1
-                rollout_metrics(cnt, ql, rql, qdl, ul, ucl, np.ascontiguousarray(s.plant.velocity_limits, dtype=float),
-                                rms[i], max_err[i], sat[i], vel_first[i])
+                rollout_metrics(cnt, ql, rql, qdl, ul, ucl, vel_limits[id(s)], rms[i], max_err[i], sat[i],
+                                vel_first[i])
                 if keep == "decimate":
                     kept = slice(0, cnt, dec)
                     m = len(range(0, cnt, dec))
