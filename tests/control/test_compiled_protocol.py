@@ -186,16 +186,26 @@ def test_bad_declarations_are_refused_before_the_run(step, params, match):
     assert str(info.value).startswith("controller:")
 
 
-def test_a_law_that_raises_inside_the_compiled_loop_says_where(user):
-    """As on the general loop: the exception propagates, with a note of the time and the law."""
+def test_a_law_that_raises_keeps_the_samples_before_it_on_both_loops_and_in_a_batch():
+    """The run ends at the sample where the law raised (status 6, the message names the law, the exception and
+    the time); the samples before it are those of a run that does not raise; a batch's other rollouts go on."""
     robot = tl.robots.load("planar2")
+    ref = tl.trajectory.Setpoint([0.1, 0.0])
     law = _Bad(_raises, (np.ones(2),))
-    with pytest.raises(ValueError, match="my law gave up") as fast:
-        tl.simulate(robot, law, tl.trajectory.Setpoint([0.1, 0.0]), t_final=0.05, q0=[0.1, 0.0])
-    assert any("t = 0.01 s in the run of _Bad" in note for note in fast.value.__notes__)
-    with pytest.raises(ValueError, match="my law gave up") as slow:
-        tl.simulate(robot, _general(law), tl.trajectory.Setpoint([0.1, 0.0]), t_final=0.05, q0=[0.1, 0.0])
-    assert any("t = 0.01 s" in note for note in slow.value.__notes__)
+    fast = tl.simulate(robot, law, ref, t_final=0.05, q0=[0.1, 0.0])
+    slow = tl.simulate(robot, _general(law), ref, t_final=0.05, q0=[0.1, 0.0])
+    assert fast.path == "fast" and slow.path == "general"
+    for res, name in ((fast, "_Bad"), (slow, "User_Bad")):
+        assert res.status == 6 and not res.success and len(res.t) == 11 and res.t[-1] == pytest.approx(0.01)
+        assert res.message == f"controller {name} raised ValueError at t = 0.01 s: my law gave up"
+        assert np.isnan(res.u[-1]).all() and np.isfinite(res.u[:-1]).all() and np.isfinite(res.q).all()
+    _close(fast, slow)
+    calm = tl.simulate(robot, _Bad(_ok_step, (np.ones(2),)), ref, t_final=0.05, q0=[0.1, 0.0])
+    np.testing.assert_array_equal(fast.q[:-1], calm.q[:10])  # what ran before the exception is the run
+    batch = tl.sim.simulate_batch(robot, [law, _Bad(_ok_step, (np.ones(2),))], ref, q0s=[[0.1, 0.0]] * 2,
+                                  t_final=0.05)
+    assert batch.status.tolist() == [6, 0] and batch.message[0] == fast.message
+    np.testing.assert_array_equal(batch[0].q, fast.q)
 
 
 def test_compiled_laws_pickle_after_use(puma):

@@ -366,9 +366,13 @@ def test_an_exception_from_the_law_says_when_and_whose(planar2):
                 q[0] = 0.0
             return np.zeros(2), np.zeros(0)
 
+    res = tl.simulate(planar2, Writes(), Setpoint([0, 0]), t_final=0.01, q0=[0, 0])
+    assert res.status == 6 and not res.success and len(res.t) == 4 and np.isnan(res.u[-1]).all()
+    assert res.message.startswith("controller Writes raised ValueError at t = 0.003 s: ") and "read-only" in res.message
+    # the continuous mode raises it as it was, saying when and whose
     with pytest.raises(ValueError, match="read-only") as info:
-        tl.simulate(planar2, Writes(), Setpoint([0, 0]), t_final=0.01, q0=[0, 0])
-    assert any("t = 0.003 s in the run of Writes" in note for note in info.value.__notes__)
+        tl.simulate(planar2, Writes(), Setpoint([0, 0]), t_final=0.01, q0=[0, 0], control_period=None)
+    assert any("in the run of Writes" in note for note in info.value.__notes__)
 
 
 def test_a_result_is_read_only_after_pickling_and_through_its_reference(planar2):

@@ -30,7 +30,7 @@ from .._validation import check_finite_scalar, check_int, strict_kwargs
 from ..robot import Robot
 from ._fast import _numba_available, plan as fast_plan
 from ._loop import Setup, limit_notes
-from ._messages import blow_up_message, law_failure_message, reached_message
+from ._messages import blow_up_message, law_failure_message, law_raised_message, reached_message
 from ._batch_result import BatchResult, Rollout
 from ._simulate import _MAX_LOG_BYTES
 from ._spec import run_spec
@@ -344,6 +344,7 @@ class _Plan:
             prepared[key] = (step, fixed, z0, s, loop_for(sig, probe))  # the loop, found once per distinct run
 
         vel_limits = {id(s): np.ascontiguousarray(s.plant.velocity_limits, dtype=float) for s in self.setups}
+        raised: dict[int, BaseException] = {}
 
         def group(a: int, b: int) -> None:
             """Rollouts a .. b - 1, with their own scratch logs (groups may run at once on threads)."""
@@ -362,7 +363,14 @@ class _Plan:
                     zl = z_scratch
                 args = fixed + (q0s[i].copy(), qd0s[i].copy(), z0, t_log, ql, qdl, ul, ucl, zl, rql, rqdl, rqddl,
                                 q_end[i], v_end[i], z_end[i], law_u[i], law_z[i], 0, K, False, at)
-                st, la, sp = loop(step, *args)
+                try:
+                    st, la, sp = loop(step, *args)
+                except Exception as exc:  # the law raised: this rollout stops at that sample, the others go on
+                    la = int(at[0])
+                    st, sp = 6, la
+                    raised[i] = exc
+                    ul[la], ucl[la] = np.nan, np.nan
+                    q_end[i], v_end[i], z_end[i] = ql[la], qdl[la], zl[la]
                 status[i], last[i], steps[i] = st, la, sp
                 cnt = la + 1
                 rollout_metrics(cnt, ql, rql, qdl, ul, ucl, vel_limits[id(s)], rms[i], max_err[i], sat[i],
@@ -387,7 +395,7 @@ class _Plan:
         messages, success = [], status == 0
         for i, s in enumerate(self.setups):
             messages.append(self._message(s, int(status[i]), int(last[i]), K, T, max_speed, q0s[i], q_end[i],
-                                          v_end[i], z_end[i], law_u[i], law_z[i], sat[i], vel_at[i]))
+                                          v_end[i], z_end[i], law_u[i], law_z[i], sat[i], vel_at[i], raised.get(i)))
         samples = last + 1
         kept = samples if keep_all else ((samples - 1) // dec + 1 if keep == "decimate" else np.zeros(N, np.int64))
         arrays = {}
@@ -412,13 +420,15 @@ class _Plan:
         return tuple(out)
 
     @staticmethod
-    def _message(s: Setup, status, last, K, T, max_speed, q0, q, v, z, law_u, law_z, sat, vel_at) -> str:
+    def _message(s: Setup, status, last, K, T, max_speed, q0, q, v, z, law_u, law_z, sat, vel_at, exc=None) -> str:
         """Rollout's message, as ``simulate`` words it (the same ``_messages`` and ControlPeriod.result's notes)."""
         message = reached_message(K, T)
         if status == 1:
             message = blow_up_message(last * T, T, q, v, z, max_speed, s.state_names)
         elif status == 2:
             message = law_failure_message(last * T, law_u, law_z, z, s.n, s.n_z, s.state_names)
+        elif status == 6:
+            message = law_raised_message(last * T, exc, s.controller)
         notes = limit_notes(s.plant, sat, vel_at)
         if notes:
             message += "; " + "; ".join(notes)

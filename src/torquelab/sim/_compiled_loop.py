@@ -24,10 +24,10 @@ from ..robot._compiled_dynamics import task_workspace
 from ..robot.compiled import make_kernel
 from .._compiled_linalg import smallest_singular_value
 
-__all__ = ["loop_for", "task_log", "rollout_metrics", "OK", "BLOW_UP", "LAW_NONFINITE"]
+__all__ = ["loop_for", "task_log", "rollout_metrics", "OK", "BLOW_UP", "LAW_NONFINITE", "LAW_RAISED"]
 
 # sampled_loop's status codes (as Result.status)
-OK, BLOW_UP, LAW_NONFINITE = 0, 1, 2
+OK, BLOW_UP, LAW_NONFINITE, LAW_RAISED = 0, 1, 2, 6
 
 
 @jit
@@ -86,6 +86,15 @@ def _sampled_loop(law, p, law_model, discrete, ref_fn, rdata, plant, volt_gain, 
         at[0] = k
         t = k * T
         ref_fn(t, rdata, ref)
+        t_log[k] = t  # the sample's state and reference first: a law that raises leaves them logged
+        for j in range(n):
+            q_log[k, j], qd_log[k, j] = q[j], v[j]
+        for j in range(rq_log.shape[1]):
+            rq_log[k, j] = ref[0, j]
+        for j in range(rqd_log.shape[1]):
+            rqd_log[k, j], rqdd_log[k, j] = ref[1, j], ref[2, j]
+        for j in range(n_z):
+            z_log[k, j] = z[j]
         for j in range(n):  # what the step does not write is NaN: the run stops there, naming it
             u_cmd[j] = np.nan
         for j in range(n_z):
@@ -99,15 +108,6 @@ def _sampled_loop(law, p, law_model, discrete, ref_fn, rdata, plant, volt_gain, 
             finite = finite and math.isfinite(u_cmd[j])
         for j in range(n_z):
             finite = finite and math.isfinite(zdot[j])
-        t_log[k] = t
-        for j in range(n):
-            q_log[k, j], qd_log[k, j] = q[j], v[j]
-        for j in range(rq_log.shape[1]):
-            rq_log[k, j] = ref[0, j]
-        for j in range(rqd_log.shape[1]):
-            rqd_log[k, j], rqdd_log[k, j] = ref[1, j], ref[2, j]
-        for j in range(n_z):
-            z_log[k, j] = z[j]
         if not finite:
             for j in range(n):
                 law_u[j] = u_cmd[j]

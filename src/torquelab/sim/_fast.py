@@ -36,7 +36,7 @@ from ..control import CompiledLaw, check_compiled, compiled_pair, ref_width
 from ..control._compiled import dummy_model, user_law
 from ..robot.compiled import frame_arrays, make_kernel, model_arrays
 from ._loop import Setup
-from ._messages import law_failure_message, blow_up_message, reached_message
+from ._messages import law_failure_message, law_raised_message, blow_up_message, reached_message
 from ._watch import Watcher
 
 __all__ = ["plan", "FastRun", "COMPILING"]
@@ -174,13 +174,19 @@ class FastRun:
         with _said_if_slow(announce):
             loop = loop_for(sig, fixed + state + outs + (0, 1, False, at))
 
+        raised: list[BaseException] = []
+
         def piece(k0: int, k1: int, state, stop_first: bool = False):
             try:
                 return loop(step, *fixed, *state, *outs, k0, k1, stop_first, at)
-            except Exception as exc:  # the law's step raised: as the general loop, it propagates, saying where
-                exc.add_note(f"(raised at t = {int(at[0]) * T:g} s in the run of {type(s.controller).__name__} "
+            except Exception as exc:  # the law's step raised: the run ends at that sample, as on the general loop
+                k = int(at[0])
+                exc.add_note(f"(raised at t = {k * T:g} s in the run of {type(s.controller).__name__} "
                              "by torquelab.simulate, on the compiled loop)")
-                raise
+                raised.append(exc)
+                period.u[k] = period.u_cmd[k] = np.nan
+                q_out[:], v_out[:], z_out[:] = period.q[k], period.qd[k], period.z[k]
+                return 6, k, k - k0
 
         if self.watcher is None:
             status, last, steps = piece(0, K, state)
@@ -194,6 +200,8 @@ class FastRun:
         elif status == 2:
             success = False
             message = law_failure_message(last * T, law_u, law_z, z_out, n, n_z, s.state_names)
+        elif status == 6:
+            success, message = False, law_raised_message(last * T, raised[-1], s.controller)
         return last, success, status, message, steps, q_out, v_out, z_out
 
 

@@ -26,7 +26,7 @@ from ..trajectory import reference_fields
 from ._result import Result
 from ._task import TaskRun, singular_note
 
-__all__ = ["Setup", "ControlPeriod", "LawFailure", "limit_notes", "rk4_hold"]
+__all__ = ["Setup", "ControlPeriod", "LawFailure", "LawRaised", "limit_notes", "rk4_hold"]
 
 
 class LawFailure(Exception):
@@ -36,6 +36,15 @@ class LawFailure(Exception):
         super().__init__(text)
         self.t = t
         self.text = text
+
+
+class LawRaised(Exception):
+    """The law raised at the sample at ``t``: a sampled run stops there with its samples (status 6)."""
+
+    def __init__(self, t: float, original: BaseException) -> None:
+        super().__init__(str(original))
+        self.t = t
+        self.original = original
 
 
 class Setup:
@@ -140,10 +149,10 @@ class ControlPeriod:
             try:
                 ref = reference(t)
                 out = law(t, q, v, ref, z)
-            except Exception as exc:  # the user's code raised: it propagates, saying where
+            except Exception as exc:  # the user's code raised: the run ends at this sample (status 6), saying where
                 exc.add_note(f"(raised at t = {t:g} s in the run of {type(controller).__name__} by torquelab.simulate; "
                              "the state it is handed is read-only)")
-                raise
+                raise LawRaised(t, exc) from exc
             try:
                 u_cmd, z_out = out
                 ok = out.__class__ is tuple or out.__class__ is list

@@ -12,7 +12,7 @@ import numpy as np
 from ..control import output_problems
 from ._loop import blow_up, nonfinite_states
 
-__all__ = ["reached_message", "blow_up_message", "law_failure_message", "law_failure_text"]
+__all__ = ["reached_message", "blow_up_message", "law_failure_message", "law_failure_text", "law_raised_message"]
 
 
 def reached_message(K: int, T: float) -> str:
@@ -36,6 +36,17 @@ def law_failure_message(t: float, u: np.ndarray, z_out: np.ndarray, z: np.ndarra
                         names: tuple[str, ...]) -> str:
     """A law that returned a non-finite output at ``t``."""
     return law_failure_text_message(t, law_failure_text(u, z_out, z, n, n_z, names))
+
+
+def law_raised_message(t: float, exc: BaseException, controller) -> str:
+    """The law ``controller`` (the watched law of a Watcher) raised ``exc`` at the sample at ``t``."""
+    from ._watch import Watcher
+
+    while isinstance(controller, Watcher):
+        controller = controller.watched_law
+    text = str(exc).strip().splitlines()
+    return (f"controller {type(controller).__name__} raised {type(exc).__name__} at t = {t:g} s: "
+            f"{text[0] if text else ''}")[:1000]
 
 
 def law_failure_text_message(t: float, text: str) -> str:

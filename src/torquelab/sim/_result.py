@@ -30,6 +30,7 @@ STATUS = {
     3: "the reference returned a non-finite value",
     4: "the solver failed or ran out of its evaluation budget (continuous mode)",
     5: "interrupted (Ctrl-C): the samples simulated until then",
+    6: "the controller raised an exception (sampled runs): the samples before it are kept",
 }
 
 

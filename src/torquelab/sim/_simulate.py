@@ -32,8 +32,8 @@ from scipy.integrate import solve_ivp
 from .._validation import check_finite_scalar, check_int, check_vector, strict_kwargs
 from ..robot import Robot
 from ._fast import plan
-from ._messages import blow_up_message, law_failure_text_message, reached_message
-from ._loop import ControlPeriod, LawFailure, Setup, blow_up, rk4_hold
+from ._messages import blow_up_message, law_failure_text_message, law_raised_message, reached_message
+from ._loop import ControlPeriod, LawFailure, LawRaised, Setup, blow_up, rk4_hold
 from ._result import Result
 from ._spec import run_spec
 
@@ -215,6 +215,11 @@ def _sampled_loop(K, T, h, substeps, speed2, max_speed, n_z, discrete, command, 
             success, status, last = False, 2, k
             message = law_failure_text_message(t, failure.text)
             break
+        except LawRaised as raised:  # the law's own exception: the samples before it are kept
+            period.record_failure(k, t, q, v, z)
+            success, status, last = False, 6, k
+            message = law_raised_message(t, raised.original, period.s.controller)
+            break
         record(k, t, q, v, z, ref, u_cmd, u)
         if k == K - 1:
             break
@@ -313,6 +318,8 @@ def _continuous(setup: Setup, t_final, q0, qd0, method, rtol, atol, dt_out, max_
     try:  # shape errors before the solver starts; a non-finite first output is a failed run with its sample
         with np.errstate(invalid="ignore", over="ignore"):
             command(0.0, q0.copy(), qd0.copy(), setup.z0.copy())
+    except LawRaised as raised:  # the continuous mode raises the law's exception as it was (with its note)
+        raise raised.original from None
     except LawFailure as failure:
         period = ControlPeriod(setup, 1)
         period.record_failure(0, 0.0, q0.copy(), qd0.copy(), setup.z0.copy())
@@ -332,6 +339,8 @@ def _continuous(setup: Setup, t_final, q0, qd0, method, rtol, atol, dt_out, max_
             _, _, u, z_dot = command(t, q, v, z)
         except LawFailure:
             raise
+        except LawRaised as raised:
+            raise _LawRaised(raised.original) from None
         except Exception as exc:
             raise _LawRaised(exc) from None
         qdd = fd(q, v, u)
@@ -365,6 +374,8 @@ def _log_continuous(period, t_log, Y, n, K, status, message):
         q, v, z = Y[k, :n].copy(), Y[k, n : 2 * n].copy(), Y[k, 2 * n :].copy()
         try:
             ref, u_cmd, u, _ = period.command(t, q, v, z)
+        except LawRaised as raised:
+            raise raised.original from None
         except LawFailure as failure:
             period.record_failure(k, t, q, v, z)
             K, status = k + 1, 2
