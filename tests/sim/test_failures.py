@@ -81,8 +81,13 @@ def test_a_law_cannot_edit_the_plant_state(period):
     """Both modes hand the law the state read-only (one control period serves both)."""
     robot = tl.robots.load("planar2")
     ref = tl.trajectory.Setpoint([0.5, 0.5])
-    with pytest.raises(ValueError, match="read-only"):
-        tl.simulate(robot, InPlace(), ref, t_final=0.05, q0=[0.0, 0.0], control_period=period)
+    if period is None:  # the continuous mode raises the law's exception
+        with pytest.raises(ValueError, match="read-only"):
+            tl.simulate(robot, InPlace(), ref, t_final=0.05, q0=[0.0, 0.0], control_period=period)
+        return
+    res = tl.simulate(robot, InPlace(), ref, t_final=0.05, q0=[0.0, 0.0], control_period=period)
+    assert res.status == 6 and "read-only" in res.message  # a sampled run ends there, its samples kept
+    assert np.array_equal(res.q[0], [0.0, 0.0])  # the state the law tried to edit is untouched
 
 
 def test_law_output_is_checked_at_every_sample():
