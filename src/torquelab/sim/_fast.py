@@ -56,12 +56,19 @@ def _numba_available() -> bool:
 
 
 @contextmanager
-def _said_if_slow(announce):
-    """Call ``announce(COMPILING)`` once if the block runs longer than _NOTICE_AFTER (it is compiling)."""
-    if announce is None:
+def _said_if_slow(announce, said: list):
+    """Call ``announce(COMPILING)`` if the block runs longer than _NOTICE_AFTER (it is compiling), once a run
+    (``said`` remembers it across the run's blocks)."""
+    if announce is None or said:
         yield
         return
-    timer = threading.Timer(_NOTICE_AFTER, announce, args=(COMPILING,))
+
+    def say():
+        if not said:
+            said.append(True)
+            announce(COMPILING)
+
+    timer = threading.Timer(_NOTICE_AFTER, say)
     timer.daemon = True
     timer.start()
     try:
@@ -73,7 +80,8 @@ def _said_if_slow(announce):
 class FastRun:
     """A sampled run the compiled loop can take: the arrays it needs, read once from the run's parts."""
 
-    def __init__(self, setup: Setup, plant_arrays, law, ref, watcher=None) -> None:
+    def __init__(self, setup: Setup, plant_arrays, law, ref, watcher=None, said: list | None = None) -> None:
+        self.said = [] if said is None else said  # whether this run already said that it compiles
         self.setup = setup
         self.plant_arrays = plant_arrays
         self.law = law  # (step, params, signature, law model arrays)
@@ -171,7 +179,7 @@ class FastRun:
         outs = (period.t, period.q, period.qd, period.u, period.u_cmd, period.z, *logs, q_out, v_out, z_out,
                 law_u, law_z)
         announce = getattr(self.watcher, "announce", None)
-        with _said_if_slow(announce):
+        with _said_if_slow(announce, self.said):
             loop = loop_for(sig, fixed + state + outs + (0, 1, False, at))
 
         raised: list[BaseException] = []
@@ -260,9 +268,10 @@ def plan(setup: Setup, t_final: float, T: float) -> FastRun | None:
         ref[0](0.0, ref[1], rows)
         trial = (0.0, np.zeros(setup.n), np.zeros(setup.n), rows, np.array(setup.z0, dtype=float))
     announce = getattr(watcher, "announce", None)
-    with _said_if_slow(announce):
+    said: list = []
+    with _said_if_slow(announce, said):
         step, params, sig = check_compiled(controller, setup.n, K, trial=trial)
         from numba import typeof, types
 
         ref[0].compile(types.void(types.float64, typeof(ref[1]), types.float64[:, ::1]))
-    return FastRun(setup, plant_arrays, (step, params, sig, law_model), ref, watcher)
+    return FastRun(setup, plant_arrays, (step, params, sig, law_model), ref, watcher, said)
