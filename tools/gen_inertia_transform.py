@@ -1,4 +1,4 @@
-"""Generate the straight-line body of ``_compiled._inertia_to_parent`` (run by hand; prints Python source).
+"""Generate the straight-line body of ``robot._compiled_dynamics._inertia_to_parent`` (run by hand; prints Python source).
 
 The compiled ABA spends most of its time mapping a joint's articulated
 inertia into its parent's frame, ``IA_parent += X^T Ia X`` with ``X`` the

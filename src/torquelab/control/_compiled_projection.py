@@ -14,8 +14,8 @@ agree to round-off (~1e-16 of the link's largest parameter). The result does
 not depend on the signs (or, for a repeated eigenvalue, the basis) of the
 eigenvectors: each term ``max(w_c, 0) v_c v_c'`` is invariant.
 
-Everything jitted here lives in this one file on purpose (numba's on-disk
-cache follows the defining file only; see ``torquelab.sim._compiled``).
+Its numba cache is stamped with all of torquelab's compiled files
+(``torquelab._jit``), so the laws that call it recompile when it changes.
 """
 
 from __future__ import annotations

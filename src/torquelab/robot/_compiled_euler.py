@@ -19,8 +19,8 @@ backward stable on these well-scaled unit columns, so the two agree to
 round-off times cond(T), ~1 / |det T|: ~1e-16 relative far from the
 singularity, up to ~1e-10 at its threshold.
 
-Everything jitted here lives in this one file on purpose (numba's on-disk
-cache follows the defining file only; see ``torquelab.sim._compiled``).
+Its numba cache is stamped with all of torquelab's compiled files
+(``torquelab._jit``), so the laws that call it recompile when it changes.
 """
 
 from __future__ import annotations
