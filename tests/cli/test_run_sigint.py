@@ -13,12 +13,15 @@ import yaml
 import torquelab as tl
 
 START_TIMEOUT_S = 120  # python and torquelab's imports on a loaded machine
-# 300 000 samples of the panda (the compiled loop: ~5 s on a quiet 2-core machine, more when busy): far more than
-# run before the signal, at most ~200 MB of log
+# 1.5 million samples of the panda (the compiled loop: ~12 s on a quiet 2-core machine, more when busy): far more
+# than run before the signal, which comes SIGNAL_AFTER_S after "running" (room for numba to load the run's law, loop
+# and reference from its cache on a busy machine: a signal before the first sample ends the run there, which is
+# not what this test is about); the log is reserved lazily (~1 GB of address space, what ran is touched)
 LONG = {"robot": {"name": "panda"}, "initial": {"q": [0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785]},
         "controller": {"name": "ComputedTorque", "bandwidth": 10.0},
         "reference": {"kind": "sinusoid", "amplitude": [0.1] * 7, "frequency": [0.5] * 7},
-        "duration": 300.0}
+        "duration": 1500.0}
+SIGNAL_AFTER_S = 3.0
 
 
 def _warm(tmp_path):
@@ -43,7 +46,7 @@ def test_sigint_writes_the_partial_run_and_exits_130(tmp_path):
     try:
         first = proc.stdout.readline()  # printed just before the simulation starts
         assert "running" in first, first + proc.stderr.read()
-        time.sleep(1.0)
+        time.sleep(SIGNAL_AFTER_S)
         proc.send_signal(signal.SIGINT)
         rest, err = proc.communicate(timeout=START_TIMEOUT_S)
     finally:
