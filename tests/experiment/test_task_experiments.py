@@ -74,3 +74,20 @@ def test_bad_task_paths_name_the_field(field, value, match):
     ref = {"kind": "circle", "radius": 0.03, "period": 1.0, field: value}
     with pytest.raises(ExperimentError, match=match):
         _ur5(ref)
+
+
+@pytest.mark.parametrize("fast", [True, False])
+def test_a_stopped_task_run_keeps_its_samples_and_tool_log(fast, monkeypatch):
+    """Ctrl-C (a stop request) during a task-space run: status 5 and the samples, the tool's pose and sigma_min cut
+    to the same length (issue 19.1 found them one sample longer), on the compiled and the general loop."""
+    from torquelab.experiment._wrappers import StopRequest
+    from torquelab.sim import _fast
+
+    if not fast:
+        monkeypatch.setattr(_fast, "_numba_available", lambda: False)
+    b = _ur5({"kind": "circle", "radius": 0.02, "period": 1.0}, duration=0.5)
+    stop = StopRequest()
+    res = simulate_built(b, stop=stop, progress=lambda t: stop.request() if t >= 0.1 else None)
+    assert res.path == ("fast" if fast else "general")
+    assert res.status == 5 and 0.1 <= res.t[-1] < 0.2
+    assert res.pose.shape == (len(res.t), 4, 4) and res.sigma_min.shape == (len(res.t),)

@@ -73,8 +73,9 @@ def simulate_built(built: Built, *, stop: StopRequest | None = None,
     if K > 1 and not np.all(np.isfinite(res.u[-1])):
         K -= 1  # the sample where the stop answered NaN: nothing was applied there
     arrays = {f.name: getattr(res, f.name) for f in dataclasses.fields(res)}
-    for name in ("t", "q", "qd", "u", "u_commanded", "z"):
-        arrays[name] = arrays[name][:K]
+    for name in ("t", "q", "qd", "u", "u_commanded", "z", "pose", "sigma_min"):  # a task run's tool log too
+        if arrays.get(name) is not None:
+            arrays[name] = arrays[name][:K]
     arrays["reference"] = {k: v[:K] for k, v in res.reference.items()}
     t_end = float(res.t[K - 1]) if K else 0.0
     arrays.update(success=False, status=5,
@@ -150,8 +151,9 @@ def _task_rows(result) -> list[list[Any]]:
 
 def _head(result, K: int):
     arrays = {f.name: getattr(result, f.name) for f in dataclasses.fields(result)}
-    for name in ("t", "q", "qd", "u", "u_commanded", "z"):
-        arrays[name] = arrays[name][:K]
+    for name in ("t", "q", "qd", "u", "u_commanded", "z", "pose", "sigma_min"):  # a task run's tool log too
+        if arrays.get(name) is not None:
+            arrays[name] = arrays[name][:K]
     arrays["reference"] = {k: v[:K] for k, v in result.reference.items()}
     return type(result)(**arrays)
 
