@@ -319,10 +319,11 @@ class CompiledLaw(Controller):
         if found is not None and len(found[0]) == len(key) and all(a is b for a, b in zip(found[0], key)):
             return found
         pair = self.compiled(n)
-        if pair is None:
-            raise ValueError(f"controller: {type(self).__name__} has no compiled step for these options")
-        K, rows = self._kernel_for(n)
-        found = (key, pair[0], normalized(pair[1]), K, rows, int(self.n_states))
+        if pair is None:  # no compiled form for these options: controller asks _without_step
+            found = (key, None, None, None, None, int(self.n_states))
+        else:
+            K, rows = self._kernel_for(n)
+            found = (key, pair[0], normalized(pair[1]), K, rows, int(self.n_states))
         if len(cache) > 64:  # threads come and go: keep the memo small
             cache.clear()
         cache[slot] = found
@@ -375,10 +376,16 @@ class CompiledLaw(Controller):
                 raise ValueError(f"controller: {type(self).__name__} is built for {self.n} joints, called with {n}")
             return sized.controller(t, q, qd, ref, z)
         _, step, params, K, rows, n_z = self._bound(n)
+        if step is None:
+            return self._without_step(t, q, qd, ref, z)
         reference_rows(ref, self.reference_kind, n, rows)
         u, z_out = np.full(n, np.nan), np.full(n_z, np.nan)  # what the step does not write is NaN
         step(float(t), q, np.array(qd, dtype=float), rows, np.array(z, dtype=float), params, K, u, z_out)
         return u, z_out
+
+    def _without_step(self, t, q, qd, ref, z):
+        """``controller`` where ``compiled(n)`` gave None (a law around a law overrides it: the Python form)."""
+        raise ValueError(f"controller: {type(self).__name__} has no compiled step for these options")
 
     def __getstate__(self):
         state = dict(self.__dict__)

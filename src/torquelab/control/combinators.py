@@ -33,7 +33,7 @@ import numpy as np
 
 from .._jit import jit
 from ._base import check_protocol
-from ._compiled import CompiledLaw, compiled_pair, runs_the_step
+from ._compiled import CompiledLaw, compiled_pair
 
 __all__ = ["Around", "Disturbance", "Disturbed", "Measured", "disturbance_into", "measure_into", "pass_through"]
 
@@ -106,12 +106,9 @@ class Around(CompiledLaw):
         """The law around an inner law that runs as Python."""
         raise NotImplementedError
 
-    @runs_the_step
-    def controller(self, t, q, qd, ref, z):
-        n = np.shape(q)[0]
-        if compiled_pair(self.inner, n) is None or self.own_parameters(n) is None:
-            return self.python_controller(t, q, qd, ref, z)
-        return CompiledLaw.controller(self, t, q, qd, ref, z)
+    def _without_step(self, t, q, qd, ref, z):
+        """No compiled form (the inner law is Python's, or this law's part is): the Python form."""
+        return self.python_controller(t, q, qd, ref, z)
 
     def spec(self) -> dict[str, Any] | None:
         """None: the experiment file, not a law's spec, rebuilds a disturbed or noisy run."""
@@ -155,8 +152,10 @@ class Disturbance:
 
     def __call__(self, t: float) -> np.ndarray:
         """d(t), shape (n,) [N m]."""
+        if "_table" not in self.__dict__:  # the terms as rows, made once (a Disturbance is constant)
+            self._table = (self.rows(), np.ones(self.n))
         d = np.zeros(self.n)
-        disturbance_into(float(t), self.rows(), np.ones(self.n), d)
+        disturbance_into(float(t), *self._table, d)
         return d
 
     def sample(self, t: np.ndarray) -> np.ndarray:
@@ -167,10 +166,9 @@ class Disturbance:
         t : array_like, shape (T,)
             Times [s].
         """
-        rows, ones = self.rows(), np.ones(self.n)
         out = np.zeros((np.size(t), self.n))
         for k, s in enumerate(np.asarray(t, dtype=float).ravel()):
-            disturbance_into(float(s), rows, ones, out[k])
+            out[k] = self(float(s))
         return out
 
 
