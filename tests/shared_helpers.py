@@ -39,3 +39,20 @@ def random_state(robot, rng, scale=1.0):
     hi = np.where(np.isfinite(hi), hi, np.pi)
     q = rng.uniform(lo, hi)
     return q, scale * rng.uniform(-1, 1, robot.n), scale * rng.uniform(-1, 1, robot.n)
+
+
+def as_user_law(law, n=None):
+    """The same law (sized for n joints) as a user's subclass overriding ``controller`` with the parent's: simulate
+    runs it on the general loop, computing the same closed loop with the same compiled step (the law's one
+    definition) through Python."""
+    if n is not None:
+        law = law.sized(n)
+    cls = type(law)
+
+    def controller(self, t, q, qd, ref, z):
+        return cls.controller(self, t, q, qd, ref, z)
+
+    sub = type(f"User{cls.__name__}", (cls,), {"controller": controller})
+    copy = sub.__new__(sub)
+    copy.__dict__.update({k: v for k, v in law.__dict__.items() if k != "_bound_cache"})
+    return copy

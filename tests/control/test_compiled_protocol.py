@@ -20,6 +20,7 @@ import pytest
 import torquelab as tl
 from torquelab import _jit
 from torquelab.control import CompiledLaw, available
+from shared_helpers import as_user_law as _general
 
 REL = 1e-9  # fast vs general loop of one law: round-off only (see tests/sim/test_fast_path.py)
 ROOT = pathlib.Path(__file__).resolve().parents[2]
@@ -31,15 +32,6 @@ def _example():
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     return module
-
-
-def _general(law):
-    """The same law as a user's subclass overriding controller (the general loop runs it)."""
-    cls = type(law)
-    sub = type(f"User{cls.__name__}", (cls,), {"controller": lambda self, *a: cls.controller(self, *a)})
-    copy = sub.__new__(sub)
-    copy.__dict__.update({k: v for k, v in law.__dict__.items() if k != "_bound_cache"})
-    return copy
 
 
 def _close(a, b):

@@ -19,6 +19,7 @@ import torquelab as tl
 from torquelab.control import PD, PID, ComputedTorque, ConstantTorque, PDGravity, VoltageDrive
 from torquelab.sim import BatchResult, batch_memory, simulate_batch
 from torquelab.sim import _batch
+from shared_helpers import as_user_law as general
 
 SAME = 1e-12
 GENERAL = 1e-9
@@ -42,15 +43,6 @@ def assert_rollout(res, ref, rel=SAME):
     for key in ref.reference:
         np.testing.assert_allclose(res.reference[key], ref.reference[key], rtol=0, atol=rel)
     np.testing.assert_array_equal(res.saturated, ref.saturated)
-
-
-def general(law):
-    """The same law as a user's subclass overriding controller: simulate runs it on the general loop."""
-    cls = type(law)
-    sub = type(f"User{cls.__name__}", (cls,), {"controller": lambda self, *a: cls.controller(self, *a)})
-    copy = sub.__new__(sub)
-    copy.__dict__.update(law.__dict__)
-    return copy
 
 
 @pytest.fixture(scope="module")

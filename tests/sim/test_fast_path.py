@@ -24,24 +24,10 @@ import torquelab as tl
 from torquelab.control import (PD, PID, ComputedTorque, ConstantTorque, PassivityBasedRobust, PDGravity,
                                RobustInverseDynamics, SlotineLi, VoltageDrive)
 from torquelab.sim import _fast
+from shared_helpers import as_user_law as general
 
 REL = 1e-9
 FIELDS = ("q", "qd", "u", "u_commanded", "z")
-
-
-def general(law, n=None):
-    """The same law (sized for n joints) as a user's subclass overriding controller: the general loop runs it."""
-    if n is not None:
-        law = law.sized(n)
-    cls = type(law)
-
-    def controller(self, t, q, qd, ref, z):
-        return cls.controller(self, t, q, qd, ref, z)
-
-    sub = type(f"User{cls.__name__}", (cls,), {"controller": controller})
-    copy = sub.__new__(sub)
-    copy.__dict__.update(law.__dict__)
-    return copy
 
 
 def assert_same(fast, slow):

@@ -29,8 +29,8 @@ import numpy as np
 from .._validation import check_finite_scalar, check_int, strict_kwargs
 from ..robot import Robot
 from ._fast import _numba_available, plan as fast_plan
-from ._loop import Setup, limit_notes
-from ._messages import blow_up_message, law_failure_message, law_raised_message, reached_message
+from ._loop import Setup
+from ._messages import blow_up_message, law_failure_message, law_raised_message, limit_notes, reached_message
 from ._batch_result import BatchResult, Rollout
 from ._simulate import _MAX_LOG_BYTES
 from ._spec import run_spec

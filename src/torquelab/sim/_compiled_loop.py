@@ -1,19 +1,22 @@
-"""The compiled sampled-data loop (numba): one control period, the general loop's order, any compiled law.
+"""The sampled-data control period, written once: compiled for the fast path, run by Python for the general one.
 
-:func:`sampled_loop` performs the operations of the general loop
-(``_loop.ControlPeriod`` and ``_simulate``) in the same order: the reference
-(its compiled evaluator), the law (its compiled step), the finiteness check,
-the log, the plant's voltage map, clipping, RK4 with the command held (our ABA
-in place of Pinocchio's), the controller state's Euler step (or the next state
-of a discrete law), and the speed and finiteness checks. The law and the
-reference are first-class function arguments: this loop is compiled once per
-layout of the law's parameters (:func:`loop_for`), each law and reference once
-by itself.
+:func:`_sampled_loop` is the period: the reference, the log of the sample,
+the law, the finiteness check and the plant's voltage map and clipping
+(:func:`apply_command`), RK4 with the command held, the controller state's
+Euler step (or the next state of a discrete law) and the speed and
+finiteness checks (:func:`advance_state`). numba compiles it with the law's
+step and the reference's evaluator as first-class function arguments, once
+per layout of the law's parameters (:func:`loop_for`), each law and
+reference once by itself; our ABA steps the plant (:func:`rk4_hold`).
+:func:`general_loop` is the same function run by Python with Pinocchio's
+plant step and the Python law and reference (``_loop.ControlPeriod.python_step``),
+calling the same compiled log, check and state step.
 """
 
 from __future__ import annotations
 
 import math
+import types as pytypes
 
 import numpy as np
 
@@ -23,8 +26,9 @@ from ..robot._compiled_kinematics import frame_kinematics
 from ..robot._compiled_dynamics import task_workspace
 from ..robot.compiled import make_kernel
 from .._compiled_linalg import smallest_singular_value
+from ._loop import rk4_hold as python_rk4_hold
 
-__all__ = ["loop_for", "task_log", "rollout_metrics", "OK", "BLOW_UP", "LAW_NONFINITE", "LAW_RAISED"]
+__all__ = ["loop_for", "general_loop", "task_log", "rollout_metrics", "OK", "BLOW_UP", "LAW_NONFINITE", "LAW_RAISED"]
 
 # sampled_loop's status codes (as Result.status)
 OK, BLOW_UP, LAW_NONFINITE, LAW_RAISED = 0, 1, 2, 6
@@ -57,10 +61,96 @@ def rk4_hold(plant, pws, q, v, u, h, substeps, rk):
             v[j] = v[j] + h6 * (a1[j] + 2.0 * (a2[j] + a3[j]) + a4[j])
 
 
+@jit
+def log_sample(k, t, q, v, z, ref, t_log, q_log, qd_log, z_log, rq_log, rqd_log, rqdd_log, u_cmd, zdot):
+    """Log sample k's time, state and reference (before the law runs: a law that raises leaves them logged), and
+    set the law's outputs to NaN (what a step does not write is NaN: the run stops there, naming it)."""
+    n, n_z = q.shape[0], z.shape[0]
+    t_log[k] = t
+    for j in range(n):
+        q_log[k, j], qd_log[k, j] = q[j], v[j]
+    for j in range(rq_log.shape[1]):
+        rq_log[k, j] = ref[0, j]
+    for j in range(rqd_log.shape[1]):
+        rqd_log[k, j], rqdd_log[k, j] = ref[1, j], ref[2, j]
+    for j in range(n_z):
+        z_log[k, j] = z[j]
+    for j in range(n):
+        u_cmd[j] = np.nan
+    for j in range(n_z):
+        zdot[j] = np.nan
+
+
+@jit
+def apply_command(k, stop, u_cmd, zdot, volt_gain, lo, hi, limited, u, uc_log, u_log, law_u, law_z):
+    """The law's output at sample k, checked and applied: False (and the output kept in law_u, law_z, NaN logged)
+    when it is not finite (``stop``: a stopped run's NaN in place of it); else the torque ``volt_gain * u_cmd``
+    logged as commanded, clipped to [lo, hi] when ``limited`` into u, logged as applied."""
+    n, n_z = u_cmd.shape[0], zdot.shape[0]
+    if stop:
+        for j in range(n):
+            u_cmd[j] = np.nan
+    finite = True
+    for j in range(n):
+        finite = finite and math.isfinite(u_cmd[j])
+    for j in range(n_z):
+        finite = finite and math.isfinite(zdot[j])
+    if not finite:
+        for j in range(n):
+            law_u[j] = u_cmd[j]
+            u_log[k, j] = uc_log[k, j] = np.nan
+        for j in range(n_z):
+            law_z[j] = zdot[j]
+        return False
+    for j in range(n):
+        x = volt_gain[j] * u_cmd[j]
+        uc_log[k, j] = x
+        if limited:
+            x = max(x, lo[j])  # minimum(maximum(u_cmd, lo), hi)
+            x = min(x, hi[j])
+        u[j] = x
+        u_log[k, j] = x
+    return True
+
+
+@jit
+def advance_state(q, v, z, zdot, T, discrete, max_speed):
+    """The controller state's step after the plant's (Euler ``z + T zdot``, or the next state of a discrete law),
+    then the state's check: False at a blow-up (a speed past max_speed or NaN, or a non-finite q or z)."""
+    n, n_z = q.shape[0], z.shape[0]
+    if discrete:
+        for j in range(n_z):
+            z[j] = zdot[j]
+    else:
+        for j in range(n_z):
+            z[j] = z[j] + T * zdot[j]
+    vv = 0.0
+    for j in range(n):
+        vv += v[j] * v[j]
+    zz = 0.0
+    for j in range(n_z):
+        zz += z[j] * z[j]
+    if vv <= max_speed * max_speed and (n_z == 0 or math.isfinite(zz)):
+        return True  # |v|_2 <= max_speed bounds every |v_i| (and v finite, hence q: RK4 adds finite multiples)
+    for j in range(n):
+        if not (abs(v[j]) <= max_speed) or not math.isfinite(q[j]):
+            return False
+    for j in range(n_z):
+        if not math.isfinite(z[j]):
+            return False
+    return True
+
+
 def _sampled_loop(law, p, law_model, discrete, ref_fn, rdata, plant, volt_gain, lo, hi, limited, K, T, substeps,
                   max_speed, q0, qd0, z0, t_log, q_log, qd_log, u_log, uc_log, z_log, rq_log, rqd_log, rqdd_log,
                   q_out, v_out, z_out, law_u, law_z, k_start, k_end, stop_first, at):
     """Samples ``k_start .. k_end - 1`` of a run of ``K`` (t = k T) from the state (q0, qd0, z0) at ``k_start``.
+
+    The control period, written once: numba compiles this function for the
+    compiled loop (:func:`loop_for`), and Python runs the very same function
+    for the general loop (:func:`general_loop`, with Pinocchio's plant step in
+    place of :func:`rk4_hold` and a Python law and reference as ``law`` and
+    ``ref_fn``), so both perform the same operations in the same order.
 
     A run in pieces is the run in one (the state is all it carries). With
     ``stop_first`` the law's output at ``k_start`` is replaced by NaN (a stopped
@@ -80,85 +170,56 @@ def _sampled_loop(law, p, law_model, discrete, ref_fn, rdata, plant, volt_gain, 
     u_cmd, u, zdot = np.empty(n), np.empty(n), np.empty(n_z)
     rk = np.empty((11, n))
     h = T / substeps
-    speed2 = max_speed * max_speed
     status, last, steps = OK, k_end - 1, 0
     for k in range(k_start, k_end):
         at[0] = k
         t = k * T
         ref_fn(t, rdata, ref)
-        t_log[k] = t  # the sample's state and reference first: a law that raises leaves them logged
-        for j in range(n):
-            q_log[k, j], qd_log[k, j] = q[j], v[j]
-        for j in range(rq_log.shape[1]):
-            rq_log[k, j] = ref[0, j]
-        for j in range(rqd_log.shape[1]):
-            rqd_log[k, j], rqdd_log[k, j] = ref[1, j], ref[2, j]
-        for j in range(n_z):
-            z_log[k, j] = z[j]
-        for j in range(n):  # what the step does not write is NaN: the run stops there, naming it
-            u_cmd[j] = np.nan
-        for j in range(n_z):
-            zdot[j] = np.nan
+        log_sample(k, t, q, v, z, ref, t_log, q_log, qd_log, z_log, rq_log, rqd_log, rqdd_log, u_cmd, zdot)
         law(t, q, v, ref, z, p, lk, u_cmd, zdot)
-        if stop_first and k == k_start:
-            for j in range(n):
-                u_cmd[j] = np.nan
-        finite = True
-        for j in range(n):
-            finite = finite and math.isfinite(u_cmd[j])
-        for j in range(n_z):
-            finite = finite and math.isfinite(zdot[j])
-        if not finite:
-            for j in range(n):
-                law_u[j] = u_cmd[j]
-            for j in range(n_z):
-                law_z[j] = zdot[j]
-            for j in range(n):
-                u_log[k, j] = uc_log[k, j] = np.nan
+        if not apply_command(k, stop_first and k == k_start, u_cmd, zdot, volt_gain, lo, hi, limited, u, uc_log,
+                             u_log, law_u, law_z):
             status, last = LAW_NONFINITE, k
             break
-        for j in range(n):
-            x = volt_gain[j] * u_cmd[j]
-            uc_log[k, j] = x
-            if limited:
-                x = max(x, lo[j])  # minimum(maximum(u_cmd, lo), hi), as the general loop clips
-                x = min(x, hi[j])
-            u[j] = x
-            u_log[k, j] = x
         if k == K - 1:
             break
         rk4_hold(plant, pws, q, v, u, h, substeps, rk)
         steps += 1
-        if discrete:
-            for j in range(n_z):
-                z[j] = zdot[j]
-        else:
-            for j in range(n_z):
-                z[j] = z[j] + T * zdot[j]
-        vv = 0.0
-        for j in range(n):
-            vv += v[j] * v[j]
-        zz = 0.0
-        for j in range(n_z):
-            zz += z[j] * z[j]
-        if vv <= speed2 and (n_z == 0 or math.isfinite(zz)):
-            continue
-        # blow_up(): a speed past max_speed (or NaN), or a non-finite q or z
-        bad = False
-        for j in range(n):
-            if not (abs(v[j]) <= max_speed) or not math.isfinite(q[j]):
-                bad = True
-        for j in range(n_z):
-            if not math.isfinite(z[j]):
-                bad = True
-        if bad:
+        if not advance_state(q, v, z, zdot, T, discrete, max_speed):
             status, last = BLOW_UP, k
             break
-    for j in range(n):
-        q_out[j], v_out[j] = q[j], v[j]
-    for j in range(n_z):
-        z_out[j] = z[j]
+    q_out[:] = q
+    v_out[:] = v
+    z_out[:] = z
     return status, last, steps
+
+
+def _pinocchio_step(forward, pws, q, v, u, h, substeps, rk):
+    """The general loop's plant step (``_loop.rk4_hold`` over Pinocchio's ABA ``forward``), in place."""
+    q[:], v[:] = python_rk4_hold(forward, q, v, u, h, substeps)
+
+
+def _no_kernel(_):
+    return None
+
+
+def general_loop():
+    """The general loop: :func:`_sampled_loop` itself, run by Python, with Pinocchio's plant step.
+
+    Its ``plant`` argument is the plant's Python ``forward(q, v, u)``; ``law`` and
+    ``ref_fn`` are Python callables of the compiled step's and evaluator's
+    signatures (``_loop.ControlPeriod.python_law`` / ``python_reference``), and
+    ``p``, ``law_model``, ``rdata`` are not read. The log, the command's check
+    and the state's step are the compiled functions the compiled loop calls.
+    """
+    global _GENERAL
+    if _GENERAL is None:
+        space = dict(globals(), rk4_hold=_pinocchio_step, workspace=_no_kernel, make_kernel=_no_kernel)
+        _GENERAL = pytypes.FunctionType(_sampled_loop.__code__, space, "_sampled_loop")
+    return _GENERAL
+
+
+_GENERAL = None
 
 
 _LOOPS: dict = {}  # signature -> the loop compiled for it (numba's own registry, keyed by what it was given)

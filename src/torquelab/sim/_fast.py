@@ -1,4 +1,4 @@
-"""The compiled fast path of sampled-data runs: when it applies, and how a run is handed to it.
+"""The sampled-data runs' driver, and when the compiled fast path applies.
 
 ``simulate`` takes it by itself, with nothing to ask for, when every part of
 the run declares a compiled form (:func:`plan` says which, and returns None
@@ -15,13 +15,14 @@ otherwise, so the run takes the general loop of ``_loop.py``):
   PoseWaypoints);
 - numba importable.
 
-The compiled loop (``_compiled_loop``) performs the general loop's operations
-in the same order, and the law's step is the very function its Python
-``controller`` calls, so the two paths differ only in the plant's rigid-body
-dynamics (our ABA in place of Pinocchio's, equal to round-off:
-tests/robot/test_compiled_dynamics.py) and a fast run equals the general one
-to round-off amplified by the closed loop. The messages come from
-``_messages``, as the general loop's.
+Both loops are the one control period ``_compiled_loop._sampled_loop``
+(:class:`FastRun` compiled, :class:`GeneralRun` run by Python, driven alike
+by :class:`SampledRun`: pieces, stops, exceptions, messages), and the law's
+step is the very function its Python ``controller`` calls, so the two paths
+differ only in the plant's rigid-body dynamics (our ABA in place of
+Pinocchio's, equal to round-off: tests/robot/test_compiled_dynamics.py) and a
+fast run equals the general one to round-off amplified by the closed loop.
+The messages come from ``_messages``.
 """
 
 from __future__ import annotations
@@ -35,11 +36,11 @@ import numpy as np
 from ..control import CompiledLaw, check_compiled, compiled_pair, ref_width
 from ..control._compiled import dummy_model, user_law
 from ..robot.compiled import frame_arrays, make_kernel, model_arrays
-from ._loop import Setup
+from ._loop import LawRaised, Setup
 from ._messages import law_failure_message, law_raised_message, blow_up_message, reached_message
 from ._watch import Watcher
 
-__all__ = ["plan", "FastRun", "COMPILING"]
+__all__ = ["plan", "general", "SampledRun", "FastRun", "GeneralRun", "COMPILING"]
 
 _PIECES = 200  # a watched run goes in at least this many pieces (a stop request is seen between them)
 COMPILING = ("compiling the simulator's fast loop for this law (numba; once per law after an install, "
@@ -77,40 +78,38 @@ def _said_if_slow(announce, said: list):
         timer.cancel()
 
 
-class FastRun:
-    """A sampled run the compiled loop can take: the arrays it needs, read once from the run's parts."""
+class SampledRun:
+    """A sampled run: the one control period (``_compiled_loop._sampled_loop``) over K samples, in pieces when
+    watched, with its failures worded by ``_messages``. :class:`FastRun` runs it compiled, :class:`GeneralRun` as
+    Python over Pinocchio; the driver below is theirs alike."""
 
-    def __init__(self, setup: Setup, plant_arrays, law, ref, watcher=None, said: list | None = None) -> None:
+    def __init__(self, setup: Setup, watcher=None, said: list | None = None) -> None:
         self.said = [] if said is None else said  # whether this run already said that it compiles
         self.setup = setup
-        self.plant_arrays = plant_arrays
-        self.law = law  # (step, params, signature, law model arrays)
-        self.ref = ref  # (evaluate, data)
         self.watcher = watcher
 
-    def _task_log(self, period, K: int) -> None:
-        """The tool's logged pose and sigma_min of the plant, computed by the compiled kinematics."""
-        from ._compiled_loop import task_log
+    path = ""
 
-        task = self.setup.task
-        where = frame_arrays(self.setup.plant, task.fid, self.plant_arrays)
-        if where is None:
-            return  # TaskRun.log computes them
-        poses, sigma = np.empty((K, 4, 4)), np.empty(K)
-        task_log(self.plant_arrays, period.q, K, where[0], where[1], where[2], task.rows, poses, sigma)
-        period.task_log = (poses, sigma)
+    def _loop(self, period, args: tuple):
+        """``(loop, law, fixed)``: the loop function, the law it calls, its fixed leading arguments."""
+        raise NotImplementedError
+
+    def _law_exception(self, exc: Exception, t: float) -> BaseException | None:
+        """The law's own exception behind ``exc`` from the loop (None: ``exc`` is the run's error, raised)."""
+        raise NotImplementedError
+
+    def _task_log(self, period, K: int) -> None:
+        """Log the tool's pose and sigma_min for the first K samples (left to TaskRun.log here)."""
 
     def _watched(self, piece, state, K: int, T: float, out):
         """The run in pieces: at most 1/200 of the run each, cut at the watcher's report times.
 
         Before each piece, a stop request ends the run with a NaN output at the
-        piece's first sample (as a stopped watcher answers on the general loop
-        from the first sample after the request; a request made while a piece
-        runs, by a signal, is seen at the piece's end, so at most 1/200 of the
-        run later). ``report(t)`` comes at the first sample at or after
-        ``next_report()``, before that sample runs; a stop asked for there lets
-        that sample run and ends the run at the next, as on the general loop.
-        A run in pieces is the run in one.
+        piece's first sample (a request made while a piece runs, by a signal,
+        is seen at the piece's end, so at most 1/200 of the run later).
+        ``report(t)`` comes at the first sample at or after ``next_report()``,
+        before that sample runs; a stop asked for there lets that sample run and
+        ends the run at the next. A run in pieces is the run in one.
         """
         watcher = self.watcher
         chunk = max(1, math.ceil(K / _PIECES))
@@ -153,16 +152,9 @@ class FastRun:
             k = b
 
     def run(self, period, K: int, q0, qd0, T: float, substeps: int, max_speed: float):
-        """Run ``K`` samples into ``period``'s logs; ``(last, success, status, message, steps, q, v, z)``.
-
-        The same tuple, messages and logs as the general loop of ``_simulate``.
-        """
-        from ._compiled_loop import loop_for
-
+        """Run ``K`` samples into ``period``'s logs; ``(last, success, status, message, steps, q, v, z)``."""
         s = self.setup
         n, n_z = s.n, s.n_z
-        step, params, sig, law_model = self.law
-        ref_fn, rdata = self.ref
         gain = np.ones(n) if s.gain is None else np.array(s.gain, dtype=float)
         lo, hi = np.array(-s.u_lim, dtype=float), np.array(s.u_lim, dtype=float)
         q_out, v_out, z_out = np.empty(n), np.empty(n), np.empty(n_z)
@@ -174,32 +166,33 @@ class FastRun:
         else:
             logs = (ref["q"], ref["qd"], ref["qdd"])
         state = (np.array(q0, dtype=float), np.array(qd0, dtype=float), np.array(s.z0, dtype=float))
-        fixed = (params, law_model, s.update == "discrete", ref_fn, rdata, self.plant_arrays, gain, lo, hi,
-                 bool(s.limited), int(K), float(T), int(substeps), float(max_speed))
+        common = (s.update == "discrete", gain, lo, hi, bool(s.limited), int(K), float(T), int(substeps),
+                  float(max_speed))
         outs = (period.t, period.q, period.qd, period.u, period.u_cmd, period.z, *logs, q_out, v_out, z_out,
                 law_u, law_z)
-        announce = getattr(self.watcher, "announce", None)
-        with _said_if_slow(announce, self.said):
-            loop = loop_for(sig, fixed + state + outs + (0, 1, False, at))
-
+        loop, law, fixed = self._loop(period, common, state + outs + (0, 1, False, at))
         raised: list[BaseException] = []
+        by_reference: list[bool] = []
 
         def piece(k0: int, k1: int, state, stop_first: bool = False):
             try:
-                return loop(step, *fixed, *state, *outs, k0, k1, stop_first, at)
-            except Exception as exc:  # the law's step raised: the run ends at that sample, as on the general loop
+                return loop(law, *fixed, *state, *outs, k0, k1, stop_first, at)
+            except Exception as exc:  # the law raised: the run ends at that sample, its samples kept
                 k = int(at[0])
-                exc.add_note(f"(raised at t = {k * T:g} s in the run of {type(s.controller).__name__} "
-                             "by torquelab.simulate, on the compiled loop)")
-                raised.append(exc)
+                original = self._law_exception(exc, k * T)
+                if original is None:
+                    raise
+                raised.append(original)
+                by_reference.append(getattr(exc, "by_reference", False))
                 period.u[k] = period.u_cmd[k] = np.nan
                 q_out[:], v_out[:], z_out[:] = period.q[k], period.qd[k], period.z[k]
                 return 6, k, k - k0
 
-        if self.watcher is None:
-            status, last, steps = piece(0, K, state)
-        else:
-            status, last, steps = self._watched(piece, state, K, T, (q_out, v_out, z_out))
+        with np.errstate(invalid="ignore", over="ignore"):  # a law's overflow to inf is the run's to report
+            if self.watcher is None:
+                status, last, steps = piece(0, K, state)
+            else:
+                status, last, steps = self._watched(piece, state, K, T, (q_out, v_out, z_out))
         if s.kind == "task":
             self._task_log(period, last + 1)
         success, message = True, reached_message(K, T)
@@ -209,8 +202,79 @@ class FastRun:
             success = False
             message = law_failure_message(last * T, law_u, law_z, z_out, n, n_z, s.state_names)
         elif status == 6:
-            success, message = False, law_raised_message(last * T, raised[-1], s.controller)
+            success, message = False, law_raised_message(last * T, raised[-1], s.controller,
+                                                           s.reference if by_reference[-1] else None)
         return last, success, status, message, steps, q_out, v_out, z_out
+
+
+class FastRun(SampledRun):
+    """A sampled run the compiled loop can take: the arrays it needs, read once from the run's parts."""
+
+    path = "fast"
+
+    def __init__(self, setup: Setup, plant_arrays, law, ref, watcher=None, said: list | None = None) -> None:
+        super().__init__(setup, watcher, said)
+        self.plant_arrays = plant_arrays
+        self.law = law  # (step, params, signature, law model arrays)
+        self.ref = ref  # (evaluate, data)
+
+    def _task_log(self, period, K: int) -> None:
+        """The tool's logged pose and sigma_min of the plant, computed by the compiled kinematics."""
+        from ._compiled_loop import task_log
+
+        task = self.setup.task
+        where = frame_arrays(self.setup.plant, task.fid, self.plant_arrays)
+        if where is None:
+            return  # TaskRun.log computes them
+        poses, sigma = np.empty((K, 4, 4)), np.empty(K)
+        task_log(self.plant_arrays, period.q, K, where[0], where[1], where[2], task.rows, poses, sigma)
+        period.task_log = (poses, sigma)
+
+    def _loop(self, period, common: tuple, rest: tuple):
+        from ._compiled_loop import loop_for
+
+        step, params, sig, law_model = self.law
+        ref_fn, rdata = self.ref
+        discrete, *limits = common
+        fixed = (params, law_model, discrete, ref_fn, rdata, self.plant_arrays, *limits)
+        announce = getattr(self.watcher, "announce", None)
+        with _said_if_slow(announce, self.said):
+            loop = loop_for(sig, fixed + rest)
+        return loop, step, fixed
+
+    def _law_exception(self, exc: Exception, t: float) -> BaseException:
+        exc.add_note(f"(raised at t = {t:g} s in the run of {type(self.setup.controller).__name__} "
+                     "by torquelab.simulate, on the compiled loop)")
+        return exc
+
+
+class GeneralRun(SampledRun):
+    """A sampled run on the general loop: the control period run by Python over the plant's Pinocchio dynamics,
+    with the law's Python ``controller`` (a Controller of any kind) and the reference's ``__call__``."""
+
+    path = "general"
+
+    def _loop(self, period, common: tuple, rest: tuple):
+        from ._compiled_loop import general_loop
+
+        controller = self.setup.controller
+        if self.watcher is not None:
+            controller = self.watcher.watched_law
+        law, ref_fn = period.python_step(controller)
+        discrete, *limits = common
+        fixed = (None, None, discrete, ref_fn, None, self.setup.kernel.forward, *limits)
+        return general_loop(), law, fixed
+
+    def _law_exception(self, exc: Exception, t: float) -> BaseException | None:
+        return exc.original if isinstance(exc, LawRaised) else None
+
+
+def general(setup: Setup) -> GeneralRun:
+    """The general loop's run of ``setup`` (any law, reference and robot Pinocchio models)."""
+    controller, watcher = setup.controller, None
+    if isinstance(controller, Watcher):
+        watcher = controller
+    return GeneralRun(setup, watcher)
 
 
 def plan(setup: Setup, t_final: float, T: float) -> FastRun | None:

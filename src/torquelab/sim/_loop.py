@@ -1,11 +1,14 @@
-"""One control period, written once: reference, law, voltage map, saturation, checks, logging.
+"""A run's checked ingredients and its log: what every driver shares.
 
-Every driver (sampled-data, continuous-time, and batched ones to come) is a
-thin loop over :class:`ControlPeriod`: it asks for the command at a state
-(:meth:`ControlPeriod.command`), logs a sample (:meth:`ControlPeriod.record`),
-advances the plant (:func:`rk4_hold` or an ODE solver) and the controller
-state, and finally turns the log into a :class:`Result`
-(:meth:`ControlPeriod.result`).
+:class:`Setup` checks the plant, law and reference of a run and reads what
+they declare. :class:`ControlPeriod` holds the log of ``K`` samples and turns
+it into a :class:`Result` (:meth:`ControlPeriod.result`). It also gives the
+Python side of one control period: the law's call with its output checked,
+the adapters through which the sampled loop (``_compiled_loop._sampled_loop``,
+the one control period of both sampled loops) runs a Python law and
+reference (:meth:`ControlPeriod.python_step`), and the continuous mode's
+command at a state (:meth:`ControlPeriod.command`, inside the ODE's
+derivative).
 
 The per-sample checks are passive (as Gymnasium's ``passive_env_checker``):
 cheap tests on every sample, and on a failure the same description of the
@@ -21,12 +24,14 @@ import numpy as np
 
 from .._validation import check_vector
 from ..control import check_protocol, output_problems, sized
+from ..control._compiled import reference_rows
 from ..robot import check_robot
 from ..trajectory import reference_fields
+from ._messages import limit_notes, nonfinite_states, reference_nonfinite_message
 from ._result import Result
 from ._task import TaskRun, singular_note
 
-__all__ = ["Setup", "ControlPeriod", "LawFailure", "LawRaised", "limit_notes", "rk4_hold"]
+__all__ = ["Setup", "ControlPeriod", "LawFailure", "LawRaised", "rk4_hold"]
 
 
 class LawFailure(Exception):
@@ -39,12 +44,14 @@ class LawFailure(Exception):
 
 
 class LawRaised(Exception):
-    """The law raised at the sample at ``t``: a sampled run stops there with its samples (status 6)."""
+    """The law (or the run's reference, ``by_reference``) raised at the sample at ``t``: a sampled run stops there
+    with its samples (status 6)."""
 
-    def __init__(self, t: float, original: BaseException) -> None:
+    def __init__(self, t: float, original: BaseException, by_reference: bool = False) -> None:
         super().__init__(str(original))
         self.t = t
         self.original = original
+        self.by_reference = by_reference
 
 
 class Setup:
@@ -113,7 +120,6 @@ class ControlPeriod:
         self.z = np.empty((K, n_z))
         self.ref = {name: np.empty((K, *shape)) for name, shape in setup.fields}
         self._ref_logs = tuple((name, self.ref[name]) for name, _ in setup.fields)
-        self._law = setup.controller.controller
         self._reference = setup.reference
         self._shapes = ((n,), (n_z,))
         self._zero_u, self._zero_z = np.zeros(n), np.zeros(n_z)
@@ -125,29 +131,21 @@ class ControlPeriod:
         self.command = self._make_command()
         self.record = self._make_record()
 
-    def _make_command(self):
-        """``command`` as a closure over its constants (it runs once per sample: no attribute lookups)."""
-        law, reference, controller = self._law, self._reference, self.s.controller
+    def _make_call(self, controller):
+        """``call(t, q, v, ref, z) -> (u_cmd, z_out)``: ``controller``'s law, its output checked (a closure over
+        its constants: it runs once per sample)."""
+        law = controller.controller
         (n,), (n_z,) = self._shapes
         shape_u, shape_z = self._shapes
-        zero_u = self._zero_u
-        lo, hi, limited, gain = self._lo, self._hi, self._limited, self._gain
-        names = self.s.state_names
         ndarray, f64 = np.ndarray, np.dtype(np.float64)
-        minimum, maximum, asarray = np.minimum, np.maximum, np.asarray
+        asarray = np.asarray
 
-        def command(t: float, q: np.ndarray, v: np.ndarray, z: np.ndarray):
-            """Reference and law at (t, q, v, z): ``(ref, u_commanded, u_applied, z_out)``.
+        def call(t: float, q: np.ndarray, v: np.ndarray, ref, z: np.ndarray):
+            """The law at (t, q, v, ref, z): ``(u, z_out)`` as float arrays of their shapes, unchecked for finiteness.
 
-            ``u_commanded`` is joint torque (a voltage law's volts mapped through
-            the plant's actuators); ``u_applied`` is it clipped to the plant's
-            limits; ``z_out`` is ``z_dot`` or the next state. The state is handed
-            to the law read-only. Raises :class:`LawFailure` for a non-finite
-            output and ``ValueError`` for a malformed one.
+            Raises :class:`LawRaised` for an exception from the law, ``ValueError`` for a malformed output.
             """
-            q.flags.writeable = v.flags.writeable = z.flags.writeable = False
             try:
-                ref = reference(t)
                 out = law(t, q, v, ref, z)
             except Exception as exc:  # the user's code raised: the run ends at this sample (status 6), saying where
                 exc.add_note(f"(raised at t = {t:g} s in the run of {type(controller).__name__} by torquelab.simulate; "
@@ -171,6 +169,37 @@ class ControlPeriod:
                 problems = output_problems(out, n, n_z)
                 raise ValueError(f"controller: at t = {t:g} s {type(controller).__name__}.controller(...) "
                                  f"returned a bad output: {'; '.join(problems) or 'not a (u, z_dot) pair of arrays'}")
+            return u_cmd, z_out
+
+        return call
+
+    def _make_command(self):
+        """``command`` as a closure over its constants (the continuous mode's period: it runs at every evaluation)."""
+        call, reference = self._make_call(self.s.controller), self._reference
+        (n,), (n_z,) = self._shapes
+        zero_u = self._zero_u
+        lo, hi, limited, gain = self._lo, self._hi, self._limited, self._gain
+        names = self.s.state_names
+        minimum, maximum = np.minimum, np.maximum
+        controller = self.s.controller
+
+        def command(t: float, q: np.ndarray, v: np.ndarray, z: np.ndarray):
+            """Reference and law at (t, q, v, z): ``(ref, u_commanded, u_applied, z_out)``.
+
+            ``u_commanded`` is joint torque (a voltage law's volts mapped through
+            the plant's actuators); ``u_applied`` is it clipped to the plant's
+            limits; ``z_out`` is ``z_dot`` or the next state. The state is handed
+            to the law read-only (q, v and z are made so). Raises :class:`LawFailure`
+            for a non-finite output and ``ValueError`` for a malformed one.
+            """
+            q.flags.writeable = v.flags.writeable = z.flags.writeable = False
+            try:
+                ref = reference(t)
+            except Exception as exc:
+                exc.add_note(f"(raised at t = {t:g} s in the run of {type(controller).__name__} by torquelab.simulate, "
+                             "by its reference)")
+                raise LawRaised(t, exc, by_reference=True) from exc
+            u_cmd, z_out = call(t, q, v, ref, z)
             # x @ 0 is 0 exactly when x is finite (inf * 0 and nan * 0 are nan), with no overflow
             if not (u_cmd @ zero_u == 0.0 and (not n_z or z_out @ (z_out * 0.0) == 0.0)):
                 raise LawFailure(t, "; ".join(output_problems((u_cmd, z_out), n, n_z))
@@ -181,6 +210,58 @@ class ControlPeriod:
             return ref, u_cmd, u, z_out
 
         return command
+
+    def python_step(self, controller):
+        """The general loop's ``law`` and ``ref_fn`` (``_compiled_loop._sampled_loop``): Python callables of the
+        compiled step's and evaluator's signatures around ``controller``'s law and the run's reference.
+
+        ``ref_fn(t, data, rows)`` calls the reference, checks its fields (a field of
+        the wrong shape is a ``ValueError``, never broadcast) and writes them into
+        the rows the loop logs; ``law(t, q, v, rows, z, p, K, u, z_out)`` hands the
+        law that Reference object and the state read-only, checks its output and
+        writes it into the loop's buffers. An exception from the reference or the
+        law is raised as :class:`LawRaised` (by ``law``, at the sample the
+        reference raised at: its rows are NaN there).
+        """
+        call = self._make_call(controller)
+        reference, kind, n = self._reference, self.s.kind, self.s.n
+        fields = tuple((name, shape) for name, shape in self.s.fields)
+        current: list = [None, None]  # the sample's Reference, or the LawRaised of a reference that raised
+        views: list = [None, None, None, None, None, None]  # q, v, z and their read-only views
+
+        def ref_fn(t: float, data, rows: np.ndarray) -> None:
+            try:
+                ref = reference(t)
+            except Exception as exc:
+                exc.add_note(f"(raised at t = {t:g} s in the run of {type(controller).__name__} by torquelab.simulate, "
+                             "by its reference)")
+                current[0], current[1] = None, LawRaised(t, exc, by_reference=True)
+                rows[:] = np.nan
+                return
+            for name, shape in fields:
+                value = getattr(ref, name, None)
+                if getattr(value, "shape", None) != shape:
+                    raise ValueError(
+                        f"reference: at t = {t:g} s its .{name} is "
+                        + ("missing" if value is None else f"of shape {np.shape(value)}")
+                        + f"; a {kind!r} reference gives .{name} of shape {shape} at every time"
+                    )
+            reference_rows(ref, kind, n, rows)
+            current[0] = ref
+
+        def law(t: float, q, v, rows, z, p, K, u_out, z_buf) -> None:
+            if current[1] is not None:
+                raise current[1]
+            if q is not views[0] or v is not views[1] or z is not views[2]:  # the loop's arrays: views made once
+                views[:3] = q, v, z
+                views[3:] = q.view(), v.view(), z.view()
+                for w in views[3:]:
+                    w.flags.writeable = False
+            u_cmd, z_out = call(t, views[3], views[4], current[0], views[5])
+            u_out[:] = u_cmd
+            z_buf[:] = z_out
+
+        return law, ref_fn
 
     def _make_record(self):
         """``record`` as a closure over the log arrays."""
@@ -229,18 +310,20 @@ class ControlPeriod:
         """The first ``K`` samples as a Result, with the after-run checks applied.
 
         A reference value that was not finite ends the run at that sample
-        (status 3). Saturation and velocity-limit excursions are added to the
-        message, per joint.
+        (status 3), before the last sample of a run whose law or reference
+        raised there (status 6: a reference that raised left NaN). Saturation
+        and velocity-limit excursions are added to the message, per joint.
         """
         plant = self.s.plant
+        checked = K - 1 if status == 6 else K
         for name, log in self._ref_logs:
-            rows = log[:K].reshape(K, -1)
+            rows = log[:checked].reshape(checked, -1)
             bad = ~np.isfinite(rows).all(axis=1)
             if bad.any():
                 k0 = int(np.argmax(bad))
                 K = k0 + 1
                 success, status = False, 3
-                message = f"the reference returned a non-finite {name} at t = {self.t[k0]:g} s"
+                message = reference_nonfinite_message(name, self.t[k0])
         s = slice(0, K)
         res = Result(
             t=self.t[s], q=self.q[s], qd=self.qd[s], u=self.u[s], u_commanded=self.u_cmd[s], z=self.z[s],
@@ -258,19 +341,6 @@ class ControlPeriod:
         if notes:
             object.__setattr__(res, "message", res.message + "; " + "; ".join(notes))
         return res
-
-
-def limit_notes(plant: Any, saturation_fraction: np.ndarray, velocity_exceeded_at: np.ndarray) -> list[str]:
-    """The message's notes on a run's limits: saturation per joint, first velocity-limit excursion (nan: none)."""
-    notes = []
-    for i, frac in enumerate(saturation_fraction):
-        if frac > 0:
-            notes.append(f"{plant.joint_names[i]} was at its {plant.torque_limit_kinds[i]} limit "
-                         f"{100 * frac:.3g} % of the time")
-    for i in np.nonzero(~np.isnan(velocity_exceeded_at))[0]:
-        notes.append(f"{plant.joint_names[i]} exceeded its velocity limit {plant.velocity_limits[i]:g} "
-                     f"first at t = {velocity_exceeded_at[i]:g} s")
-    return notes
 
 
 def rk4_hold(forward, q: np.ndarray, v: np.ndarray, u: np.ndarray, h: float, steps: int):
@@ -292,19 +362,6 @@ def rk4_hold(forward, q: np.ndarray, v: np.ndarray, u: np.ndarray, h: float, ste
     return q, v
 
 
-def blow_up(q: np.ndarray, v: np.ndarray, z: np.ndarray, max_speed: float,
-            names: tuple[str, ...] = ()) -> str | None:
-    """What is wrong with a state after a step, or None (the cheap test passed or all is well)."""
-    speed = np.abs(v).max()
-    if speed <= max_speed and np.isfinite(q).all() and np.isfinite(z).all():
-        return None
-    if np.isfinite(speed) and np.isfinite(q).all():
-        if np.isfinite(z).all():
-            return f"joint speed {speed:.3g} exceeded max_speed = {max_speed:g}"
-        return "the controller state became non-finite" + nonfinite_states(names, z)
-    return "the state became non-finite"
-
-
 def state_names(controller: Any, n_z: int) -> tuple[str, ...]:
     """The law's names for its state entries (its ``state_names``), or z0, z1, ... (checked)."""
     names = getattr(controller, "state_names", None)
@@ -314,15 +371,3 @@ def state_names(controller: Any, n_z: int) -> tuple[str, ...]:
             or len(set(names)) != n_z:
         raise ValueError(f"controller.state_names: expected {n_z} distinct str (one per state), got {names!r:.80}")
     return tuple(names)
-
-
-def nonfinite_states(names: tuple[str, ...], *states: np.ndarray) -> str:
-    """" (controller state not finite: name, ...)" for the first of ``states`` with a non-finite entry, else ""."""
-    for z in states:
-        bad = np.nonzero(~np.isfinite(z))[0]
-        if bad.size:
-            listed = ", ".join(names[i] for i in bad[:5]) + (f" and {bad.size - 5} more" if bad.size > 5 else "")
-            return f" (controller state not finite: {listed})"
-    return ""
-
-

@@ -11,8 +11,12 @@ control instants.
 Continuous-time (``control_period=None``): the law sits inside the derivative
 and ``scipy.integrate.solve_ivp`` integrates [q; qd; z] to ``rtol``/``atol``.
 
-Both drivers are loops over the one control period of ``_loop.py``
-(reference, law, voltage map, saturation, checks, logging).
+The sampled-data mode runs the one control period of
+``_compiled_loop._sampled_loop``: compiled where every part of the run has a
+compiled form (``_fast.plan``), else the same function run by Python over
+Pinocchio (``_fast.general``). The continuous mode's derivative calls
+``_loop.ControlPeriod.command`` (reference, law, voltage map, saturation,
+checks), and its messages come from ``_messages`` as the sampled loop's do.
 
 A controller whose ``output`` attribute is ``"voltage"`` (e.g.
 :class:`torquelab.control.VoltageDrive`) commands motor voltages: the plant's
@@ -31,9 +35,10 @@ from scipy.integrate import solve_ivp
 
 from .._validation import check_finite_scalar, check_int, check_vector, strict_kwargs
 from ..robot import Robot
-from ._fast import plan
-from ._messages import blow_up_message, law_failure_text_message, law_raised_message, reached_message
-from ._loop import ControlPeriod, LawFailure, LawRaised, Setup, blow_up, rk4_hold
+from ._fast import general, plan
+from ._messages import (gave_up_message, law_failure_text_message, plant_nonfinite_message, solved_message,
+                        solver_failed_message, speed_message)
+from ._loop import ControlPeriod, LawFailure, LawRaised, Setup
 from ._result import Result
 from ._spec import run_spec
 
@@ -179,63 +184,13 @@ def _check_memory(K: int, n: int, n_z: int, name: str, value: float) -> None:
 
 def _sampled(setup: Setup, K: int, q0, qd0, T: float, substeps: int, max_speed: float, spec) -> Result:
     period = ControlPeriod(setup, K)
-    fd = setup.kernel.forward
-    command, record = period.command, period.record
-    discrete = setup.update == "discrete"
-    n_z = setup.n_z
-    h = T / substeps
-    speed2 = max_speed * max_speed
-    q, v, z = q0.copy(), qd0.copy(), setup.z0.copy()
     setup.check_first(0.0)
-    success, status, message, last = True, 0, reached_message(K, T), K - 1
-    steps = 0
-    fast = plan(setup, (K - 1) * T, T)  # the compiled loop, where it covers the law, reference and robot
-    if fast is not None:
-        last, success, status, message, steps, q, v, z = fast.run(period, K, q0, qd0, T, substeps, max_speed)
-    else:
-        # x @ 0 (the finiteness test of ControlPeriod.command) flags inf as "invalid": the run reports it
-        with np.errstate(invalid="ignore", over="ignore"):
-            last, success, status, message, steps, q, v, z = _sampled_loop(
-                K, T, h, substeps, speed2, max_speed, n_z, discrete, command, record, period, fd, q, v, z,
-                success, status, message, last, steps)
-    res = period.result(last + 1, success=success, message=message, status=status, mode="sampled",
-                        control_period=T, substeps=substeps, nfev=4 * substeps * steps, spec=spec,
-                        path="general" if fast is None else "fast")
-    return res  # why an unstable sampled loop blew up or rang at its limits: analysis.likely_cause, asked by the caller
-
-
-def _sampled_loop(K, T, h, substeps, speed2, max_speed, n_z, discrete, command, record, period, fd, q, v, z,
-                  success, status, message, last, steps):
-    for k in range(K):
-        t = k * T
-        try:
-            ref, u_cmd, u, z_out = command(t, q, v, z)
-        except LawFailure as failure:
-            period.record_failure(k, t, q, v, z)
-            success, status, last = False, 2, k
-            message = law_failure_text_message(t, failure.text)
-            break
-        except LawRaised as raised:  # the law's own exception: the samples before it are kept
-            period.record_failure(k, t, q, v, z)
-            success, status, last = False, 6, k
-            message = law_raised_message(t, raised.original, period.s.controller)
-            break
-        record(k, t, q, v, z, ref, u_cmd, u)
-        if k == K - 1:
-            break
-        q, v = rk4_hold(fd, q, v, u, h, substeps)
-        steps += 1
-        if n_z:
-            z = np.array(z_out) if discrete else z + T * z_out
-        # fast path: |v|_2 <= max_speed implies every |v_i| <= max_speed (and v finite,
-        # hence q finite, since RK4 only adds finite multiples of v to q)
-        if v @ v <= speed2 and (not n_z or math.isfinite(z @ z)):
-            continue
-        if blow_up(q, v, z, max_speed, period.s.state_names) is not None:
-            success, status, last = False, 1, k
-            message = blow_up_message(t, T, q, v, z, max_speed, period.s.state_names)
-            break
-    return last, success, status, message, steps, q, v, z
+    # the compiled loop where it covers the law, reference and robot, else the same period run by Python
+    run = plan(setup, (K - 1) * T, T) or general(setup)
+    last, success, status, message, steps, q, v, z = run.run(period, K, q0, qd0, T, substeps, max_speed)
+    return period.result(last + 1, success=success, message=message, status=status, mode="sampled",
+                         control_period=T, substeps=substeps, nfev=4 * substeps * steps, spec=spec, path=run.path)
+    # why an unstable sampled loop blew up or rang at its limits: analysis.likely_cause, asked by the caller
 
 
 class _OutOfBudget(Exception):
@@ -267,8 +222,7 @@ def _integrate_in_chunks(rhs, event, y0, t_eval, method, rtol, atol, max_evaluat
                                 rtol=rtol, atol=atol, events=event)
         except _OutOfBudget as stop:
             return (np.concatenate(ts), np.vstack(ys), 4,
-                    f"gave up at t = {stop.t:g} s after max_evaluations = {max_evaluations} derivative evaluations "
-                    "(stiff or discontinuous dynamics, e.g. Coulomb friction near rest: try the sampled-data mode)")
+                    gave_up_message(stop.t, max_evaluations))
         except (LawFailure, _NonFinite) as stop:
             # keep this chunk's samples before the failure: integrate again up to them
             before = t_eval[a + 1 : b + 1][t_eval[a + 1 : b + 1] < stop.t]
@@ -284,14 +238,14 @@ def _integrate_in_chunks(rhs, event, y0, t_eval, method, rtol, atol, max_evaluat
                     pass
             if isinstance(stop, LawFailure):
                 return (np.concatenate(ts), np.vstack(ys), 2,
-                        f"controller returned a non-finite output at t = {stop.t:g} s ({stop.text})")
+                        law_failure_text_message(stop.t, stop.text))
             return (np.concatenate(ts), np.vstack(ys), 1,
-                    f"blow-up at t = {stop.t:g} s: the plant's acceleration became non-finite")
+                    plant_nonfinite_message(stop.t))
         except _LawRaised as raised:
             raise raised.original from None
         except Exception as exc:  # the solver itself broke down: keep what came before
             return (np.concatenate(ts), np.vstack(ys), 4,
-                    f"integration failed after t = {ts[-1][-1]:g} s: {type(exc).__name__}: {exc}")
+                    solver_failed_message(ts[-1][-1], f"{type(exc).__name__}: {exc}"))
         # solve_ivp leaves y a list when it stops before its first output time
         Y = np.asarray(sol.y, dtype=float).T if len(sol.t) else np.empty((0, y.shape[0]))
         finite = np.all(np.isfinite(Y), axis=1)
@@ -300,13 +254,13 @@ def _integrate_in_chunks(rhs, event, y0, t_eval, method, rtol, atol, max_evaluat
         ys.append(Y[:keep])
         if sol.status == 1:
             return (np.concatenate(ts), np.vstack(ys), 1,
-                    f"blow-up at t = {sol.t_events[0][0]:g} s: joint speed exceeded max_speed = {max_speed:g}")
+                    speed_message(sol.t_events[0][0], max_speed))
         if sol.status < 0 or keep < len(finite):
             reached = ts[-1][-1] if keep else t_eval[a]
             code = 1 if keep < len(finite) else 4
-            return np.concatenate(ts), np.vstack(ys), code, f"integration failed after t = {reached:g} s: {sol.message}"
+            return np.concatenate(ts), np.vstack(ys), code, solver_failed_message(reached, sol.message)
         y = Y[-1]
-    return np.concatenate(ts), np.vstack(ys), 0, f"reached t = {t_eval[-1]:g} s ({calls[0]} derivative evaluations)"
+    return np.concatenate(ts), np.vstack(ys), 0, solved_message(t_eval[-1], calls[0])
 
 
 def _continuous(setup: Setup, t_final, q0, qd0, method, rtol, atol, dt_out, max_speed, max_evaluations, spec) -> Result:
@@ -325,7 +279,7 @@ def _continuous(setup: Setup, t_final, q0, qd0, method, rtol, atol, dt_out, max_
         period.record_failure(0, 0.0, q0.copy(), qd0.copy(), setup.z0.copy())
         return period.result(1, success=False, status=2, mode="continuous", control_period=None, substeps=None,
                              nfev=0, spec=spec,
-                             message=f"controller returned a non-finite output at t = 0 s ({failure.text})")
+                             message=law_failure_text_message(0.0, failure.text))
     calls = [0]
     zero_n = np.zeros(n)
 

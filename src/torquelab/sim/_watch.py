@@ -1,11 +1,11 @@
 """The watcher protocol: progress reports and stop requests around a run's law (sim's, implemented elsewhere).
 
 A :class:`Watcher` is a law around a law that reports progress and stops the
-run on request (the experiment's monitor: a progress bar and Ctrl-C). On the
-general loop it acts as a law (its ``controller`` reports and answers NaN once
-stopped); the compiled loop runs the watched law compiled, in pieces between
-report times, and calls the hooks below where ``controller`` would act, so a
-watched run ends at the same sample on both paths.
+run on request (the experiment's monitor: a progress bar and Ctrl-C). The
+sampled loops (compiled and general alike) run the watched law in pieces
+between report times and call the hooks below, so a watched run ends at the
+same sample on both paths; in the continuous mode it acts as a law (its
+``controller`` reports and answers NaN once stopped).
 """
 
 from __future__ import annotations
