@@ -69,10 +69,12 @@ def test_evaluation_matches_the_coefficients():
 
 
 def test_held_values_cannot_be_changed_by_a_caller():
+    """Every evaluation gives new arrays: a caller that writes into one changes nothing the trajectory holds."""
     traj = cubic([0.0], [1.0], 1.0)
-    with pytest.raises(ValueError):
-        traj(2.0).q[0] = 5.0
+    held = traj(2.0).q
+    held[0] = 5.0
     np.testing.assert_array_equal(traj(3.0).q, [1.0])
+    np.testing.assert_array_equal(traj(2.0).q, [1.0])
     assert not traj.coefficients.flags.writeable and not traj.breaks.flags.writeable
 
 

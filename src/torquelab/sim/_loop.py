@@ -317,7 +317,7 @@ class ControlPeriod:
         plant = self.s.plant
         checked = K - 1 if status == 6 else K
         for name, log in self._ref_logs:
-            rows = log[:checked].reshape(checked, -1)
+            rows = log[:checked].reshape(checked, int(np.prod(log.shape[1:])))
             bad = ~np.isfinite(rows).all(axis=1)
             if bad.any():
                 k0 = int(np.argmax(bad))

@@ -7,8 +7,8 @@ triple ``(a (m,), b (r, c), c (K, r, c))`` of float64 arrays, so the loop is
 compiled once for every reference kind and each evaluator once by itself.
 ``out`` is (3, >= n): rows q, qd, qdd of a joint reference, or for a task
 reference row 0 the pose (4 x 4, row-major) and rows 1 and 2 the twist and its
-rate (6), world axes. Each evaluates as its class's ``evaluate`` does, in the
-same order of operations (tests/sim/test_fast_path.py compares them).
+rate (6), world axes. Each is also its class's Python ``evaluate`` (called from
+Python through numba's dispatcher), so a reference's formula exists once.
 """
 
 from __future__ import annotations
@@ -22,7 +22,6 @@ from .._jit import jit
 
 __all__ = ["setpoint", "piecewise", "sinusoid", "circle", "segments", "data", "exact"]
 
-WRAP = 1e300  # |omega t| beyond this: the Sinusoid reduces t modulo its periods; not compiled
 _NONE1, _NONE2, _NONE3 = np.zeros(1), np.zeros((1, 1)), np.zeros((1, 1, 1))
 
 
@@ -72,12 +71,15 @@ def piecewise(t, data, out):
 
 @jit
 def sinusoid(t, data, out):
-    """A Sinusoid: data[2] = sine (4, 3, n): gain, omega, phase, bias of rows q, qd, qdd."""
+    """A Sinusoid: data[2] = sine (6, 3, n): gain, omega, phase, bias, period of rows q, qd, qdd, and (in every
+    entry) the |t| beyond which t is first reduced modulo each period (there omega t could overflow)."""
     sine = data[2]
     n = sine.shape[2]
+    wrap = abs(t) > sine[5, 0, 0]
     for r in range(3):
         for j in range(n):
-            out[r, j] = sine[0, r, j] * math.sin(sine[1, r, j] * t + sine[2, r, j]) + sine[3, r, j]
+            tt = np.fmod(t, sine[4, r, j]) if wrap else t
+            out[r, j] = sine[0, r, j] * math.sin(sine[1, r, j] * tt + sine[2, r, j]) + sine[3, r, j]
 
 
 @jit

@@ -83,8 +83,8 @@ class Sinusoid(Trajectory):
         self.offset = _readonly(offset)
         self.phase = _readonly(phase)
         # q, qd and qdd are one sinusoid each, shifted by a quarter and a half
-        # period: rows of gain * sin(omega t + phase) + bias, five NumPy
-        # operations per call. The phase is reduced to (-2 pi, 2 pi) (exactly:
+        # period: rows of gain * sin(omega t + phase) + bias (the compiled
+        # evaluator trajectory._compiled.sinusoid, also behind evaluate). The phase is reduced to (-2 pi, 2 pi) (exactly:
         # fmod is exact), so that omega t + phase cannot overflow.
         p = np.fmod(phase, 2.0 * math.pi)
         self._omega = np.stack([omega, omega, omega])
@@ -103,23 +103,19 @@ class Sinusoid(Trajectory):
 
         if not _compiled.exact(self, Sinusoid):
             return None
-        omega = 2.0 * np.pi * np.asarray(self.frequency, dtype=float)
-        if float(np.max(omega)) * t_final > _compiled.WRAP:
-            return None
-        a = np.asarray(self.amplitude, dtype=float)
-        p = np.fmod(np.asarray(self.phase, dtype=float), 2.0 * np.pi)
-        sine = np.zeros((4, 3, n))
-        sine[0] = np.stack([a, a * omega, a * omega**2])
-        sine[1] = np.stack([omega, omega, omega])
-        sine[2] = np.stack([p, p + 0.5 * np.pi, p + np.pi])
-        sine[3, 0] = self.offset
+        return self._evaluator()
+
+    def _evaluator(self):
+        from . import _compiled
+
+        sine = np.zeros((6, 3, self.n))
+        sine[0], sine[1], sine[2], sine[3] = self._gain, self._omega, self._phase, self._bias
+        sine[4], sine[5] = self._period, self._t_wrap
         return _compiled.sinusoid, _compiled.data(c=sine)
 
     def evaluate(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Return ``(q, qd, qdd)``, each of shape ``(n,)``, at time ``t`` [s]."""
-        if abs(t) > self._t_wrap:
-            t = np.fmod(t, self._period)
-        out = self._gain * np.sin(self._omega * t + self._phase) + self._bias
+        """Return ``(q, qd, qdd)``, each of shape ``(n,)``, at time ``t`` [s] (new arrays)."""
+        out = self._rows(t, self.n)
         return out[0], out[1], out[2]
 
     def __repr__(self) -> str:

@@ -4,7 +4,6 @@ quintic, minimum-jerk, trapezoidal and via-point references."""
 from __future__ import annotations
 
 import math
-from bisect import bisect_right
 from dataclasses import dataclass
 
 import numpy as np
@@ -112,18 +111,15 @@ class PiecewisePolynomial(Trajectory):
         self._K = K
         # Per segment, one (3 n, d + 1) matrix whose row r n + j holds the
         # coefficients of the r-th derivative of joint j (ascending powers,
-        # zero-padded): one matrix-vector product with [1, tau, tau^2, ...]
-        # gives q, qd and qdd together, the cheapest evaluation in NumPy.
+        # zero-padded), for the end value held after the last segment; the
+        # evaluation is the compiled evaluator's (trajectory._compiled.piecewise).
         d = self.degree
         self._stacked = np.ascontiguousarray(deriv.transpose(1, 0, 3, 2).reshape(K, 3 * self.n, d + 1))
         self._powers = np.arange(d + 1, dtype=np.float64)
         q_start = c[0, 0]
         q_end = self._segment(K - 1, self._breaks[-1] - self._breaks[-2])[0]
-        zero = _readonly(np.zeros(self.n))
         self.q_start = _readonly(q_start)
         self.q_end = _readonly(q_end)
-        self._hold_start = (self.q_start, zero, zero)
-        self._hold_end = (self.q_end, zero, zero)
 
     def _segment(self, k: int, tau: float) -> np.ndarray:
         return self._stacked[k].dot(tau ** self._powers).reshape(3, self.n)
@@ -134,22 +130,20 @@ class PiecewisePolynomial(Trajectory):
 
         if not _compiled.exact(self, PiecewisePolynomial):
             return None
+        return self._evaluator()
+
+    def _evaluator(self):
+        from . import _compiled
+
         return _compiled.piecewise, _compiled.piecewise_data(self.coefficients, self.breaks, self.q_start, self.q_end)
 
     def evaluate(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Return ``(q, qd, qdd)``, each of shape ``(n,)``, at time ``t`` [s].
+        """Return ``(q, qd, qdd)``, each of shape ``(n,)``, at time ``t`` [s] (new arrays).
 
-        The held values before the start and after the end are read-only
-        arrays shared between calls; the others are new arrays.
+        Before the start and after the end the first and last positions are
+        held at rest.
         """
-        if t < self._t0:
-            return self._hold_start
-        if t > self.duration:
-            return self._hold_end
-        k = bisect_right(self._breaks, t) - 1
-        if k >= self._K:
-            k = self._K - 1
-        out = self._segment(k, t - self._breaks[k])
+        out = self._rows(t, self.n)
         return out[0], out[1], out[2]
 
     def __repr__(self) -> str:

@@ -84,6 +84,26 @@ class Described:
         """
         return None
 
+    def _evaluator(self):
+        """``(evaluate, data)`` of the reference's compiled evaluator, whatever the run (a built-in kind's)."""
+        raise NotImplementedError
+
+    def _rows(self, t: float, width: int) -> np.ndarray:
+        """The (3, width) rows of the compiled evaluator at ``t``: a built-in kind's Python ``evaluate`` is its
+        compiled evaluator called from Python, so the formula exists once (``trajectory._compiled``)."""
+        pair = self.__dict__.get("_evaluator_pair")
+        if pair is None:
+            pair = self._evaluator()
+            object.__setattr__(self, "_evaluator_pair", pair)
+        rows = np.zeros((3, width))
+        pair[0](float(t), pair[1], rows)
+        return rows
+
+    def __getstate__(self):
+        state = dict(self.__dict__)
+        state.pop("_evaluator_pair", None)  # the evaluator (a numba dispatcher) is found again after unpickling
+        return state
+
     def spec(self) -> dict | None:
         """A JSON description that rebuilds this reference, or None when none can.
 
@@ -193,6 +213,11 @@ class Setpoint(Trajectory):
 
         if not _compiled.exact(self, Setpoint):
             return None
+        return self._evaluator()
+
+    def _evaluator(self):
+        from . import _compiled
+
         return _compiled.setpoint, _compiled.data(self.q_des)
 
     def evaluate(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

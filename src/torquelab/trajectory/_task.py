@@ -103,12 +103,6 @@ class TaskTrajectory(Described):
         return poses, vel, acc
 
 
-def _pose(R: np.ndarray, p: np.ndarray) -> np.ndarray:
-    T = np.eye(4)
-    T[:3, :3], T[:3, 3] = R, p
-    return T
-
-
 def _bounded(value: float, name: str, what: str) -> None:
     if not (math.isfinite(value) and abs(value) <= _VALUE_LIMIT):
         raise ValueError(f"{name}: the reference's {what} would be {value:.4g}, beyond +-{_VALUE_LIMIT:g}; "
@@ -187,19 +181,18 @@ class Circle(TaskTrajectory):
 
         if not _compiled.exact(self, Circle):
             return None
+        return self._evaluator()
+
+    def _evaluator(self):
+        from . import _compiled
+
         u, v = self.basis
         R = np.eye(3) if self.rotation is None else self.rotation
         return _compiled.circle, _compiled.data(_compiled.flat(self.center, [self.radius], u, v,
                                                               [self.angular_rate, self.start_angle], R))
 
     def evaluate(self, t: float):
-        a = self.start_angle + self._rate * t
-        ca, sa = math.cos(a), math.sin(a)
-        u, v, w, r = self._u, self._v, self._rate, self.radius
-        vel, acc = np.zeros(6), np.zeros(6)
-        vel[:3] = r * w * (-sa * u + ca * v)
-        acc[:3] = -r * w * w * (ca * u + sa * v)
-        return _pose(self._R, self.center + r * (ca * u + sa * v)), vel, acc
+        return _task_rows(self._rows(t, 16))
 
     def __repr__(self) -> str:
         return (f"Circle(center={self.center.tolist()}, radius={self.radius:g}, normal={self.normal.tolist()}, "
@@ -210,23 +203,6 @@ def _profile(value) -> str:
     if not isinstance(value, str) or value not in _PROFILES:
         raise ValueError(f"profile: expected one of {list(_PROFILES)}, got {value!r}")
     return value
-
-
-def _timing(profile: str, tau: float, T: float) -> tuple[float, float, float]:
-    """s, s', s'' at t = tau T of the rest-to-rest timing law on [0, T] (held outside)."""
-    if tau <= 0.0:
-        return 0.0, 0.0, 0.0
-    if tau >= 1.0:
-        return 1.0, 0.0, 0.0
-    if profile == "quintic":
-        s = tau**3 * (10.0 - 15.0 * tau + 6.0 * tau * tau)
-        ds = 30.0 * tau * tau * (1.0 - tau) ** 2 / T
-        dds = 60.0 * tau * (1.0 - tau) * (1.0 - 2.0 * tau) / (T * T)
-    else:  # cubic: acceleration jumps at the ends
-        s = tau * tau * (3.0 - 2.0 * tau)
-        ds = 6.0 * tau * (1.0 - tau) / T
-        dds = 6.0 * (1.0 - 2.0 * tau) / (T * T)
-    return s, ds, dds
 
 
 class Segment:
@@ -258,12 +234,20 @@ class Segment:
         self.t0, self.T, self.profile = t0, T, profile
 
     def evaluate(self, t: float):
-        """``(pose (4, 4), velocity (6,), acceleration (6,))`` at time ``t`` [s] (held outside [t0, t0 + T])."""
-        s, ds, dds = _timing(self.profile, (t - self.t0) / self.T, self.T)
-        R = self.R0 @ pin.exp3(s * self.phi)
-        vel = np.concatenate([ds * self.dp, ds * self.w])
-        acc = np.concatenate([dds * self.dp, dds * self.w])
-        return _pose(R, self.p0 + s * self.dp), vel, acc
+        """``(pose (4, 4), velocity (6,), acceleration (6,))`` at time ``t`` [s] (held outside [t0, t0 + T]).
+
+        The segment alone, through the compiled evaluator of its line.
+        """
+        from . import _compiled
+
+        rows = np.zeros((3, 16))
+        _compiled.segments(float(t), _compiled.segments_data((self,)), rows)
+        return _task_rows(rows)
+
+
+def _task_rows(rows: np.ndarray):
+    """``(pose (4, 4), velocity (6,), acceleration (6,))`` from a compiled task evaluator's (3, 16) rows."""
+    return rows[0].reshape(4, 4), rows[1, :6], rows[2, :6]
 
 
 def _check_motion(A: np.ndarray, B: np.ndarray, T: float, name: str) -> None:
@@ -311,10 +295,15 @@ class Line(TaskTrajectory):
 
         if not _compiled.exact(self, Line):
             return None
+        return self._evaluator()
+
+    def _evaluator(self):
+        from . import _compiled
+
         return _compiled.segments, _compiled.segments_data(self.segments)
 
     def evaluate(self, t: float):
-        return self._segment.evaluate(t)
+        return _task_rows(self._rows(t, 16))
 
     def __repr__(self) -> str:
         return (f"Line(from {self.start_pose[:3, 3].tolist()} to {self.end_pose[:3, 3].tolist()} in "
@@ -369,12 +358,15 @@ class PoseWaypoints(TaskTrajectory):
 
         if not _compiled.exact(self, PoseWaypoints):
             return None
+        return self._evaluator()
+
+    def _evaluator(self):
+        from . import _compiled
+
         return _compiled.segments, _compiled.segments_data(self.segments, self.times)  # the times it searches
 
     def evaluate(self, t: float):
-        k = int(np.searchsorted(self.times, t, side="right")) - 1
-        k = min(max(k, 0), len(self._segments) - 1)
-        return self._segments[k].evaluate(t)
+        return _task_rows(self._rows(t, 16))
 
     def __repr__(self) -> str:
         return f"PoseWaypoints({len(self.poses)} poses, times={self.times.tolist()}, {self.profile})"

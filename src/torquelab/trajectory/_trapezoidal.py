@@ -206,10 +206,17 @@ class _Hold(PiecewisePolynomial):
         self.duration = 0.0
         self.breaks = _readonly([0.0])
         self.coefficients = _readonly(np.zeros((0, 1, q.shape[0])))
-        self._hold_start = self._hold_end
 
-    def evaluate(self, t: float):
-        return self._hold_end
+    def compiled(self, n: int, t_final: float):
+        """``(evaluate, data)`` of the held position (a setpoint's) for the compiled loop, or None: not compiled."""
+        from . import _compiled
+
+        return self._evaluator() if _compiled.exact(self, _Hold) else None
+
+    def _evaluator(self):
+        from . import _compiled
+
+        return _compiled.setpoint, _compiled.data(self.q_end)
 
     def spec(self) -> dict:
         """The description of the equivalent :class:`~torquelab.trajectory.Setpoint` (what a hold is).
@@ -220,4 +227,4 @@ class _Hold(PiecewisePolynomial):
         """
         from ._reference import Setpoint
 
-        return Setpoint(self._hold_end[0]).spec()
+        return Setpoint(self.q_end).spec()
