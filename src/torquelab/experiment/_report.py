@@ -23,6 +23,8 @@ h1 { margin-bottom: 0.2em; } h2 { border-bottom: 1px solid #ddd; padding-bottom:
 table { border-collapse: collapse; font-size: 0.9em; }
 th, td { border: 1px solid #ccc; padding: 0.25em 0.6em; text-align: right; }
 th { background: #f2f2f2; } td:first-child, th:first-child { text-align: left; }
+.table-wrap { max-width: 100%; overflow-x: auto; }
+th, td.text { overflow-wrap: anywhere; } td.text { text-align: left; min-width: 12em; }
 .status { padding: 0.6em 0.9em; border-radius: 4px; }
 .ok { background: #e6f2ea; border-left: 5px solid #009E73; }
 .failed { background: #fbeee6; border-left: 5px solid #D55E00; }
@@ -51,11 +53,22 @@ def _number(x: Any) -> str:
     return f"{x:.3g}" if isinstance(x, float) else escape(str(x))
 
 
+def _cell(v: Any) -> str:
+    # text (a command, a message) may wrap anywhere: a long path is one unbreakable word otherwise
+    return f'<td class="text">{_number(v)}</td>' if isinstance(v, str) and " " in v else f"<td>{_number(v)}</td>"
+
+
 def table_html(columns: list[str], rows: list[list[Any]], table_id: str) -> str:
-    """An HTML table (numbers to 3 significant digits; nan and inf as a dash)."""
+    """An HTML table (numbers to 3 significant digits; nan and inf as a dash) in a box as wide as the page.
+
+    Headers and text cells wrap (a sweep's worst-runs table has a dozen
+    columns and its rerun commands); whatever still does not fit scrolls
+    inside the box instead of widening the page.
+    """
     head = "".join(f"<th>{escape(c)}</th>" for c in columns)
-    body = "".join("<tr>" + "".join(f"<td>{_number(v)}</td>" for v in row) + "</tr>" for row in rows)
-    return f'<table id="{escape(table_id)}"><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>'
+    body = "".join("<tr>" + "".join(_cell(v) for v in row) + "</tr>" for row in rows)
+    return (f'<div class="table-wrap"><table id="{escape(table_id)}"><thead><tr>{head}</tr></thead>'
+            f"<tbody>{body}</tbody></table></div>")
 
 
 def _image(name: str, caption: str, data: bytes, mime: str = "image/png") -> str:
