@@ -27,7 +27,38 @@ __all__ = [
     "check_finite_scalar",
     "check_int",
     "check_kwargs",
+    "close_match",
 ]
+
+_CLOSE_CUTOFF = 0.6  # difflib's default similarity ratio: 'bandwith' -> 'bandwidth', 'PDGravty' -> 'PDGravity'
+
+
+def close_match(name: Any, options: Iterable[str]) -> str:
+    """``"; did you mean 'x'?"`` for the option closest to a mistyped ``name``, or ``""`` when none is close.
+
+    The one "did you mean" of torquelab (fields, laws, robots, poses,
+    parameters, keyword arguments): ``difflib.get_close_matches`` with its
+    default cutoff, case-insensitively.
+
+    Parameters
+    ----------
+    name : object
+        What was given (anything that is not a string gets ``""``).
+    options : iterable of str
+        The valid names.
+
+    Returns
+    -------
+    str
+    """
+    import difflib
+
+    if not isinstance(name, str):
+        return ""
+    options = [str(o) for o in options]
+    lowered = {o.lower(): o for o in options}
+    hit = difflib.get_close_matches(name.lower(), list(lowered), n=1, cutoff=_CLOSE_CUTOFF)
+    return f"; did you mean {lowered[hit[0]]!r}?" if hit and lowered[hit[0]] != name else ""
 
 
 def _describe(value: Any) -> str:
@@ -152,6 +183,7 @@ def check_kwargs(kwargs: dict[str, Any], allowed: Iterable[str], where: str) -> 
     if unknown:
         raise UnknownArgumentError(
             f"{where}: unknown keyword argument(s) {unknown}; expected some of {sorted(allowed)}"
+            + "".join(close_match(u, allowed) for u in unknown)
         )
 
 

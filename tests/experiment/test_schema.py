@@ -40,10 +40,11 @@ def test_a_good_file_validates_and_fills_the_defaults(write):
     (lambda d: d.update(durration=2.0), "durration: unknown field (expected one of: name, description, seed"),
     (lambda d: d["robot"].update(nmae="x"), "robot.nmae: unknown field (expected one of: name, urdf, options"),
     (lambda d: d["reference"].update(qq=1), "reference.qq: unknown field (expected one of: kind, q)"),
-    (lambda d: d["reference"].update(kind="spiral"), "reference: Input tag 'spiral' found using 'kind'"),
+    (lambda d: d["reference"].update(kind="spiral"), "reference.kind: expected one of ['setpoint', 'cubic'"),
     (lambda d: d["reference"].pop("kind"), "reference: missing `kind`"),
     (lambda d: d["controller"].update(name="PDD"), "controller.name: no control law 'PDD'; expected one of"),
-    (lambda d: d["controller"].update(kq=1.0), "controller.kq: not a parameter of PDGravity (its parameters: kp, kd)"),
+    (lambda d: d["controller"].update(kq=1.0), "controller.kq: neither a field of the controller block (name, label, "
+     "bandwidth, damping_ratio, torque_controller) nor a parameter of PDGravity (kp, kd)"),
     (lambda d: d["controller"].update(kp=[1.0, 2.0, 3.0]), "controller.kp: expected"),
     (lambda d: d["controller"].update(kp=[-1.0, 2.0]), "controller.kp: expected every entry > 0"),
     (lambda d: d["controller"].update(kp="big"), "controller.kp:"),
@@ -59,7 +60,7 @@ def test_a_good_file_validates_and_fills_the_defaults(write):
     (lambda d: d.update(control_period=None, measurement={"q_noise": 0.1}), "measurement: noise and quantisation"),
     (lambda d: d.update(disturbances=[{"kind": "step", "torque": 1.0, "time": 1.0, "end": 0.5}]),
      "disturbances[0].end: expected a time after time = 1.0"),
-    (lambda d: d.update(disturbances=[{"kind": "gust"}]), "disturbances[0]: Input tag 'gust'"),
+    (lambda d: d.update(disturbances=[{"kind": "gust"}]), "disturbances[0].kind: expected one of ['constant', 'step', 'sinusoid'], got 'gust'"),
     (lambda d: d.update(disturbances=[{"kind": "constant", "torque": [1.0, 2.0, 3.0]}]),
      "disturbances[0].torque: expected 2 values"),
     (lambda d: d.update(measurement={"encoder_counts": 0}), "measurement.encoder_counts: Input should be greater than or equal to 1"),
@@ -76,6 +77,30 @@ def test_bad_input_names_the_field(write, change, expected):
     assert expected in bad(write, change)
 
 
+# issue 19.7: every unknown name gets its close match (difflib), whatever kind of name it is
+@pytest.mark.parametrize("change, expected", [
+    (lambda d: d["controller"].update(bandwith=20.0), "controller.bandwith: neither a field of the controller block "
+     "(name, label, bandwidth, damping_ratio, torque_controller) nor a parameter of PDGravity (kp, kd); "
+     "did you mean 'bandwidth'?"),
+    (lambda d: d.update(durration=2.0), "; did you mean 'duration'?"),
+    (lambda d: d["robot"].update(nmae="planar2"), "robot.nmae: unknown field (expected one of: name, urdf, options"),
+    (lambda d: d["controller"].update(name="PDGravty"), "; did you mean 'PDGravity'?"),
+    (lambda d: d["robot"].update(name="planar3"), "got 'planar3'; did you mean 'planar2'?"),
+    (lambda d: d["initial"].update(q="dwn"), "has no pose 'dwn' (its poses: zero, down, up); did you mean 'down'?"),
+    (lambda d: d["reference"].update(kind="setpiont"), "got 'setpiont'; did you mean 'setpoint'?"),
+    (lambda d: d.update(disturbances=[{"kind": "constnt", "torque": 1.0}]), "got 'constnt'; did you mean 'constant'?"),
+    (lambda d: d["controller"].update(kdd=1.0), "did you mean 'kd'?"),
+    (lambda d: d["robot"].update(options={"actuator": True}), "did you mean 'actuators'?"),
+])
+def test_unknown_names_get_the_close_match(write, change, expected):
+    assert expected in bad(write, change)
+
+
+def test_no_close_match_no_suggestion(write):
+    assert "did you mean" not in bad(write, lambda d: d["controller"].update(xyzzy=1.0))
+    assert "did you mean" not in bad(write, lambda d: d["robot"].update(name="r2d2"))
+
+
 def test_the_controller_names_are_listed(write):
     text = bad(write, lambda d: d["controller"].update(name="nope"))
     for name in tl.control.available():
@@ -87,7 +112,7 @@ def test_set_overrides_are_validated_like_the_file(write):
     ex, _ = load(path, ["duration=0.5", "controller.kp=[10, 20]", "reference.q=up"])
     assert ex.duration == 0.5 and ex.controller.parameters["kp"] == [10, 20] and ex.reference.q == "up"
     for item, expected in [("duration=abc", "duration: Input should be a valid number"),
-                           ("controller.kpp=1", "controller.kpp: not a parameter"),
+                           ("controller.kpp=1", "controller.kpp: neither a field"),
                            ("nonsense", "--set: expected PATH=VALUE"),
                            ("duration.x=1", "--set duration.x: duration is a value"),
                            ("disturbances.3.torque=1", "disturbances has 0 entries"),

@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 from pydantic import ValidationError
 
+from .._validation import close_match
 from . import _schema as S
 from ._wrappers import Disturbance, Disturbed, Measured
 
@@ -70,11 +71,25 @@ def _describe(error: dict) -> str:
     path, block = _path(tuple(error["loc"]))
     kind, msg = error["type"], error["msg"]
     if kind == "extra_forbidden":
-        text = f"unknown field{_fields(block if '.' in path or block is not S.Experiment else S.Experiment)}"
+        known = block if '.' in path or block is not S.Experiment else S.Experiment
+        text = f"unknown field{_fields(known)}"
+        if known is not None:
+            text += close_match(path.rpartition(".")[2], known.model_fields)
     elif kind == "missing":
         text = "missing (required)"
     elif kind == "union_tag_not_found":
         text = "missing `kind`"
+    elif kind == "literal_error" and isinstance(error.get("input"), str):
+        import re
+
+        tags = re.findall(r"'([^']*)'", str((error.get("ctx") or {}).get("expected", "")))
+        return f"{path}: expected one of {tags}, got {error['input']!r}{close_match(error['input'], tags)}"
+    elif kind == "union_tag_invalid":
+        ctx = error.get("ctx") or {}
+        tags = [t.strip().strip("'") for t in str(ctx.get("expected_tags", "")).split(",") if t.strip()]
+        got_tag = ctx.get("tag")
+        path = f"{path}.kind" if path else "kind"
+        return f"{path}: expected one of {tags}, got {got_tag!r}{close_match(got_tag, tags)}"
     else:
         text = msg.removeprefix("Value error, ")
         # "name: no control law ..." from a block's own check: join the paths
@@ -248,7 +263,7 @@ def _joints(value: Any, robot, where: str, source: str) -> np.ndarray:
     if isinstance(value, str):
         if value not in robot.poses:
             raise ExperimentError(f"{source}: {where}: {robot.name!r} has no pose {value!r} "
-                                  f"(its poses: {', '.join(robot.poses) or 'none'})")
+                                  f"(its poses: {', '.join(robot.poses) or 'none'}){close_match(value, robot.poses)}")
         return np.array(robot.poses[value], dtype=float)
     arr = np.atleast_1d(np.asarray(value, dtype=float))
     if arr.shape == (1,):

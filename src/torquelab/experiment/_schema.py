@@ -17,6 +17,7 @@ from typing import Annotated, Any, Literal, Union
 
 from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, model_validator
 
+from .._validation import close_match
 from ._sweep import SweepBlock
 
 __all__ = [
@@ -161,12 +162,15 @@ class ControllerBlock(BaseModel):
 
         laws = available()
         if self.name not in laws:
-            raise ValueError(f"name: no control law {self.name!r}; expected one of {sorted(laws)}")
+            raise ValueError(f"name: no control law {self.name!r}; expected one of {sorted(laws)}"
+                             f"{close_match(self.name, laws)}")
         allowed = _law_parameters(laws[self.name])
         for key, value in (self.model_extra or {}).items():
             if key not in allowed:
                 expected = ", ".join(allowed) or "none"
-                raise ValueError(f"{key}: not a parameter of {self.name} (its parameters: {expected})")
+                fields = [f for f in type(self).model_fields if f not in allowed]
+                raise ValueError(f"{key}: neither a field of the controller block ({', '.join(fields)}) nor a "
+                                 f"parameter of {self.name} ({expected}){close_match(key, [*fields, *allowed])}")
             try:
                 jsonable(value)
             except TypeError:

@@ -21,7 +21,7 @@ from math import pi
 
 import numpy as np
 
-from .._validation import strict_kwargs
+from .._validation import close_match, strict_kwargs
 from ._actuator import Actuator
 from ._dh import DHLink, from_dh
 from ._robot import Robot
@@ -267,7 +267,7 @@ def options(name: str) -> dict[str, object]:
 
 def _builder(name: str) -> Callable[..., Robot]:
     if not isinstance(name, str) or name not in _BUILDERS:
-        raise ValueError(f"name: expected one of {names()}, got {name!r}")
+        raise ValueError(f"name: expected one of {names()}, got {name!r}{close_match(name, names())}")
     return _BUILDERS[name]
 
 
