@@ -24,6 +24,7 @@ __all__ = [
     "check_matrix",
     "check_positive",
     "check_gain",
+    "check_diagonal_gain",
     "check_finite_scalar",
     "check_int",
     "check_kwargs",
@@ -170,6 +171,55 @@ def check_gain(value: Any, name: str, n: int | None = None, *, allow_zero: bool 
     if arr.ndim == 0:
         arr = np.full(n if n is not None else 1, float(arr))
     return check_positive(arr, name, n, allow_zero=allow_zero)
+
+
+_OFF_DIAGONAL_TOL = 1e-12  # relative to the largest diagonal entry: round-off of a product, not a coupling
+
+
+def check_diagonal_gain(value: Any, name: str, n: int | None = None) -> np.ndarray:
+    """Return an independent-joint gain as a float64 vector, shape (n,): a scalar, a vector or a diagonal matrix.
+
+    The lecture writes K_P and K_D as matrices; laws that close one loop per
+    joint (PD, PD + gravity, PID, computed torque) take a diagonal one as its
+    diagonal. A matrix with off-diagonal entries (beyond round-off,
+    ``_OFF_DIAGONAL_TOL``) is refused: such a gain couples the joints, which
+    these laws' compiled steps (one gain per joint) do not do; the robust,
+    adaptive and passivity-based laws and the task-space laws take full
+    symmetric positive definite gains.
+
+    Parameters
+    ----------
+    value : float, array_like shape (n,), or array_like shape (n, n)
+        The gain, every entry of its diagonal > 0.
+    name : str
+        The argument's name, for messages.
+    n : int, optional
+        The number of joints, when known.
+
+    Returns
+    -------
+    ndarray, shape (n,) (shape (1,) for a scalar when ``n`` is None)
+    """
+    try:
+        arr = _real_array(value)
+    except (TypeError, ValueError):
+        arr = None
+    if arr is not None and arr.ndim == 2:
+        m = arr.shape[0]
+        if arr.shape != (m, m) or (n is not None and m != n):
+            size = n if n is not None else "n"
+            raise ValueError(f"{name}: expected a scalar, a vector of {size} gains or a diagonal ({size}, {size}) "
+                             f"matrix, got shape {arr.shape}")
+        if not np.all(np.isfinite(arr)):
+            raise ValueError(f"{name}: expected finite values, got {arr.tolist()!r:.80}")
+        diag = np.diag(arr).copy()
+        off = np.abs(arr - np.diag(diag)).max() if m > 1 else 0.0
+        if off > _OFF_DIAGONAL_TOL * max(float(np.abs(diag).max()), np.finfo(float).tiny):
+            raise ValueError(f"{name}: expected a diagonal matrix (one gain per joint: this law closes independent "
+                             f"joint loops), got off-diagonal entries up to {off:.3g}; the robust, adaptive and "
+                             "passivity-based laws take coupled (symmetric positive definite) gains")
+        value = diag
+    return check_gain(value, name, n)
 
 
 class UnknownArgumentError(ValueError, TypeError):

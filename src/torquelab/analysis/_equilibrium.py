@@ -23,7 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._validation import check_gain, check_int, check_vector, strict_kwargs
+from .._validation import check_diagonal_gain, check_int, check_vector, strict_kwargs
 from ..robot import check_robot
 
 __all__ = ["PDEquilibrium", "pd_equilibrium"]
@@ -132,7 +132,7 @@ def pd_equilibrium(model, kp, q_des, *, compensation=None, q_guess=None, max_ite
     """
     _check_robot(model, "model")
     n = model.n
-    kp = check_gain(kp, "kp", n)
+    kp = check_diagonal_gain(kp, "kp", n)
     q_des = check_vector(q_des, "q_des", n)
     if compensation is not None:
         _check_robot(compensation, "compensation", n)

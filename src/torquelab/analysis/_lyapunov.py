@@ -38,7 +38,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg import solve_continuous_lyapunov
 
-from .._validation import check_gain, check_matrix, strict_kwargs
+from .._validation import check_diagonal_gain, check_matrix, strict_kwargs
 from ._equilibrium import _check_robot, pd_equilibrium
 
 __all__ = ["LyapunovTrace", "computed_torque_lyapunov", "pd_lyapunov"]
@@ -131,7 +131,7 @@ def pd_lyapunov(result, robot, kp, *, compensation=None) -> LyapunovTrace:
     _check_result(result)
     _check_robot(robot, "robot", result.q.shape[1])
     n = robot.n
-    kp = check_gain(kp, "kp", n)
+    kp = check_diagonal_gain(kp, "kp", n)
     if compensation is not None:
         _check_robot(compensation, "compensation", n)
     spread = np.abs(result.q_des - result.q_des[0]).max() if result.q_des.size else 0.0
@@ -201,8 +201,8 @@ def computed_torque_lyapunov(result, kp, kd, *, Q=None) -> LyapunovTrace:
     """
     _check_result(result)
     n = result.q.shape[1]
-    kp = check_gain(kp, "kp", n)
-    kd = check_gain(kd, "kd", n)
+    kp = check_diagonal_gain(kp, "kp", n)
+    kd = check_diagonal_gain(kd, "kd", n)
     Q = np.eye(2 * n) if Q is None else check_matrix(Q, "Q", (2 * n, 2 * n))
     Q = 0.5 * (Q + Q.T)
     q_eig = np.linalg.eigvalsh(Q)

@@ -19,7 +19,7 @@ from __future__ import annotations
 import numpy as np
 
 from .._jit import jit
-from .._validation import check_gain, strict_kwargs
+from .._validation import check_diagonal_gain, check_gain, strict_kwargs
 from ..robot import check_robot
 from ..robot.compiled import inverse
 from ._compiled import CompiledLaw
@@ -51,9 +51,11 @@ class ComputedTorque(CompiledLaw):
         The controller's model of the robot (may differ from the plant: model
         mismatch). Its number of joints fixes ``n``; the simulator refuses a
         plant with another number of joints before the run starts.
-    kp : float or array_like, shape (n,)
-        K0, diagonal position gain [1/s^2], > 0.
-    kd : float or array_like, shape (n,)
+    kp : float, array_like shape (n,), or diagonal array_like shape (n, n)
+        K0, diagonal position gain [1/s^2], > 0 (a diagonal matrix is taken
+        as its diagonal; a coupled one is refused: the compiled step takes one
+        gain per joint).
+    kd : float, array_like shape (n,), or diagonal array_like shape (n, n)
         K1, diagonal velocity gain [1/s], > 0.
 
     Notes
@@ -70,8 +72,8 @@ class ComputedTorque(CompiledLaw):
         self.model = model
         self.n = n
         self.n_states = 0
-        self.kp = check_gain(kp, "kp", n)
-        self.kd = check_gain(kd, "kd", n)
+        self.kp = check_diagonal_gain(kp, "kp", n)
+        self.kd = check_diagonal_gain(kd, "kd", n)
         self.kp.setflags(write=False)
         self.kd.setflags(write=False)
 

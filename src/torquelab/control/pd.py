@@ -8,7 +8,7 @@ from __future__ import annotations
 import numpy as np
 
 from .._jit import jit
-from .._validation import check_gain, strict_kwargs
+from .._validation import check_diagonal_gain, strict_kwargs
 from ..robot import check_robot
 from ..robot.compiled import gravity
 from ._compiled import CompiledLaw
@@ -48,14 +48,17 @@ class PD(CompiledLaw):
 
     Parameters
     ----------
-    kp, kd : float or array_like, shape (n,)
-        Diagonal gains [N m/rad], [N m s/rad], > 0. A scalar applies to every joint.
+    kp, kd : float, array_like shape (n,), or diagonal array_like shape (n, n)
+        Diagonal gains [N m/rad], [N m s/rad], > 0. A scalar applies to every
+        joint; a diagonal matrix (the lecture's K_P, K_D) is taken as its
+        diagonal. A matrix with off-diagonal entries is refused: it would
+        couple the joints, which this independent-joint law does not do.
     """
 
     @strict_kwargs
     def __init__(self, kp, kd) -> None:
-        self.kp = check_gain(kp, "kp")
-        self.kd = check_gain(kd, "kd")
+        self.kp = check_diagonal_gain(kp, "kp")
+        self.kd = check_diagonal_gain(kd, "kd")
         sizes = {a.shape[0] for a in (self.kp, self.kd)} - {1}
         if len(sizes) > 1:
             raise ValueError(f"kd: expected the same length as kp ({self.kp.shape[0]}), got {self.kd.shape[0]}")
@@ -106,8 +109,9 @@ class PDGravity(CompiledLaw):
     ----------
     model : Robot
         The controller's model of the robot.
-    kp, kd : float or array_like, shape (n,)
-        Diagonal gains, > 0.
+    kp, kd : float, array_like shape (n,), or diagonal array_like shape (n, n)
+        Diagonal gains [N m/rad], [N m s/rad], > 0 (a diagonal matrix is
+        taken as its diagonal, as in :class:`PD`).
     """
 
     @strict_kwargs
@@ -115,8 +119,8 @@ class PDGravity(CompiledLaw):
         n = check_robot(model, "model").n
         self.model = model
         self.n = n
-        self.kp = check_gain(kp, "kp", n)
-        self.kd = check_gain(kd, "kd", n)
+        self.kp = check_diagonal_gain(kp, "kp", n)
+        self.kd = check_diagonal_gain(kd, "kd", n)
         self.n_states = 0
         self.kp.flags.writeable = self.kd.flags.writeable = False
 

@@ -32,7 +32,7 @@ from __future__ import annotations
 import numpy as np
 
 from .._jit import jit
-from .._validation import check_gain, check_int, strict_kwargs
+from .._validation import check_diagonal_gain, check_gain, check_int, strict_kwargs
 from ._compiled import CompiledLaw
 from .pd import _gains
 
@@ -95,8 +95,9 @@ class PID(CompiledLaw):
 
     Parameters
     ----------
-    kp, ki, kd : float or array_like, shape (n,)
-        Diagonal gains [N m/rad], [N m/(rad s)], [N m s/rad], all > 0. A
+    kp, ki, kd : float, array_like shape (n,), or diagonal array_like shape (n, n)
+        Diagonal gains [N m/rad], [N m/(rad s)], [N m s/rad], all > 0 (a
+        diagonal matrix is taken as its diagonal, a coupled one refused). A
         scalar applies to every joint.
     u_max : float or array_like, shape (n,), optional
         Output limit [N m], > 0: the law outputs ``clip(u_raw, -u_max, u_max)``.
@@ -128,7 +129,7 @@ class PID(CompiledLaw):
                  tracking_time=None, n: int | None = None) -> None:
         if n is not None:
             n = check_int(n, "n", minimum=1)
-        given = {"kp": check_gain(kp, "kp"), "ki": check_gain(ki, "ki"), "kd": check_gain(kd, "kd")}
+        given = {"kp": check_diagonal_gain(kp, "kp"), "ki": check_diagonal_gain(ki, "ki"), "kd": check_diagonal_gain(kd, "kd")}
         if u_max is not None:
             given["u_max"] = check_gain(u_max, "u_max")
         if tracking_time is not None:

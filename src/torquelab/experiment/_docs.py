@@ -139,7 +139,14 @@ def schema_markdown() -> str:
             "(`kp`, `kd`, `ki`, `u_max`, ...; `docs/controllers.md` lists every law's signature, and",
             "`torquelab controllers` their names). The controller's model, its actuators and VoltageDrive's",
             "inner law come from the experiment (`model`, `robot.actuators`, `torque_controller`). A name",
-            "that is not one of the law's parameters is refused, listing the ones it has.", ""]
+            "that is not one of the law's parameters is refused, listing the ones it has and the closest",
+            "match (`controller.bandwith` asks \"did you mean 'bandwidth'?\"; so do unknown fields, laws,",
+            "robots, poses and kinds).", "",
+            "A gain may be a number (every joint), a list (one per joint) or a matrix, as the lecture writes",
+            "K_P and K_D: the independent-joint laws (PD, PDGravity, PID, ComputedTorque) take a diagonal",
+            "matrix (`kp: [[100, 0], [0, 50]]`) as its diagonal and refuse one with off-diagonal entries",
+            "(their compiled steps close one loop per joint); the robust, adaptive, passivity-based and",
+            "task-space laws take any symmetric positive definite matrix.", ""]
     out += ["## `reference` (one of, by `kind`)", ""]
     for cls in S.REFERENCE_BLOCKS:
         out += _section(f"`kind: {_kind(cls)}`", cls, "###")
