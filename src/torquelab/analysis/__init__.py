@@ -10,7 +10,7 @@ steady-state offsets and tracking metrics. Computing only; plotting lives in
   :func:`robust_inverse_dynamics_lyapunov`, :func:`passivity_robust_lyapunov`
   for the laws of uncertain models.
 - :func:`identify`: least squares on the base regressor from a run.
-- :func:`tracking_metrics`: RMS / max error, settling, overshoot, effort.
+- :func:`tracking_metrics`: RMS / max error, settling (:func:`settling_time`), overshoot, effort.
 - :func:`sampling_stability`: is a PD-type law stable at a control period?
   Per joint, exactly under zero-order hold (``kd T / M_ii < 2``, ``kp T / kd < 2``).
 """
@@ -20,7 +20,7 @@ from ._identify import IdentificationResult, identify
 from ._lyapunov import LyapunovTrace, computed_torque_lyapunov, error_system_matrix, pd_lyapunov
 from ._lyapunov_adaptive import (adaptive_inverse_dynamics_lyapunov, passivity_robust_lyapunov,
                                  robust_inverse_dynamics_lyapunov, slotine_li_lyapunov)
-from ._metrics import TrackingMetrics, tracking_metrics
+from ._metrics import TrackingMetrics, settling_time, tracking_metrics
 from ._properties import PropertiesReport, PropertyCheck, check_properties
 from ._sampling import SamplingStability, likely_cause, sampling_stability, with_likely_cause
 
@@ -44,6 +44,7 @@ __all__ = [
     "sampling_stability",
     "likely_cause",
     "with_likely_cause",
+    "settling_time",
     "slotine_li_lyapunov",
     "tracking_metrics",
 ]

@@ -8,9 +8,59 @@ import numpy as np
 
 from .._validation import check_finite_scalar, strict_kwargs
 
-__all__ = ["TrackingMetrics", "tracking_metrics"]
+__all__ = ["TrackingMetrics", "tracking_metrics", "settling_time"]
 
 _STILL = 1e-9  # rad: a joint whose target is closer than this to its start has no overshoot ratio
+# rad (or m): the narrowest settling band, so that a joint that never moves is not judged by round-off
+# (float64 states of metre-sized arms carry ~1e-15; integrator error at the default tolerances ~1e-10)
+_SETTLE_FLOOR = 1e-9
+
+
+def settling_time(result, *, tolerance: float = 0.02) -> np.ndarray:
+    """Time after which each joint's error stays within its settling band around its final value.
+
+    The band of joint i is ``max(tolerance * max_t |e_i(t) - e_i(end)|, 1e-9)``:
+    a fraction of the largest distance of the error from where it ends. For
+    a step that is the classic "2 % of the move" (the distance is largest at
+    the start); for a joint given no move of its own, pushed about by the
+    others, it is 2 % of how far it was pushed (a band relative to its own
+    move of ~0 would be round-off, and the joint would "settle" only at the
+    end of the run). A joint whose error never leaves the band (it never
+    moves) settles at 0 s. One still ringing at the end settles only in its
+    last samples (the band is about its last value); ``nan`` only where the
+    error is not finite.
+
+    Parameters
+    ----------
+    result : Result
+        A run with a joint reference.
+    tolerance : float
+        Fraction, > 0 (default 2 %).
+
+    Returns
+    -------
+    ndarray, shape (n,) [s]
+        Measured from ``t[0]``.
+    """
+    tolerance = check_finite_scalar(tolerance, "tolerance", positive=True)
+    t, e = result.t, result.error
+    final = e[-1]
+    with np.errstate(invalid="ignore"):  # a blown-up run's inf - inf: that joint gets nan below
+        distance = np.abs(e - final)
+        band = np.maximum(tolerance * distance.max(axis=0), _SETTLE_FLOOR)
+    out = np.empty(e.shape[1])
+    for i in range(e.shape[1]):
+        with np.errstate(invalid="ignore"):
+            outside = np.nonzero(distance[:, i] > band[i])[0]
+        if not np.all(np.isfinite(e[:, i])):
+            out[i] = np.nan
+        elif outside.size == 0:
+            out[i] = 0.0
+        elif outside[-1] == len(t) - 1:
+            out[i] = np.nan
+        else:
+            out[i] = t[outside[-1] + 1] - t[0]
+    return out
 
 
 @dataclass(frozen=True, eq=False)
@@ -22,7 +72,8 @@ class TrackingMetrics:
     rms_error, max_error, final_error : ndarray
         Of e = q - q_des over the samples [rad].
     settling_time : ndarray
-        ``Result.settling_time(tolerance)`` [s] (nan: not settled).
+        :func:`settling_time` [s]: 0 for a joint whose error never left its
+        band.
     overshoot : ndarray
         How far q went past its final target, in the direction of the move,
         ``max(0, max_t s (q(t) - q_des(end)))`` with ``s = sign(q_des(end) - q(0))`` [rad].
@@ -76,8 +127,8 @@ def tracking_metrics(result, *, tolerance: float = 0.02) -> TrackingMetrics:
     ----------
     result : Result
     tolerance : float
-        Settling band as a fraction of the initial error (see
-        ``Result.settling_time``), > 0.
+        Settling band as a fraction of the error's largest distance from its
+        final value (see :func:`settling_time`), > 0.
 
     Returns
     -------
@@ -106,7 +157,7 @@ def tracking_metrics(result, *, tolerance: float = 0.02) -> TrackingMetrics:
         rms_error=result.rms_error,  # the Result defines the error statistics, once
         max_error=result.max_error,
         final_error=result.final_error,
-        settling_time=result.settling_time(tolerance),
+        settling_time=settling_time(result, tolerance=tolerance),
         overshoot=overshoot,
         overshoot_ratio=ratio,
         effort=effort,

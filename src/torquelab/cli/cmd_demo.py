@@ -58,7 +58,7 @@ def _fmt(values) -> str:
 
 def run(args) -> int:
     from .._io import atomic_write
-    from ..analysis import pd_equilibrium
+    from ..analysis import pd_equilibrium, settling_time
     from ..experiment import build, load
     from ..experiment._run import simulate_built
     from ..plot import joint_angles, save_figure
@@ -85,7 +85,7 @@ def run(args) -> int:
             if block.name == "PD":
                 pd_gain, robot, q_des = built.law.kp, built.plant, built.reference(0.0).q
             res.save(os.path.join(out, f"{ex.name}_{label.replace('+', '_')}.npz"))
-            settle = np.nanmax(res.settling_time(0.02))
+            settle = np.nanmax(settling_time(res, tolerance=0.02))
             sat = "yes" if res.saturated.any() else "no"
             lines.append(f"{ex.name:8s} {label:10s} {np.abs(res.final_error).max():13.2e} {settle:8.3f} {sat:>9s}  "
                          f"{_fmt(res.final_error)}")
@@ -94,7 +94,8 @@ def run(args) -> int:
         fig = joint_angles(results, title=f"{ex.name}: PD vs PD + gravity compensation")
         save_figure(fig, os.path.join(out, f"{ex.name}_joint_angles.png"))
     notes.append("saturated = the plant's voltage limits clipped the commanded torque (puma560: |V| <= 40 V);")
-    notes.append("settle = time after which every joint stays within 2 % of its move around its final value.")
+    notes.append("settle = time after which every joint stays within 2 % of its move around its final value "
+                 "(analysis.settling_time).")
     notes.append("The runs are the shipped experiments " + ", ".join(EXPERIMENTS) + " (torquelab compare runs "
                  "any such file).")
     lines += [""] + notes

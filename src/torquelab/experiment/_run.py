@@ -38,7 +38,7 @@ __all__ = ["simulate_built", "metrics_rows", "summary_row", "failure_text", "lya
 RESULT_FILE = "result.npz"
 EXPERIMENT_FILE = "experiment.yaml"
 _PROGRESS_STEPS = 200  # progress callbacks per run
-_SETTLE_TOL = 0.02  # settling band: 2 % of the move, as Result.settling_time's default
+_SETTLE_TOL = 0.02  # settling band: 2 % (analysis.settling_time's default)
 
 
 def simulate_built(built: Built, *, stop: StopRequest | None = None,
@@ -159,12 +159,15 @@ def _head(result, K: int):
 
 
 def summary_row(label: str, result) -> dict[str, Any]:
-    """One line of a comparison: the worst joint of each metric, and the status."""
+    """One line of a comparison: the worst joint of each metric (final e: the largest |e|, with its sign), and the
+    status."""
     rows = metrics_rows(result)
     worst = {}
     for j, (name, _) in enumerate(METRIC_COLUMNS[1:], start=1):
-        values = [abs(r[j]) if name == "final e" else r[j] for r in rows]
-        worst[name] = max(values, key=lambda v: -math.inf if not math.isfinite(v) else v) if values else math.nan
+        values = [r[j] for r in rows]
+        size = abs if name == "final e" else (lambda v: v)
+        worst[name] = (max(values, key=lambda v: -math.inf if not math.isfinite(v) else size(v))
+                       if values else math.nan)
         if name == "settle" and any(not math.isfinite(v) for v in values):
             worst[name] = math.nan  # one joint not settled: the run did not settle
     return {"controller": label, "status": "ok" if result.success else f"failed ({result.status})", **worst}

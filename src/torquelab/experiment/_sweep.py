@@ -36,7 +36,8 @@ METRICS: dict[str, tuple[str, str]] = {
     "rms_error": ("rad", "RMS of e = q - q_des, worst joint"),
     "max_error": ("rad", "max |e|, worst joint"),
     "final_error": ("rad", "|e| at the last sample, worst joint"),
-    "settling_time": ("s", "time to stay within 2 % of the move, worst joint; nan: a joint did not settle"),
+    "settling_time": ("s", "time to stay within 2 % of the error's largest distance from its final value (0: never left), worst joint; "
+                      "nan: a joint's error was not finite"),
     "overshoot": ("rad", "how far a joint went past its final target, worst joint"),
     "saturation": ("-", "fraction of the samples at which some joint was at a limit"),
     "effort": ("N^2 m^2 s", "integral of |u|^2 dt, summed over the joints"),
