@@ -161,6 +161,8 @@ def run(args) -> int:
     print(f"{len(result.t)} samples of t = 0 to {result.t[-1]:g} s" if len(result.t) else "no samples")
     if info["metrics"]:
         print(format_table(columns, info["metrics"]))
+    if info["pd_offset"]:
+        print(info["pd_offset"])
     print(result.message if result.success else info["failure"])
     print(f"results, plots and report.html written to {os.path.abspath(out)}/")
     if result.status == 5:

@@ -96,7 +96,8 @@ def _status(result, failure: str | None) -> str:
 
 
 def run_report(name: str, description: str, result, rows: list[list[Any]], failure: str | None,
-               images: list[tuple[str, str, bytes]], gif: bytes | None, experiment_yaml: str) -> str:
+               images: list[tuple[str, str, bytes]], gif: bytes | None, experiment_yaml: str, *,
+               notes: list[str] = ()) -> str:
     """The HTML page of one run.
 
     Parameters
@@ -115,6 +116,8 @@ def run_report(name: str, description: str, result, rows: list[list[Any]], failu
         The animation.
     experiment_yaml : str
         The resolved experiment.
+    notes : list of str
+        Lines under the metrics (the PD gravity offset prediction).
 
     Returns
     -------
@@ -136,6 +139,7 @@ def run_report(name: str, description: str, result, rows: list[list[Any]], failu
         parts.append(table_html(columns, rows, "metrics"))
     else:
         parts.append('<table id="metrics"><tr><td>no samples to measure</td></tr></table>')
+    parts += [f'<p class="note">{escape(n)}</p>' for n in notes]
     parts.append("<h2>Plots</h2>")
     parts += [_image(n, c, d) for n, c, d in images]
     if gif is not None:

@@ -188,6 +188,36 @@ def failure_text(built: Built | None, result) -> str | None:
     return text
 
 
+def pd_offset_text(built: Built, result) -> str | None:
+    """The gravity offset independent-joint PD is predicted to settle at, beside the simulated one, or None.
+
+    For a ``PD`` law whose joint reference ends at rest: the rest point of
+    ``Kp e = -g(q_des + e)`` (``analysis.pd_equilibrium`` on the plant, e = q - q_des),
+    as ``torquelab demo`` prints it. None for other laws, moving references or
+    a prediction that does not converge.
+    """
+    from ..analysis import pd_equilibrium
+    from ..control import PD
+
+    law = built.law
+    if type(law) is not PD or result.reference_kind != "joint" or len(result.t) == 0:
+        return None
+    q_des, qd_des = result.q_des[-1], result.qd_des[-1]
+    if not (np.all(np.isfinite(q_des)) and np.all(qd_des == 0.0)):
+        return None
+    try:
+        eq = pd_equilibrium(built.plant, law.parameters(built.plant.n)[0], q_des)
+    except ValueError:
+        return None
+    if not eq.converged:
+        return None
+    fmt = lambda v: "[" + ", ".join(f"{x: .3e}" for x in v) + "]"  # noqa: E731
+    text = f"PD gravity offset predicted by Kp e = -g(q_des + e): e = {fmt(eq.offset)} rad"
+    if np.all(np.isfinite(result.q[-1])):
+        text += f"; simulated final e = {fmt(result.q[-1] - q_des)} rad"
+    return text + ("" if eq.stable else " (that rest point is not stable: Kp + dg/dq is not positive definite)")
+
+
 def lyapunov_trace(built: Built, result):
     """(LyapunovTrace, units) of the law's Lyapunov function along the run, or None where there is none."""
     finite = np.all(np.isfinite(result.q), axis=1) & np.all(np.isfinite(result.qd), axis=1)
@@ -264,7 +294,8 @@ def write_run(folder: str, built: Built | None, result, *, animate: bool = False
     Returns
     -------
     dict
-        ``{"metrics": rows, "complete": bool, "failure": text or None, "files": [...]}``.
+        ``{"metrics": rows, "complete": bool, "failure": text or None, "files": [...],
+        "pd_offset": text or None}`` (:func:`pd_offset_text`).
     """
     from .. import plot
     from ._report import run_report
@@ -324,15 +355,17 @@ def write_run(folder: str, built: Built | None, result, *, animate: bool = False
             gif = fh.read()
         files.append("animation.gif")
     name = (built.experiment.name if built is not None else None) or "run"
+    offset = pd_offset_text(built, result) if built is not None else None
     info = {"name": name, "controller": label, "complete": bool(result.success),
             "status": result.status, "message": result.message, "failure": failure,
-            "columns": metric_columns(result), "metrics": rows}
+            "columns": metric_columns(result), "metrics": rows, "pd_offset": offset}
     blob = json.dumps(info, indent=1, allow_nan=True).encode()
     atomic_write(os.path.join(folder, "metrics.json"), lambda fh: fh.write(blob))
     files.append("metrics.json")
     if report:
         description = built.experiment.description if built is not None else ""
-        page = run_report(name, description, result, rows, failure, images, gif, text.decode())
+        page = run_report(name, description, result, rows, failure, images, gif, text.decode(),
+                          notes=[offset] if offset else [])
         atomic_write(os.path.join(folder, "report.html"), lambda fh: fh.write(page.encode()))
         files.append("report.html")
-    return {"metrics": rows, "complete": bool(result.success), "failure": failure, "files": files}
+    return {"metrics": rows, "complete": bool(result.success), "failure": failure, "files": files, "pd_offset": offset}
