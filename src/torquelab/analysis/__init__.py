@@ -5,7 +5,8 @@ steady-state offsets and tracking metrics. Computing only; plotting lives in
 - :func:`check_properties`: skew symmetry of Mdot - 2C, passivity (energy
   balance), linearity in the parameters, inertia bounds, over random states.
 - :func:`pd_equilibrium`: where PD settles under gravity, ``Kp e = -g(q)``.
-- :func:`pd_lyapunov`, :func:`computed_torque_lyapunov`: V(t) along a Result;
+- :func:`lyapunov`: V(t) along a Result for whichever law ran (the law's own function);
+  :func:`pd_lyapunov`, :func:`computed_torque_lyapunov`: V(t) along a Result;
   :func:`slotine_li_lyapunov`, :func:`adaptive_inverse_dynamics_lyapunov`,
   :func:`robust_inverse_dynamics_lyapunov`, :func:`passivity_robust_lyapunov`
   for the laws of uncertain models.
@@ -17,7 +18,7 @@ steady-state offsets and tracking metrics. Computing only; plotting lives in
 
 from ._equilibrium import PDEquilibrium, pd_equilibrium
 from ._identify import IdentificationResult, identify
-from ._lyapunov import LyapunovTrace, computed_torque_lyapunov, error_system_matrix, pd_lyapunov
+from ._lyapunov import LyapunovTrace, computed_torque_lyapunov, error_system_matrix, lyapunov, pd_lyapunov
 from ._lyapunov_adaptive import (adaptive_inverse_dynamics_lyapunov, passivity_robust_lyapunov,
                                  robust_inverse_dynamics_lyapunov, slotine_li_lyapunov)
 from ._metrics import TrackingMetrics, settling_time, tracking_metrics
@@ -43,6 +44,7 @@ __all__ = [
     "robust_inverse_dynamics_lyapunov",
     "sampling_stability",
     "likely_cause",
+    "lyapunov",
     "with_likely_cause",
     "settling_time",
     "slotine_li_lyapunov",

@@ -33,6 +33,7 @@ reference, not only setpoints.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
@@ -41,7 +42,7 @@ from scipy.linalg import solve_continuous_lyapunov
 from .._validation import check_diagonal_gain, check_matrix, strict_kwargs
 from ._equilibrium import _check_robot, pd_equilibrium
 
-__all__ = ["LyapunovTrace", "computed_torque_lyapunov", "pd_lyapunov"]
+__all__ = ["LyapunovTrace", "computed_torque_lyapunov", "lyapunov", "pd_lyapunov"]
 
 _SETPOINT_TOL = 1e-12  # rad: q_des this still counts as constant (round-off in a reference)
 
@@ -216,3 +217,45 @@ def computed_torque_lyapunov(result, kp, kd, *, Q=None) -> LyapunovTrace:
     V = np.einsum("ki,ij,kj->k", x, P, x)
     rate = float(q_eig[0] / np.linalg.eigvalsh(P)[-1])
     return LyapunovTrace(t=result.t.copy(), V=V, name="computed torque: x'P x, A'P + P A = -Q", P=P, decay_rate=rate)
+
+
+@strict_kwargs
+def lyapunov(result, *, law=None, plant=None) -> tuple[LyapunovTrace, str] | None:
+    """The Lyapunov function of the law that ran, along ``result``: one signature for every law.
+
+    Picks the law's own function (``law.lyapunov(result, plant)``, which each
+    law declares: PD and PD + gravity give :func:`pd_lyapunov`, computed
+    torque :func:`computed_torque_lyapunov`, ...), with the law and the plant
+    rebuilt from ``result.spec`` unless given.
+
+    Parameters
+    ----------
+    result : Result
+        The run.
+    law : Controller, optional
+        The law that ran (default: rebuilt from ``result.spec``; a user's own
+        law has no spec and must be given).
+    plant : Robot, optional
+        The plant it ran on (default: rebuilt from ``result.spec``).
+
+    Returns
+    -------
+    (LyapunovTrace, str) or None
+        The trace and the unit of V; None where the law has no Lyapunov
+        function, or none that applies to this run (PD on a moving reference).
+    """
+    _check_result(result)
+    spec = getattr(result, "spec", None)
+    if law is None or plant is None:
+        if not isinstance(spec, Mapping) or spec.get("controller") is None or spec.get("robot") is None:
+            missing = "law" if law is None else "plant"
+            raise ValueError(f"{missing}: expected the {'law that ran' if missing == 'law' else 'plant'}; this "
+                             "Result has no spec to rebuild it from (a user's own law, model or reference)")
+        from ..control import Controller
+        from ..robot import Robot
+
+        law = Controller.from_spec(spec["controller"]) if law is None else law
+        plant = Robot.from_spec(spec["robot"]) if plant is None else plant
+    _check_robot(plant, "plant", result.q.shape[1])
+    method = getattr(law, "lyapunov", None)
+    return method(result, plant) if callable(method) else None

@@ -86,7 +86,7 @@ class PD(CompiledLaw):
         from ..analysis import pd_lyapunov
 
         try:
-            return pd_lyapunov(result, plant, self.kp), "J"
+            return pd_lyapunov(result, plant, self.parameters(plant.n)[0]), "J"  # scalar gains broadcast
         except ValueError:  # not a setpoint, or no rest point near
             return None
 
