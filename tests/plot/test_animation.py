@@ -6,7 +6,6 @@ Pinocchio's link frames for the Puma 560, on the artists' data and on the
 GIF's pixels.
 """
 
-import io
 
 import numpy as np
 import pytest
