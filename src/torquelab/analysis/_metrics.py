@@ -11,9 +11,6 @@ from .._validation import check_finite_scalar, strict_kwargs
 __all__ = ["TrackingMetrics", "tracking_metrics", "settling_time"]
 
 _STILL = 1e-9  # rad: a joint whose target is closer than this to its start has no overshoot ratio
-# rad (or m): the narrowest settling band, so that a joint that never moves is not judged by round-off
-# (float64 states of metre-sized arms carry ~1e-15; integrator error at the default tolerances ~1e-10)
-_SETTLE_FLOOR = 1e-9
 
 
 def settling_time(result, *, tolerance: float = 0.02) -> np.ndarray:
@@ -42,25 +39,7 @@ def settling_time(result, *, tolerance: float = 0.02) -> np.ndarray:
     ndarray, shape (n,) [s]
         Measured from ``t[0]``.
     """
-    tolerance = check_finite_scalar(tolerance, "tolerance", positive=True)
-    t, e = result.t, result.error
-    final = e[-1]
-    with np.errstate(invalid="ignore"):  # a blown-up run's inf - inf: that joint gets nan below
-        distance = np.abs(e - final)
-        band = np.maximum(tolerance * distance.max(axis=0), _SETTLE_FLOOR)
-    out = np.empty(e.shape[1])
-    for i in range(e.shape[1]):
-        with np.errstate(invalid="ignore"):
-            outside = np.nonzero(distance[:, i] > band[i])[0]
-        if not np.all(np.isfinite(e[:, i])):
-            out[i] = np.nan
-        elif outside.size == 0:
-            out[i] = 0.0
-        elif outside[-1] == len(t) - 1:
-            out[i] = np.nan
-        else:
-            out[i] = t[outside[-1] + 1] - t[0]
-    return out
+    return result.settling_time(tolerance)  # Result.settling_time: the one definition
 
 
 @dataclass(frozen=True, eq=False)

@@ -20,7 +20,9 @@ __all__ = ["Result", "STATUS"]
 _ARRAYS = ("t", "q", "qd", "u", "u_commanded", "z")
 _FORMAT = "torquelab.Result/2"
 _MAX_HEADER = 50_000_000  # bytes of JSON header accepted by load (a spec is a few kB)
-_SETTLE_FLOOR = 1e-9  # rad: the smallest settling band, so a joint that never moves is not judged by round-off
+# rad (or m): the narrowest settling band, so that a joint that never moves is not judged by round-off
+# (float64 states of metre-sized arms carry ~1e-15; integrator error at the default tolerances ~1e-10)
+_SETTLE_FLOOR = 1e-9
 
 #: ``Result.status`` codes (as ``OdeResult.status``): what ended the run.
 STATUS = {
@@ -338,37 +340,47 @@ class Result:
         return self.error[-1].copy()
 
     def settling_time(self, tolerance: float = 0.02) -> np.ndarray:
-        """Time after which |e_i| stays within ``tolerance`` of its final band, per joint.
+        """Time after which each joint's error stays within its settling band around its final value.
 
-        The band is ``max(tolerance * |e_i(0) - e_i(end)|, 1e-9)`` around the
-        final error: relative to the move, so the measure applies whether or
-        not the error goes to zero (PD under gravity settles at an offset),
-        with an absolute floor of 1e-9 rad (or m) so that a joint with no
-        commanded move is not judged by round-off; such a joint settles at
-        ``t[0]``. One still outside the band at the end gets ``nan``.
+        The band of joint i is ``max(tolerance * max_t |e_i(t) - e_i(end)|, 1e-9)``:
+        a fraction of the largest distance of the error from where it ends. For
+        a step that is the classic "2 % of the move" (the distance is largest at
+        the start); for a joint given no move of its own, pushed about by the
+        others, it is 2 % of how far it was pushed (a band relative to its own
+        move of ~0 would be round-off, and the joint would "settle" only at the
+        end of the run). A joint whose error never leaves the band (it never
+        moves) settles at 0 s. One still ringing at the end settles only in its
+        last samples (the band is about its last value); ``nan`` where the
+        error is not finite or is outside the band at the last sample.
 
         Parameters
         ----------
         tolerance : float
-            Fraction of the initial error (default 2 %).
+            Fraction, > 0 (default 2 %).
 
         Returns
         -------
         ndarray, shape (n,) [s]
+            Measured from ``t[0]``.
         """
         tolerance = check_finite_scalar(tolerance, "tolerance", positive=True)
-        e = self.error
+        t, e = self.t, self.error
         final = e[-1]
-        band = np.maximum(tolerance * np.abs(e[0] - final), _SETTLE_FLOOR)
-        out = np.empty(self.n)
-        for i in range(self.n):
-            outside = np.nonzero(np.abs(e[:, i] - final[i]) > band[i])[0]
-            if outside.size == 0:
-                out[i] = self.t[0]
-            elif outside[-1] == len(self.t) - 1:
+        with np.errstate(invalid="ignore"):  # a blown-up run's inf - inf: that joint gets nan below
+            distance = np.abs(e - final)
+            band = np.maximum(tolerance * distance.max(axis=0), _SETTLE_FLOOR)
+        out = np.empty(e.shape[1])
+        for i in range(e.shape[1]):
+            with np.errstate(invalid="ignore"):
+                outside = np.nonzero(distance[:, i] > band[i])[0]
+            if not np.all(np.isfinite(e[:, i])):
+                out[i] = np.nan
+            elif outside.size == 0:
+                out[i] = 0.0
+            elif outside[-1] == len(t) - 1:
                 out[i] = np.nan
             else:
-                out[i] = self.t[outside[-1] + 1]
+                out[i] = t[outside[-1] + 1] - t[0]
         return out
 
     # ----------------------------------------------------------- controller state
