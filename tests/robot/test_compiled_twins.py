@@ -1,9 +1,12 @@
-"""The compiled twins equal their Python originals on random inputs.
+"""The compiled Euler kinematics and projection equal independent Python oracles on random inputs.
 
-``torquelab.robot._compiled_euler`` (``euler_motion``, ``euler_rate_matrix``)
-against ``torquelab.robot._rotations`` (``_euler_motion``, ``_rate_matrix``),
-for every convention, at random rotations, near the Euler singularity (down
-to 1.01 times its threshold) and at it (False where the Python raises); and
+``torquelab.robot._compiled_euler`` (``euler_motion``, ``euler_rate_matrix``;
+also what the public ``torquelab.robot`` functions call) against the oracle
+below (atan2 angles, T's columns from the axis rotations, LU solves with
+``np.linalg.solve``: the Python torquelab had before the compiled one became
+the only definition), for every convention, at random rotations, near the
+Euler singularity (down to 1.01 times its threshold) and at it (False where
+the public functions raise); and
 ``torquelab.control._compiled_projection.project_physical_into`` against
 ``torquelab.control.adaptive.project_physical`` on random, non-physical and
 physical parameter vectors, including pseudo-inertias with repeated
@@ -14,6 +17,7 @@ import numpy as np
 import pytest
 
 from torquelab.control._compiled_projection import project_physical_into
+from torquelab import robot as tl_robot
 from torquelab.robot import _rotations
 from torquelab.robot._compiled_euler import CONVENTION_CODES, euler_motion, euler_rate_matrix
 
@@ -38,6 +42,62 @@ def project_physical(theta, n):
         out[10 * k : 10 * k + 10] = [J[3, 3], *J[:3, 3], I_o[0, 0], I_o[0, 1], I_o[1, 1], I_o[0, 2], I_o[1, 2], I_o[2, 2]]
     np.maximum(out[10 * n :], 0.0, out=out[10 * n :])
     return out
+
+
+# --- the Euler oracle: an independent path (atan2 angles, T from axis rotations, LU solves)
+_AX = {"X": 0, "Y": 1, "Z": 2}
+
+
+def _rot(axis, angle):
+    c, s = np.cos(angle), np.sin(angle)
+    if axis == 0:
+        return np.array([[1.0, 0.0, 0.0], [0.0, c, -s], [0.0, s, c]])
+    if axis == 1:
+        return np.array([[c, 0.0, s], [0.0, 1.0, 0.0], [-s, 0.0, c]])
+    return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+
+def _oracle_angles(R, convention):
+    atan2, hypot = np.arctan2, np.hypot
+    if convention == "ZYX":
+        c = hypot(R[0, 0], R[1, 0])
+        if c > 1e-12:
+            return np.array([atan2(R[1, 0], R[0, 0]), atan2(-R[2, 0], c), atan2(R[2, 1], R[2, 2])])
+        return np.array([atan2(-R[0, 1], R[1, 1]), atan2(-R[2, 0], c), 0.0])
+    if convention == "ZYZ":
+        s = hypot(R[0, 2], R[1, 2])
+        if s > 1e-12:
+            return np.array([atan2(R[1, 2], R[0, 2]), atan2(s, R[2, 2]), atan2(R[2, 1], -R[2, 0])])
+        return np.array([atan2(-R[0, 1], R[1, 1]), atan2(s, R[2, 2]), 0.0])
+    c = hypot(R[0, 0], R[0, 1])
+    if c > 1e-12:
+        return np.array([atan2(-R[1, 2], R[2, 2]), atan2(R[0, 2], c), atan2(-R[0, 1], R[0, 0])])
+    return np.array([atan2(R[2, 1], R[1, 1]), atan2(R[0, 2], c), 0.0])
+
+
+def _oracle_columns(a, convention):
+    i, j, k = (_AX[c] for c in convention)
+    Ri = _rot(i, a[0])
+    return np.eye(3)[i], Ri[:, j], (Ri @ _rot(j, a[1]))[:, k]
+
+
+def _oracle_rate_matrix(a, convention):
+    return np.column_stack(_oracle_columns(a, convention))
+
+
+def _oracle_euler_motion(R, w, wd, convention):
+    a = _oracle_angles(R, convention)
+    T = _oracle_rate_matrix(a, convention)
+    rates = np.linalg.solve(T, w)
+    c1, c2, c3 = _oracle_columns(a, convention)
+    Tdot_rates = rates[0] * rates[1] * np.cross(c1, c2) + rates[2] * np.cross(rates[0] * c1 + rates[1] * c2, c3)
+    return a, rates, np.linalg.solve(T, wd - Tdot_rates), T
+
+
+def _euler_to_rotation(a, convention):
+    i, j, k = (_AX[c] for c in convention)
+    return _rot(i, a[0]) @ _rot(j, a[1]) @ _rot(k, a[2])
+
 
 # Rates and accelerations: Cramer's rule (compiled) against LU (np.linalg.solve), max-norm relative;
 # measured <= 6e-14 even at |det T| = 1.01e-6 (<= 4e-15 for |det T| > 0.1).
@@ -85,7 +145,7 @@ def _outputs():
 
 
 @pytest.mark.parametrize("convention", CONVENTIONS)
-def test_euler_motion_matches_python(convention):
+def test_euler_motion_matches_the_oracle(convention):
     rng = np.random.default_rng(20240 + CONVENTION_CODES[convention])
     code = CONVENTION_CODES[convention]
     phi, phid, phidd = _outputs()
@@ -94,9 +154,9 @@ def test_euler_motion_matches_python(convention):
         if case % 3 == 0:
             R = _random_rotation(rng)
         else:  # two thirds within 0.1 rad of the singularity, down to 1.01 times its threshold
-            R = _rotations._euler_to_rotation(_near_singular(rng, convention, 1.01 * THRESHOLD, 0.1), convention)
+            R = _euler_to_rotation(_near_singular(rng, convention, 1.01 * THRESHOLD, 0.1), convention)
         w, wd = rng.normal(size=3) * 10 ** rng.uniform(-2, 2), rng.normal(size=3) * 10 ** rng.uniform(-2, 2)
-        a, rates, accel, T, _ = _rotations._euler_motion(R, w, wd, convention, "R")
+        a, rates, accel, T = _oracle_euler_motion(R, w, wd, convention)
         assert euler_motion(R, w, wd, code, phi, phid, phidd), f"case {case}"
         np.testing.assert_allclose(phi, a, rtol=0, atol=EXACT_ABS, err_msg=f"case {case}")
         assert _rel(phid, rates) <= EULER_REL, f"case {case}: rates {phid} vs {rates}"
@@ -106,7 +166,7 @@ def test_euler_motion_matches_python(convention):
 
 
 @pytest.mark.parametrize("convention", CONVENTIONS)
-def test_euler_rate_matrix_matches_python(convention):
+def test_euler_rate_matrix_matches_the_oracle(convention):
     rng = np.random.default_rng(30240 + CONVENTION_CODES[convention])
     code = CONVENTION_CODES[convention]
     T = np.empty((3, 3))
@@ -115,13 +175,13 @@ def test_euler_rate_matrix_matches_python(convention):
             a = rng.uniform(-2 * np.pi, 2 * np.pi, 3)
         else:
             a = _near_singular(rng, convention, 1.01 * THRESHOLD, 0.1)
-        expected = _rotations._rate_matrix(a, convention, "a")
+        expected = _oracle_rate_matrix(a, convention)
         assert euler_rate_matrix(a, code, T), f"case {case}"
         np.testing.assert_allclose(T, expected, rtol=0, atol=EXACT_ABS, err_msg=f"case {case}")
 
 
 @pytest.mark.parametrize("convention", CONVENTIONS)
-def test_singular_returns_false_where_python_raises(convention):
+def test_singular_returns_false_where_the_public_functions_raise(convention):
     rng = np.random.default_rng(40240 + CONVENTION_CODES[convention])
     code = CONVENTION_CODES[convention]
     phi, phid, phidd = _outputs()
@@ -132,17 +192,18 @@ def test_singular_returns_false_where_python_raises(convention):
             a[1] = _singular_middle(rng, convention)
         else:  # within 0.99 times the threshold of it
             a = _near_singular(rng, convention, 1e-12, 0.99 * THRESHOLD)
-        R = _rotations._euler_to_rotation(a, convention)
+        R = _euler_to_rotation(a, convention)
         w, wd = rng.normal(size=3), rng.normal(size=3)
-        with pytest.raises(ValueError, match="singularity"):
-            _rotations._euler_motion(R, w, wd, convention, "R")
+        with pytest.raises(ValueError, match="singularity"):  # the public function refuses it
+            tl_robot.euler_motion(R, w, wd, convention)
         assert not euler_motion(R, w, wd, code, phi, phid, phidd), f"case {case}"
-        np.testing.assert_allclose(phi, _rotations._rotation_to_euler(R, convention), rtol=0, atol=EXACT_ABS)
+        np.testing.assert_allclose(phi, _oracle_angles(R, convention), rtol=0, atol=EXACT_ABS)
         assert np.isnan(phid).all() and np.isnan(phidd).all()
         with pytest.raises(ValueError, match="singularity"):
-            _rotations._rate_matrix(a, convention, "a")
+            tl_robot.euler_rate_matrix(a, convention)
         assert not euler_rate_matrix(a, code, T), f"case {case}"
-        np.testing.assert_allclose(T, np.column_stack(_rotations._columns(a, convention)), rtol=0, atol=EXACT_ABS)
+        assert abs(np.linalg.det(_oracle_rate_matrix(a, convention))) < THRESHOLD  # the oracle agrees it is
+        np.testing.assert_allclose(T, _oracle_rate_matrix(a, convention), rtol=0, atol=EXACT_ABS)
 
 
 def test_unknown_convention_code_returns_false():

@@ -33,6 +33,7 @@ reference, not only setpoints.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 
@@ -42,7 +43,7 @@ from scipy.linalg import solve_continuous_lyapunov
 from .._validation import check_diagonal_gain, check_matrix, strict_kwargs
 from ._equilibrium import _check_robot, pd_equilibrium
 
-__all__ = ["LyapunovTrace", "computed_torque_lyapunov", "lyapunov", "pd_lyapunov"]
+__all__ = ["LyapunovTrace", "allowance", "computed_torque_lyapunov", "lyapunov", "pd_lyapunov"]
 
 _SETPOINT_TOL = 1e-12  # rad: q_des this still counts as constant (round-off in a reference)
 
@@ -64,6 +65,12 @@ class LyapunovTrace:
         For computed torque: the solution of ``A' P + P A = -Q``.
     decay_rate : float or None
         For computed torque: gamma in ``V(t) <= V(0) exp(-gamma t)`` [1/s].
+    allowance : ndarray, shape (T - 1,) or None
+        The rise of V from sample k to k + 1 that the run's numerics and
+        sampling allow where the theory promises none (units of V; see
+        :func:`allowance`); None: the round-off floor alone.
+    allowance_note : str
+        What the allowance is made of, in words.
     """
 
     t: np.ndarray
@@ -71,6 +78,8 @@ class LyapunovTrace:
     name: str
     P: np.ndarray | None = None
     decay_rate: float | None = None
+    allowance: np.ndarray | None = None
+    allowance_note: str = ""
 
     def max_increase(self) -> float:
         """The largest rise ``V[k+1] - V[k]`` between samples (0 when V never rises)."""
@@ -78,15 +87,35 @@ class LyapunovTrace:
             return 0.0
         return float(max(np.diff(self.V).max(), 0.0))
 
-    def is_nonincreasing(self, tolerance: float = 0.0) -> bool:
-        """True when no step rises by more than ``tolerance``.
+    def _allowed(self) -> np.ndarray:
+        if self.allowance is not None:
+            return self.allowance
+        scale = np.abs(self.V[np.isfinite(self.V)]).max(initial=0.0)
+        return np.full(max(self.V.shape[0] - 1, 0), _ROUND_OFF * scale)
+
+    def max_excess(self) -> float:
+        """The largest rise of V beyond its :attr:`allowance` between samples (0 when none; nan for a
+        non-finite V)."""
+        if self.V.shape[0] < 2:
+            return 0.0
+        with np.errstate(invalid="ignore"):
+            excess = np.diff(self.V) - self._allowed()
+        return float(max(excess.max(), 0.0)) if np.all(np.isfinite(excess)) else math.nan
+
+    def is_nonincreasing(self, tolerance: float | None = None) -> bool:
+        """True when no step rises by more than allowed.
 
         Parameters
         ----------
-        tolerance : float
-            Allowed rise per step, in the units of V (e.g. the integrator's
-            accuracy). Default 0.
+        tolerance : float, optional
+            Allowed rise per step, in the units of V. Default: the trace's
+            :attr:`allowance` (the run's solver error, or the zero-order hold
+            of a sampled run, and round-off; :attr:`allowance_note` says which),
+            so a sampled run whose continuous-time law has a non-increasing V
+            passes.
         """
+        if tolerance is None:
+            return self.max_excess() == 0.0
         return self.max_increase() <= tolerance
 
     def bound(self) -> np.ndarray | None:
@@ -94,6 +123,94 @@ class LyapunovTrace:
         if self.decay_rate is None:
             return None
         return self.V[0] * np.exp(-self.decay_rate * (self.t - self.t[0]))
+
+
+# the round-off of evaluating V: a few hundred operations on float64 numbers of the size of max |V|
+_ROUND_OFF = 1e3 * np.finfo(np.float64).eps
+
+
+def allowance(result, V: np.ndarray, gradient: np.ndarray, signal: np.ndarray) -> tuple[np.ndarray, str]:
+    """The rise of V between consecutive samples that the run's numerics and sampling allow.
+
+    The theory promises ``Vdot <= 0`` for the continuous-time law. Along a
+    run V can still rise by:
+
+    - round-off: ``1e3 eps max|V|``;
+    - in the continuous mode, the solver's error: ``4 rtol max(|V_k|, |V_k+1|)``
+      (V is quadratic in the state, whose relative error the solver keeps near
+      ``rtol`` per step; a margin of 2);
+    - in the sampled mode, the zero-order hold. The torque is held over
+      ``[t_k, t_k + T)``, so ``Vdot = Vdot_c + g' (w_k - w_c(t))``, where
+      ``Vdot_c <= 0`` is the continuous law's, ``w`` is what the hold freezes
+      (the torque for ``V = 1/2 v'M v + ...``: g = v, the velocity in V's
+      kinetic term; the commanded joint acceleration for ``V = x'P x``,
+      x = [e; edot]: ``g = 2 (P x)[n:]``) and ``w_c(t)`` the continuous
+      law's value. With
+      ``w_c`` moving by ``dw_k`` over the period, the rise is about
+      ``T/2 g' dw_k``; the allowance is ``T |g| |dw_k|`` (a margin of 2 for
+      the terms of higher order in T). RK4's own error, O(h^4) relative per
+      step, is below it.
+
+    Parameters
+    ----------
+    result : Result
+        The run.
+    V : ndarray, shape (K,)
+        The Lyapunov function at its samples.
+    gradient : ndarray, shape (K, n)
+        ``g`` at the samples.
+    signal : ndarray, shape (K, n)
+        ``w`` at the samples (sampled mode).
+
+    Returns
+    -------
+    allowance : ndarray, shape (K - 1,)
+        Units of V.
+    note : str
+        What it is made of.
+    """
+    K = V.shape[0]
+    with np.errstate(invalid="ignore"):
+        scale = np.abs(V[np.isfinite(V)]).max(initial=0.0)
+    out = np.full(max(K - 1, 0), _ROUND_OFF * scale)
+    if K < 2:
+        return out, "round-off"
+    if result.mode == "continuous":
+        options = (getattr(result, "spec", None) or {}).get("options") or {}
+        rtol = float(options.get("rtol", 1e-3))  # scipy's default when the run does not say
+        out += 4.0 * rtol * np.maximum(np.abs(V[:-1]), np.abs(V[1:]))
+        return out, f"round-off and the solver's error (rtol = {rtol:g})"
+    T = float(result.control_period)
+    g = np.linalg.norm(gradient, axis=1)
+    dw = np.linalg.norm(np.diff(signal, axis=0), axis=1)
+    out += T * np.maximum(g[:-1], g[1:]) * dw
+    return out, f"round-off and the zero-order hold (T = {T:g} s)"
+
+
+def acceleration_signal(result) -> np.ndarray:
+    """What the hold freezes for :func:`allowance` on ``V = x'P x`` (sampled runs): the commanded joint
+    acceleration, as the mean acceleration ``(qd_k+1 - qd_k) / T`` over each period (the held torque gives it)."""
+    qd = result.qd
+    if result.mode != "sampled" or qd.shape[0] < 3:
+        return np.zeros_like(qd)
+    mean = np.diff(qd, axis=0) / float(result.control_period)  # (K - 1, n): over each period
+    return np.vstack([mean, mean[-1:]])  # the last period's change taken as the one before
+
+
+def hold_terms(result, gradient: np.ndarray, plant=None) -> tuple[np.ndarray, np.ndarray, str]:
+    """``(g, w, how)`` for :func:`allowance` on ``V = x'P x`` with ``gradient = 2 (P x)[n:]`` at the samples.
+
+    With the plant, the jump of the acceleration at a sample is exactly
+    ``M(q)^-1 (u_k+1 - u_k)`` (the state is continuous, the torque jumps), so
+    ``g = M^-1 gradient`` and ``w = u``. Without it the jump is estimated from
+    the change of the mean acceleration over consecutive periods
+    (:func:`acceleration_signal`).
+    """
+    if plant is None or result.mode != "sampled":
+        return gradient, acceleration_signal(result), " (the hold estimated from the samples: pass plant= for its M)"
+    kernel = plant.kernel()
+    g = np.array([np.linalg.solve(kernel.mass(q), gk) for q, gk in zip(result.q, gradient)])
+    return g, result.u, ""
 
 
 def _check_result(result) -> None:
@@ -156,7 +273,9 @@ def pd_lyapunov(result, robot, kp, *, compensation=None) -> LyapunovTrace:
     for k, (q, qd) in enumerate(zip(result.q, result.qd)):
         V[k] = 0.5 * qd @ plant.mass(q) @ qd + potential(q) - V0
     label = "PD" if compensation is None else "PD + gravity compensation"
-    return LyapunovTrace(t=result.t.copy(), V=V, name=f"{label}: 1/2 qd'M qd + 1/2 e'Kp e + P - P_c")
+    allowed, note = allowance(result, V, result.qd, result.u)
+    return LyapunovTrace(t=result.t.copy(), V=V, name=f"{label}: 1/2 qd'M qd + 1/2 e'Kp e + P - P_c",
+                         allowance=allowed, allowance_note=note)
 
 
 def error_system_matrix(kp: np.ndarray, kd: np.ndarray) -> np.ndarray:
@@ -181,7 +300,7 @@ def error_system_matrix(kp: np.ndarray, kd: np.ndarray) -> np.ndarray:
 
 
 @strict_kwargs
-def computed_torque_lyapunov(result, kp, kd, *, Q=None) -> LyapunovTrace:
+def computed_torque_lyapunov(result, kp, kd, *, Q=None, plant=None) -> LyapunovTrace:
     """``V = x' P x`` along a run, x = [e; edot], with ``A' P + P A = -Q``.
 
     Parameters
@@ -192,6 +311,10 @@ def computed_torque_lyapunov(result, kp, kd, *, Q=None) -> LyapunovTrace:
         K0 and K1 of the law (``ComputedTorque.kp``, ``.kd``), > 0.
     Q : array_like, shape (2n, 2n), optional
         Symmetric positive definite; default the identity.
+    plant : Robot, optional
+        The plant of the run: its M(q) gives the zero-order hold's term of
+        the :attr:`~LyapunovTrace.allowance` of a sampled run exactly
+        (:func:`hold_terms`); without it the term is estimated from the samples.
 
     Returns
     -------
@@ -216,7 +339,10 @@ def computed_torque_lyapunov(result, kp, kd, *, Q=None) -> LyapunovTrace:
     x = np.hstack([result.q - result.q_des, result.qd - result.qd_des])
     V = np.einsum("ki,ij,kj->k", x, P, x)
     rate = float(q_eig[0] / np.linalg.eigvalsh(P)[-1])
-    return LyapunovTrace(t=result.t.copy(), V=V, name="computed torque: x'P x, A'P + P A = -Q", P=P, decay_rate=rate)
+    g, w, how = hold_terms(result, 2.0 * (x @ P)[:, n:], None if plant is None else _check_robot(plant, "plant"))
+    allowed, note = allowance(result, V, g, w)
+    return LyapunovTrace(t=result.t.copy(), V=V, name="computed torque: x'P x, A'P + P A = -Q", P=P, decay_rate=rate,
+                         allowance=allowed, allowance_note=note + how)
 
 
 @strict_kwargs

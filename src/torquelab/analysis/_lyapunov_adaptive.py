@@ -12,7 +12,7 @@ import numpy as np
 
 from .._validation import strict_kwargs
 from ..robot import check_robot
-from ._lyapunov import LyapunovTrace, _check_result
+from ._lyapunov import LyapunovTrace, _check_result, allowance, hold_terms
 
 __all__ = ["slotine_li_lyapunov", "adaptive_inverse_dynamics_lyapunov", "robust_inverse_dynamics_lyapunov",
            "passivity_robust_lyapunov"]
@@ -71,10 +71,12 @@ def slotine_li_lyapunov(result, law, plant) -> LyapunovTrace:
     _check_result(result)
     law = _law(law, "SlotineLi", ("lam", "kd", "gamma"))
     plant = check_robot(plant, "plant")
-    e, _, _, kin = _kinetic_r(result, law, plant)
+    e, _, r, kin = _kinetic_r(result, law, plant)
     err = _parameter_error(result, plant, law.gamma.shape[0])
     V = kin + _position_term(e, law) + 0.5 * np.einsum("ki,ij,kj->k", err, law.gamma, err)
-    return LyapunovTrace(t=result.t.copy(), V=V, name="Slotine-Li: 1/2 r'Mr + e'Lambda K e + 1/2 theta~'Gamma theta~")
+    allowed, note = allowance(result, V, r, result.u)
+    return LyapunovTrace(t=result.t.copy(), V=V, name="Slotine-Li: 1/2 r'Mr + e'Lambda K e + 1/2 theta~'Gamma theta~",
+                         allowance=allowed, allowance_note=note)
 
 
 @strict_kwargs
@@ -100,12 +102,15 @@ def passivity_robust_lyapunov(result, law, plant) -> LyapunovTrace:
     _check_result(result)
     law = _law(law, "PassivityBasedRobust", ("lam", "kd"))
     plant = check_robot(plant, "plant")
-    e, _, _, kin = _kinetic_r(result, law, plant)
-    return LyapunovTrace(t=result.t.copy(), V=kin + _position_term(e, law), name="passivity robust: 1/2 r'Mr + e'Lambda K e")
+    e, _, r, kin = _kinetic_r(result, law, plant)
+    V = kin + _position_term(e, law)
+    allowed, note = allowance(result, V, r, result.u)
+    return LyapunovTrace(t=result.t.copy(), V=V, name="passivity robust: 1/2 r'Mr + e'Lambda K e",
+                         allowance=allowed, allowance_note=note)
 
 
 @strict_kwargs
-def robust_inverse_dynamics_lyapunov(result, law) -> LyapunovTrace:
+def robust_inverse_dynamics_lyapunov(result, law, *, plant=None) -> LyapunovTrace:
     """``V = x'P x``, x = [e; edot], along a RobustInverseDynamics run (its P).
 
     Parameters
@@ -114,6 +119,9 @@ def robust_inverse_dynamics_lyapunov(result, law) -> LyapunovTrace:
         A run of ``law``.
     law : RobustInverseDynamics
         The law that ran.
+    plant : Robot, optional
+        The plant of the run, for the exact zero-order-hold allowance of a
+        sampled run (``analysis.hold_terms``).
 
     Returns
     -------
@@ -124,7 +132,12 @@ def robust_inverse_dynamics_lyapunov(result, law) -> LyapunovTrace:
     law = _law(law, "RobustInverseDynamics", ("P",))
     x = np.hstack([result.q - result.q_des, result.qd - result.qd_des])
     V = np.einsum("ki,ij,kj->k", x, law.P, x)
-    return LyapunovTrace(t=result.t.copy(), V=V, name="robust inverse dynamics: x'P x", P=np.array(law.P))
+    n = result.q.shape[1]
+    g, w, how = hold_terms(result, 2.0 * (x @ np.asarray(law.P))[:, n:],
+                           None if plant is None else check_robot(plant, "plant"))
+    allowed, note = allowance(result, V, g, w)
+    return LyapunovTrace(t=result.t.copy(), V=V, name="robust inverse dynamics: x'P x", P=np.array(law.P),
+                         allowance=allowed, allowance_note=note + how)
 
 
 @strict_kwargs
@@ -154,5 +167,8 @@ def adaptive_inverse_dynamics_lyapunov(result, law, plant) -> LyapunovTrace:
     x = np.hstack([result.q - result.q_des, result.qd - result.qd_des])
     err = _parameter_error(result, plant, law.gamma.shape[0])
     V = np.einsum("ki,ij,kj->k", x, law.P, x) + np.einsum("ki,ij,kj->k", err, law.gamma, err)
+    n = result.q.shape[1]
+    g, w, how = hold_terms(result, 2.0 * (x @ np.asarray(law.P))[:, n:], plant)
+    allowed, note = allowance(result, V, g, w)
     return LyapunovTrace(t=result.t.copy(), V=V, name="adaptive inverse dynamics: x'P x + theta~'Gamma theta~",
-                         P=np.array(law.P))
+                         P=np.array(law.P), allowance=allowed, allowance_note=note + how)

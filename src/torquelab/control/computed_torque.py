@@ -143,7 +143,7 @@ class ComputedTorque(CompiledLaw):
         from ..analysis import computed_torque_lyapunov
 
         try:
-            return computed_torque_lyapunov(result, self.kp, self.kd), "x'Px, x = [e; de/dt]"
+            return computed_torque_lyapunov(result, self.kp, self.kd, plant=plant), "x'Px, x = [e; de/dt]"
         except ValueError:
             return None
 

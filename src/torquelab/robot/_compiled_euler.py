@@ -1,23 +1,22 @@
-"""Compiled (numba) twins of the Euler-angle kinematics of :mod:`torquelab.robot._rotations`.
+"""The Euler-angle kinematics, compiled (numba): the one definition behind :mod:`torquelab.robot._rotations`.
 
-:func:`euler_motion` is ``_rotations._euler_motion`` and :func:`euler_rate_matrix`
-is ``_rotations._rate_matrix``, for code that runs inside nopython loops: the
-convention is an int code (its index in ``EULER_CONVENTIONS``: 0 ``"ZYX"``,
-1 ``"ZYZ"``, 2 ``"XYZ"``), results go into arrays the caller owns, nothing is
-allocated, and where the Python raises (at the representation's singularity,
-``|det T| < EULER_SINGULARITY``) these return False instead. The inputs are
-not validated (the caller checks R, omega and omega_dot once, as the public
-Python functions do).
+:func:`euler_motion` (angles, rates and second derivatives of a rotating
+frame) and :func:`euler_rate_matrix` (T(phi)) run inside the task-space laws'
+compiled steps, and the public Python functions (``rotation_to_euler``,
+``euler_rate_matrix``, ``euler_motion`` and the robot's analytic Jacobian)
+call them from Python. The convention is an int code (its index in
+``EULER_CONVENTIONS``: 0 ``"ZYX"``, 1 ``"ZYZ"``, 2 ``"XYZ"``), results go into
+arrays the caller owns, nothing is allocated, and at the representation's
+singularity (``|det T| < EULER_SINGULARITY``) these return False (the Python
+functions then raise). The inputs are not validated (the public Python
+functions check R, omega and omega_dot once).
 
-The angles (``_rotation_to_euler``) and the columns of T (``_columns``) are
-the same operations in the same order as the Python. The two linear solves
-``T^-1 omega`` and ``T^-1 (omega_dot - Tdot phi')`` are Cramer's rule in
-closed form, where the Python calls ``np.linalg.solve`` (LU with partial
-pivoting): with ``T = [c1, c2, c3]``, ``det T = c1 . (c2 x c3)`` and the rows
-of ``T^-1`` are ``(c2 x c3, c3 x c1, c1 x c2) / det T``. Both solves are
-backward stable on these well-scaled unit columns, so the two agree to
-round-off times cond(T), ~1 / |det T|: ~1e-16 relative far from the
-singularity, up to ~1e-10 at its threshold.
+The two linear solves ``T^-1 omega`` and ``T^-1 (omega_dot - Tdot phi')`` are
+Cramer's rule in closed form: with ``T = [c1, c2, c3]``,
+``det T = c1 . (c2 x c3)`` and the rows of ``T^-1`` are
+``(c2 x c3, c3 x c1, c1 x c2) / det T``; backward stable on these
+well-scaled unit columns (tests/robot/test_compiled_twins.py compares them with
+LU on random and near-singular inputs, an independent path written there).
 
 Its numba cache is stamped with all of torquelab's compiled files
 (``torquelab._jit``), so the laws that call it recompile when it changes.

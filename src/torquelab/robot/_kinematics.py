@@ -141,7 +141,7 @@ class RobotKinematics:
                 out = self._k.frame_acceleration(q, qd, fid, kind)
             else:
                 pose, J, acc = self._k.kinematics(q, qd, fid)
-                _, _, phidd, _, _ = _euler_motion(pose[:3, :3], J[3:] @ qd, acc[3:], euler, "q")
+                _, _, phidd = _euler_motion(pose[:3, :3], J[3:] @ qd, acc[3:], euler, "q")
                 out = np.concatenate([acc[:3], phidd])
         if not np.all(np.isfinite(out)):
             raise ValueError(f"qd: Jdot qd overflows float64 for |qd| up to {np.abs(qd).max():.3g}; "

@@ -188,45 +188,27 @@ def rotation_to_euler(rotation, convention: str = "ZYX") -> np.ndarray:
 
 
 def _rotation_to_euler(R: np.ndarray, convention: str) -> np.ndarray:
-    atan2, hypot = math.atan2, math.hypot
-    if convention == "ZYX":
-        c = hypot(R[0, 0], R[1, 0])
-        theta = atan2(-R[2, 0], c)
-        if c > _GIMBAL:
-            return np.array([atan2(R[1, 0], R[0, 0]), theta, atan2(R[2, 1], R[2, 2])])
-        return np.array([atan2(-R[0, 1], R[1, 1]), theta, 0.0])
-    if convention == "ZYZ":
-        s = hypot(R[0, 2], R[1, 2])
-        theta = atan2(s, R[2, 2])
-        if s > _GIMBAL:
-            return np.array([atan2(R[1, 2], R[0, 2]), theta, atan2(R[2, 1], -R[2, 0])])
-        return np.array([atan2(-R[0, 1], R[1, 1]), theta, 0.0])
-    # XYZ
-    c = hypot(R[0, 0], R[0, 1])
-    theta = atan2(R[0, 2], c)
-    if c > _GIMBAL:
-        return np.array([atan2(-R[1, 2], R[2, 2]), theta, atan2(-R[0, 1], R[0, 0])])
-    return np.array([atan2(R[2, 1], R[1, 1]), theta, 0.0])
+    """The angles of R: the compiled ``_compiled_euler._angles`` (the one definition), called from Python."""
+    from ._compiled_euler import CONVENTION_CODES, _angles
+
+    return np.array(_angles(np.ascontiguousarray(R, dtype=float), CONVENTION_CODES[convention]))
 
 
-def _columns(a: np.ndarray, convention: str):
-    """The three columns of T(phi): e_i, R_i(a) e_j, R_i(a) R_j(b) e_k."""
-    i, j, k = (_AXIS[c] for c in convention)
-    Ri = _axis_rotation(i, a[0])
-    RiRj = Ri @ _axis_rotation(j, a[1])
-    return _EYE[i], Ri[:, j], RiRj[:, k]
+def _singular(a: np.ndarray, convention: str, name: str, det: float) -> ValueError:
+    where = "theta = 0 or pi" if convention == "ZYZ" else "theta = +-pi/2"
+    return ValueError(
+        f"{name}: the {convention} Euler angles {np.asarray(a).tolist()} are at the representation's singularity "
+        f"({where}; |det T| = {abs(det):.3g} < {EULER_SINGULARITY:g}), where no angle rates give the "
+        "angular velocity; use the geometric Jacobian (a rotation-vector error) or another convention")
 
 
 def _rate_matrix(a: np.ndarray, convention: str, name: str) -> np.ndarray:
-    c1, c2, c3 = _columns(a, convention)
-    T = np.column_stack([c1, c2, c3])
-    det = float(c1 @ _cross(c2, c3))
-    if abs(det) < EULER_SINGULARITY:
-        where = "theta = 0 or pi" if convention == "ZYZ" else "theta = +-pi/2"
-        raise ValueError(
-            f"{name}: the {convention} Euler angles {a.tolist()} are at the representation's singularity "
-            f"({where}; |det T| = {abs(det):.3g} < {EULER_SINGULARITY:g}), where no angle rates give the "
-            "angular velocity; use the geometric Jacobian (a rotation-vector error) or another convention")
+    """T(a), by the compiled ``_compiled_euler.euler_rate_matrix``; ValueError at the singularity."""
+    from ._compiled_euler import CONVENTION_CODES, euler_rate_matrix
+
+    T = np.empty((3, 3))
+    if not euler_rate_matrix(np.ascontiguousarray(a, dtype=float), CONVENTION_CODES[convention], T):
+        raise _singular(a, convention, name, float(np.linalg.det(T)))
     return T
 
 
@@ -253,13 +235,16 @@ def euler_rate_matrix(angles, convention: str = "ZYX") -> np.ndarray:
 
 
 def _euler_motion(R: np.ndarray, omega: np.ndarray, omega_dot: np.ndarray, convention: str, name: str):
-    a = _rotation_to_euler(R, convention)
-    T = _rate_matrix(a, convention, name)
-    rates = np.linalg.solve(T, omega)
-    c1, c2, c3 = _columns(a, convention)
-    Tdot_rates = rates[0] * rates[1] * _cross(c1, c2) + rates[2] * _cross(rates[0] * c1 + rates[1] * c2, c3)
-    accel = np.linalg.solve(T, omega_dot - Tdot_rates)
-    return a, rates, accel, T, Tdot_rates
+    """``(angles, rates, accelerations)`` by the compiled ``_compiled_euler.euler_motion`` (the one definition);
+    ValueError at the singularity."""
+    from ._compiled_euler import CONVENTION_CODES, euler_motion as compiled_motion
+
+    a, rates, accel = np.empty(3), np.empty(3), np.empty(3)
+    R = np.ascontiguousarray(R, dtype=float)
+    if not compiled_motion(R, np.ascontiguousarray(omega, dtype=float), np.ascontiguousarray(omega_dot, dtype=float),
+                           CONVENTION_CODES[convention], a, rates, accel):
+        _rate_matrix(a, convention, name)  # raises, with |det T|
+    return a, rates, accel
 
 
 @strict_kwargs
@@ -299,8 +284,7 @@ def euler_motion(rotation, omega, omega_dot, convention: str = "ZYX"):
     R = check_rotation(rotation)
     w = check_vector(omega, "omega", 3)
     wd = check_vector(omega_dot, "omega_dot", 3)
-    a, rates, accel, _, _ = _euler_motion(R, w, wd, convention, "rotation")
-    return a, rates, accel
+    return _euler_motion(R, w, wd, convention, "rotation")
 
 
 @strict_kwargs
