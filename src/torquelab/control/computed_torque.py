@@ -127,7 +127,7 @@ class ComputedTorque(CompiledLaw):
 
     def joint_loop(self, n: int) -> dict:
         """The per-joint loop this law closes, for ``torquelab.analysis.sampling_stability``."""
-        kp, kd = _gains(n, self.kp, self.kd)
+        kp, kd = _gains(n, kp=self.kp, kd=self.kd)
         return {"kp": kp, "kd": kd,
                 "ki": None, "acceleration": True, "model": self.model}
 

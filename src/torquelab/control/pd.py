@@ -34,9 +34,21 @@ def pd_gravity_step(t, q, qd, ref, z, p, K, u, z_out):
         u[j] = -kp[j] * (q[j] - ref[0, j]) - kd[j] * (qd[j] - ref[1, j]) + g[j]
 
 
-def _gains(n: int, *gains: np.ndarray) -> tuple[np.ndarray, ...]:
-    """Each gain as a C-contiguous (n,) float64 array (a scalar gain broadcast)."""
-    return tuple(np.ascontiguousarray(np.broadcast_to(g, (n,)), dtype=float) for g in gains)
+def _gains(n: int, **gains: np.ndarray) -> tuple[np.ndarray, ...]:
+    """Each gain as a C-contiguous (n,) float64 array (a scalar gain broadcast), checked again at the run's start:
+    an attribute replaced after construction (``law.kd = ...``) is named when it no longer fits."""
+    out = []
+    for name, g in gains.items():
+        try:
+            a = np.asarray(g, dtype=float)
+        except (TypeError, ValueError):
+            raise ValueError(f"{name}: expected a gain per joint (a number or shape ({n},)), got {g!r:.60}") from None
+        if a.shape not in ((), (1,), (n,)) or not np.all(np.isfinite(a)):
+            raise ValueError(f"{name}: expected a finite gain per joint (a number or shape ({n},)) for {n} joints, got "
+                             + (f"shape {a.shape}" if a.shape not in ((), (1,), (n,)) else "a non-finite entry")
+                             + " (was it replaced after construction?)")
+        out.append(np.ascontiguousarray(np.broadcast_to(a, (n,)), dtype=float))
+    return tuple(out)
 
 
 class PD(CompiledLaw):
@@ -70,7 +82,7 @@ class PD(CompiledLaw):
 
     def joint_loop(self, n: int) -> dict:
         """The per-joint loop this law closes, for ``torquelab.analysis.sampling_stability``."""
-        kp, kd = _gains(n, self.kp, self.kd)
+        kp, kd = _gains(n, kp=self.kp, kd=self.kd)
         return {"kp": kp, "kd": kd,
                 "ki": None, "acceleration": False, "model": None}
 
@@ -92,7 +104,7 @@ class PD(CompiledLaw):
 
     def parameters(self, n: int) -> tuple:
         """``(kp, kd)``, shape (n,) each (scalar gains broadcast)."""
-        return _gains(n, self.kp, self.kd)
+        return _gains(n, kp=self.kp, kd=self.kd)
 
     def __repr__(self) -> str:
         return f"PD(kp={self.kp.tolist()}, kd={self.kd.tolist()})"
@@ -128,7 +140,7 @@ class PDGravity(CompiledLaw):
 
     def joint_loop(self, n: int) -> dict:
         """The per-joint loop this law closes, for ``torquelab.analysis.sampling_stability``."""
-        kp, kd = _gains(n, self.kp, self.kd)
+        kp, kd = _gains(n, kp=self.kp, kd=self.kd)
         return {"kp": kp, "kd": kd,
                 "ki": None, "acceleration": False, "model": self.model}
 
@@ -150,7 +162,7 @@ class PDGravity(CompiledLaw):
 
     def parameters(self, n: int) -> tuple:
         """``(kp, kd)``, shape (n,) each."""
-        return _gains(n, self.kp, self.kd)
+        return _gains(n, kp=self.kp, kd=self.kd)
 
     def __repr__(self) -> str:
         return f"PDGravity(model={self.model.name!r}, kp={self.kp.tolist()}, kd={self.kd.tolist()})"

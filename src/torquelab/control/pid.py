@@ -194,7 +194,7 @@ class PID(CompiledLaw):
 
     def joint_loop(self, n: int) -> dict:
         """The per-joint loop this law closes, for ``torquelab.analysis.sampling_stability``."""
-        kp, kd, ki = _gains(n, self.kp, self.kd, self.ki)
+        kp, kd, ki = _gains(n, kp=self.kp, kd=self.kd, ki=self.ki)
         return {"kp": kp, "kd": kd,
                 "ki": ki, "acceleration": False, "model": None}
 

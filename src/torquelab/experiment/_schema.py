@@ -18,6 +18,7 @@ from typing import Annotated, Any, Literal, Union
 from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, model_validator
 
 from .._validation import close_match
+from ..sim._fast import MAX_SUBSTEPS
 from ._sweep import SweepBlock
 
 __all__ = [
@@ -328,8 +329,8 @@ Disturbance = Annotated[Union[DISTURBANCE_BLOCKS], Field(discriminator="kind")] 
 class IntegratorBlock(_Block):
     """How the plant is integrated; the options of the other mode must stay null."""
 
-    substeps: int | None = Field(None, ge=1, description="sampled runs: RK4 steps per control period; "
-                                 "default 1 [-]")
+    substeps: int | None = Field(None, ge=1, le=MAX_SUBSTEPS, description="sampled runs: RK4 steps per control period, "
+                                 "at most 10,000 (torquelab.sim.MAX_SUBSTEPS); default 1 [-]")
     method: Literal[METHODS] | None = Field(None, description="continuous runs: the solve_ivp method; "  # type: ignore[valid-type]
                                             "default RK45 [-]")
     rtol: float | None = Field(None, gt=0, description="continuous runs: relative tolerance; default 1e-8 [-]")

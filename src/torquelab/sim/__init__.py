@@ -5,9 +5,10 @@
 """
 
 from ._batch import BatchResult, batch_memory, simulate_batch
+from ._fast import MAX_SUBSTEPS
 from ._result import STATUS, Result
 from ._simulate import simulate
 from ._spec import from_spec
 from ._watch import Watcher
 
-__all__ = ["BatchResult", "Result", "STATUS", "batch_memory", "from_spec", "simulate", "simulate_batch", "Watcher"]
+__all__ = ["BatchResult", "MAX_SUBSTEPS", "Result", "STATUS", "batch_memory", "from_spec", "simulate", "simulate_batch", "Watcher"]

@@ -28,7 +28,7 @@ import numpy as np
 
 from .._validation import check_finite_scalar, check_int, strict_kwargs
 from ..robot import Robot
-from ._fast import _numba_available, plan as fast_plan
+from ._fast import _PIECE_STEPS, MAX_SUBSTEPS, _numba_available, plan as fast_plan
 from ._loop import Setup
 from ._messages import blow_up_message, law_failure_message, law_raised_message, limit_notes, reached_message
 from ._batch_result import BatchResult, Rollout
@@ -182,7 +182,7 @@ def simulate_batch(
         Sampling period T [s] (default 1 ms). The continuous-time mode is not
         batched: use :func:`torquelab.simulate` with ``control_period=None``.
     substeps : int
-        RK4 steps per control period, >= 1.
+        RK4 steps per control period, 1 ... 10,000.
     max_speed : float
         A joint speed above this [rad/s or m/s] is a blow-up of that rollout.
     keep : {"all", "decimate", "metrics"}
@@ -219,7 +219,7 @@ def simulate_batch(
                          "for the continuous-time mode run each with torquelab.simulate(control_period=None)")
     T = check_finite_scalar(control_period, "control_period", positive=True)
     t_final = check_finite_scalar(t_final, "t_final", positive=True)
-    substeps = check_int(substeps, "substeps", minimum=1)
+    substeps = check_int(substeps, "substeps", minimum=1, maximum=MAX_SUBSTEPS)
     max_speed = check_finite_scalar(max_speed, "max_speed", positive=True)
     threads = check_int(threads, "threads", minimum=1)
     if threads > _MAX_THREADS:
@@ -345,6 +345,20 @@ class _Plan:
 
         vel_limits = {id(s): np.ascontiguousarray(s.plant.velocity_limits, dtype=float) for s in self.setups}
         raised: dict[int, BaseException] = {}
+        chunk = max(1, _PIECE_STEPS // int(substeps))
+
+        def pieces(loop, step, fixed, state, logs_i, outs_i, at):
+            """One rollout in pieces of at most _PIECE_STEPS plant steps (Ctrl-C lands between them; a run in
+            pieces is the run in one)."""
+            k, steps = 0, 0
+            while True:
+                b = min(K, k + chunk)
+                st, la, sp = loop(step, *fixed, *state, *logs_i, *outs_i, k, b, False, at)
+                steps += sp
+                if st != 0 or b == K:
+                    return st, la, steps
+                state = (outs_i[0].copy(), outs_i[1].copy(), outs_i[2].copy())
+                k = b
 
         def group(a: int, b: int) -> None:
             """Rollouts a .. b - 1, with their own scratch logs (groups may run at once on threads)."""
@@ -361,10 +375,10 @@ class _Plan:
                 else:
                     ql, qdl, ul, ucl, rql, rqdl, rqddl = scratch
                     zl = z_scratch
-                args = fixed + (q0s[i].copy(), qd0s[i].copy(), z0, t_log, ql, qdl, ul, ucl, zl, rql, rqdl, rqddl,
-                                q_end[i], v_end[i], z_end[i], law_u[i], law_z[i], 0, K, False, at)
+                logs_i = (t_log, ql, qdl, ul, ucl, zl, rql, rqdl, rqddl)
+                outs_i = (q_end[i], v_end[i], z_end[i], law_u[i], law_z[i])
                 try:
-                    st, la, sp = loop(step, *args)
+                    st, la, sp = pieces(loop, step, fixed, (q0s[i].copy(), qd0s[i].copy(), z0), logs_i, outs_i, at)
                 except Exception as exc:  # the law raised: this rollout stops at that sample, the others go on
                     la = int(at[0])
                     st, sp = 6, la

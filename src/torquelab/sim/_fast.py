@@ -40,9 +40,16 @@ from ._loop import LawRaised, Setup
 from ._messages import law_failure_message, law_raised_message, blow_up_message, reached_message
 from ._watch import Watcher
 
-__all__ = ["plan", "general", "SampledRun", "FastRun", "GeneralRun", "COMPILING"]
+__all__ = ["plan", "general", "SampledRun", "FastRun", "GeneralRun", "COMPILING", "MAX_SUBSTEPS"]
 
 _PIECES = 200  # a watched run goes in at least this many pieces (a stop request is seen between them)
+# RK4 steps a piece of a run may take (~0.1-0.5 s of the compiled loop on a 7-joint arm, more on the general
+# loop): every run goes in pieces this size at most, so Ctrl-C (KeyboardInterrupt, a watcher's stop) is seen
+# between them within about a second of wall time
+_PIECE_STEPS = 100_000
+#: The most RK4 steps per control period (``substeps``): h = T / 10^4 is 0.1 us at T = 1 ms, far below any
+#: arm's time scales; more only costs time (and would make a single sample take minutes).
+MAX_SUBSTEPS = 10_000
 COMPILING = ("compiling the simulator's fast loop for this law (numba; once per law after an install, "
              "seconds; later runs load it from disk)")
 _NOTICE_AFTER = 0.5  # s: a preparation that takes longer than this is a compile, said while it runs
@@ -101,6 +108,19 @@ class SampledRun:
     def _task_log(self, period, K: int) -> None:
         """Log the tool's pose and sigma_min for the first K samples (left to TaskRun.log here)."""
 
+    def _pieces(self, piece, state, K: int, out):
+        """The run in pieces of at most ``_PIECE_STEPS`` plant steps: Ctrl-C lands between them (a run in pieces
+        is the run in one)."""
+        k, steps = 0, 0
+        while True:
+            b = min(K, k + self._chunk)
+            status, last, done = piece(k, b, state)
+            steps += done
+            if status != 0 or b == K:
+                return status, last, steps
+            state = tuple(a.copy() for a in out)
+            k = b
+
     def _watched(self, piece, state, K: int, T: float, out):
         """The run in pieces: at most 1/200 of the run each, cut at the watcher's report times.
 
@@ -112,7 +132,7 @@ class SampledRun:
         ends the run at the next. A run in pieces is the run in one.
         """
         watcher = self.watcher
-        chunk = max(1, math.ceil(K / _PIECES))
+        chunk = min(max(1, math.ceil(K / _PIECES)), self._chunk)
         k, steps = 0, 0
 
         def stop_at(k: int, state, steps: int):
@@ -188,9 +208,10 @@ class SampledRun:
                 q_out[:], v_out[:], z_out[:] = period.q[k], period.qd[k], period.z[k]
                 return 6, k, k - k0
 
+        self._chunk = max(1, _PIECE_STEPS // int(substeps))
         with np.errstate(invalid="ignore", over="ignore"):  # a law's overflow to inf is the run's to report
             if self.watcher is None:
-                status, last, steps = piece(0, K, state)
+                status, last, steps = self._pieces(piece, state, K, (q_out, v_out, z_out))
             else:
                 status, last, steps = self._watched(piece, state, K, T, (q_out, v_out, z_out))
         if s.kind == "task":

@@ -35,7 +35,7 @@ from scipy.integrate import solve_ivp
 
 from .._validation import check_finite_scalar, check_int, check_vector, strict_kwargs
 from ..robot import Robot
-from ._fast import general, plan
+from ._fast import MAX_SUBSTEPS, general, plan
 from ._messages import (gave_up_message, law_failure_text_message, plant_nonfinite_message, solved_message,
                         solver_failed_message, speed_message)
 from ._loop import ControlPeriod, LawFailure, LawRaised, Setup
@@ -94,7 +94,7 @@ def simulate(
         Sampling period T [s] of the digital controller (default 1 ms). None
         selects the continuous-time mode.
     substeps : int, optional
-        Sampled-data mode only: RK4 steps per control period, >= 1 (default 1).
+        Sampled-data mode only: RK4 steps per control period, 1 ... 10,000 (default 1).
     method : str, optional
         Continuous-time mode only: the ``solve_ivp`` method (default "RK45").
     rtol, atol : float, optional
@@ -165,7 +165,7 @@ def simulate(
     if law_period is not None and abs(law_period - T) > 1e-12 * T:  # a discrete law built for another period
         raise ValueError(f"control_period: {T:g} s, but {type(setup.controller).__name__} was built for "
                          f"control_period = {law_period:g} s")
-    substeps = 1 if substeps is None else check_int(substeps, "substeps", minimum=1)
+    substeps = 1 if substeps is None else check_int(substeps, "substeps", minimum=1, maximum=MAX_SUBSTEPS)
     N = max(1, math.ceil(t_final / T - 1e-9))
     _check_memory(N + 1, n, setup.n_z, "control_period", T)
     options.update(control_period=T, substeps=substeps)
