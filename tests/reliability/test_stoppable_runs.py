@@ -102,3 +102,18 @@ def test_ctrl_c_stops_a_long_compiled_run_within_seconds(batch):
             proc.kill()
     assert proc.returncode != 0 and "KeyboardInterrupt" in err, err[-2000:]
     assert waited < 30  # a piece is ~0.1-0.5 s here; 30 s leaves room for a loaded CI machine, not for hours
+
+
+def test_a_stalled_continuous_run_gives_up_early_saying_why():
+    """Links of 1e-12 kg: the solver's steps are ~1e-13 s. It gives up after ~2e4 evaluations (seconds) with the
+    projection, not after its 2e6-evaluation budget (minutes)."""
+    links = [dict(a=1.0, mass=1e-12, com=[-0.5, 0, 0], inertia=np.eye(3) * 1e-13) for _ in range(2)]
+    robot = tl.robot.from_dh(links)
+    res = tl.simulate(robot, tl.control.PD(10.0, 1.0), tl.trajectory.Setpoint([0.1, 0.1]), t_final=1.0,
+                      q0=[0.0, 0.0], control_period=None)
+    assert res.status == 4 and not res.success and res.nfev <= 21_000
+    assert "at its pace so far the solver would need" in res.message and "max_evaluations = 2000000" in res.message
+    # a run that keeps its pace is not cut short
+    ok = tl.simulate(tl.robots.load("planar2"), tl.control.PD(10.0, 1.0), tl.trajectory.Setpoint([0.1, 0.1]),
+                     t_final=1.0, q0=[0.0, 0.0], control_period=None)
+    assert ok.success

@@ -72,10 +72,15 @@ def solved_message(t: float, evaluations: int) -> str:
     return f"reached t = {t:g} s ({evaluations} derivative evaluations)"
 
 
-def gave_up_message(t: float, max_evaluations: int) -> str:
-    """A continuous-time run that ran out of its evaluation budget at ``t`` (status 4)."""
-    return (f"gave up at t = {t:g} s after max_evaluations = {max_evaluations} derivative evaluations "
-            "(stiff or discontinuous dynamics, e.g. Coulomb friction near rest: try the sampled-data mode)")
+def gave_up_message(t: float, max_evaluations: int, projected: float | None = None) -> str:
+    """A continuous-time run that ran out of its evaluation budget at ``t`` (status 4), or that would have
+    (``projected``: the evaluations its pace so far needs)."""
+    why = ("(stiff or discontinuous dynamics, e.g. Coulomb friction near rest or very light links: check the "
+           "model's masses, or try the sampled-data mode)")
+    if projected is not None:
+        return (f"gave up at t = {t:g} s: at its pace so far the solver would need ~{projected:.2g} derivative "
+                f"evaluations to reach the end, beyond max_evaluations = {max_evaluations} {why}")
+    return f"gave up at t = {t:g} s after max_evaluations = {max_evaluations} derivative evaluations {why}"
 
 
 def solver_failed_message(t: float, why: str) -> str:

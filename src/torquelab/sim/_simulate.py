@@ -48,6 +48,11 @@ _METHODS = ("RK45", "RK23", "DOP853", "Radau", "BDF", "LSODA")
 _CHUNKS = 20  # output segments integrated one after another, so a failure keeps what came before
 _MAX_LOG_BYTES = 4 * 2**30  # a run's log may take at most this much memory (4 GiB)
 _CONTINUOUS_ONLY = ("method", "rtol", "atol", "output_period", "max_evaluations")
+# A continuous run whose solver, after _PACE_AFTER evaluations, has advanced so little that it would need more
+# than _PACE_FACTOR times max_evaluations to reach t_final (checked every _PACE_EVERY evaluations) gives up
+# then, with the projection, instead of spending the whole budget (minutes) first: stiff dynamics (links of
+# 1e-12 kg) or a law that chatters. A factor of 10 leaves room for a slow start (a transient at t = 0).
+_PACE_AFTER, _PACE_EVERY, _PACE_FACTOR = 20_000, 1_000, 10.0
 
 
 @strict_kwargs
@@ -194,8 +199,9 @@ def _sampled(setup: Setup, K: int, q0, qd0, T: float, substeps: int, max_speed: 
 
 
 class _OutOfBudget(Exception):
-    def __init__(self, t: float) -> None:
+    def __init__(self, t: float, projected: float | None = None) -> None:
         self.t = t
+        self.projected = projected  # the evaluations the run would need at its pace so far (a stalled solver)
 
 
 class _NonFinite(Exception):
@@ -222,7 +228,7 @@ def _integrate_in_chunks(rhs, event, y0, t_eval, method, rtol, atol, max_evaluat
                                 rtol=rtol, atol=atol, events=event)
         except _OutOfBudget as stop:
             return (np.concatenate(ts), np.vstack(ys), 4,
-                    gave_up_message(stop.t, max_evaluations))
+                    gave_up_message(stop.t, max_evaluations, stop.projected))
         except (LawFailure, _NonFinite) as stop:
             # keep this chunk's samples before the failure: integrate again up to them
             before = t_eval[a + 1 : b + 1][t_eval[a + 1 : b + 1] < stop.t]
@@ -287,6 +293,11 @@ def _continuous(setup: Setup, t_final, q0, qd0, method, rtol, atol, dt_out, max_
         calls[0] += 1
         if calls[0] > max_evaluations:
             raise _OutOfBudget(t)
+        if calls[0] % _PACE_EVERY == 0 and calls[0] >= _PACE_AFTER:
+            # at the pace so far, would the run need far more than its budget? say so now, not after it
+            projected = calls[0] * t_final / max(t, 1e-300)
+            if projected > _PACE_FACTOR * max_evaluations:
+                raise _OutOfBudget(t, projected)
         # copies: the law must not be able to edit the solver's state in place
         q, v, z = y[:n].copy(), y[n : 2 * n].copy(), y[2 * n :].copy()
         try:
