@@ -257,3 +257,35 @@ def strict_kwargs(func: F) -> F:
         return func(*args, **kwargs)
 
     return wrapper  # type: ignore[return-value]
+
+
+MAX_NAME = 100  # characters of a name that becomes a file or folder name (labels, experiment and sweep names)
+
+
+def check_plain_name(value: Any, name: str) -> str:
+    """Return ``value``, a name that becomes one plain file or folder name, or raise naming ``name``.
+
+    Refused: not text, empty, ``.`` or ``..``, a ``/`` or ``\\``, a control
+    character (NUL, newline), leading or trailing spaces, longer than
+    ``MAX_NAME`` characters. So nothing named by it is ever written outside
+    the folder it is meant for.
+    """
+    if not isinstance(value, str):
+        raise ValueError(f"{name}: expected a name (text), got {_describe(value)}")
+    bad = None
+    if not value:
+        bad = "it is empty"
+    elif value in (".", ".."):
+        bad = "it names a folder"
+    elif "/" in value or "\\" in value:
+        bad = "it has a path separator"
+    elif any(ord(c) < 32 or ord(c) == 127 for c in value):
+        bad = "it has a control character"
+    elif value != value.strip():
+        bad = "it starts or ends with a space"
+    elif len(value) > MAX_NAME:
+        bad = f"it is longer than {MAX_NAME} characters"
+    if bad is not None:
+        raise ValueError(f"{name}: expected a plain name (it becomes a file or folder name: no '/' or '\\', "
+                         f"not '.' or '..', at most {MAX_NAME} characters), got {value[:60]!r}: {bad}")
+    return value

@@ -54,11 +54,15 @@ def _blocks(args, data, ex):
 
 
 def _labels(blocks) -> list[str]:
-    labels, seen = [], {}
+    """Each law's label, made unique by its folder name (two labels that give one folder would share files)."""
+    labels, seen = [], set()
     for b in blocks:
-        label = b.label or b.name
-        seen[label] = seen.get(label, 0) + 1
-        labels.append(label if seen[label] == 1 else f"{label}-{seen[label]}")
+        label, k = b.label or b.name, 1
+        while _folder(label).casefold() in seen:  # casefold: one folder on a case-insensitive file system too
+            k += 1
+            label = f"{b.label or b.name}-{k}"
+        seen.add(_folder(label).casefold())
+        labels.append(label)
     return labels
 
 
@@ -121,6 +125,8 @@ def run(args) -> int:
 
 
 def _folder(label: str) -> str:
+    """The run's folder name inside the comparison's: one plain component, never '.' or '..'."""
     import re
 
-    return re.sub(r"[^A-Za-z0-9_.+-]+", "_", label)
+    name = re.sub(r"[^A-Za-z0-9_.+-]+", "_", label).strip(".") or "run"
+    return name[:100]

@@ -159,7 +159,11 @@ class ControllerBlock(BaseModel):
     @model_validator(mode="after")
     def _parameters(self):
         from .._spec import jsonable
+        from .._validation import check_plain_name
         from ..control import available
+
+        if self.label is not None:
+            check_plain_name(self.label, "label")
 
         laws = available()
         if self.name not in laws:
@@ -383,6 +387,10 @@ class Experiment(_Block):
 
     @model_validator(mode="after")
     def _modes(self):
+        from .._validation import check_plain_name
+
+        if self.name is not None:
+            check_plain_name(self.name, "name")
         continuous = ("method", "rtol", "atol", "output_period", "max_evaluations")
         given = self.integrator
         if self.control_period is None:
