@@ -39,7 +39,7 @@ def test_every_gallery_experiment_runs(path, tmp_path, capsys):
     res = tl.Result.load(out / "result.npz")
     task = res.reference_kind == "task"  # rows: the tool's position and orientation errors
     assert ("rms e [m | rad]" if task else "rms e [rad]") in text and str(out) in text
-    for name in ("experiment.yaml", "result.npz", "timeseries.csv", "metrics.json", "report.html"):
+    for name in ("experiment.yaml", "result.npz", "timeseries.parquet", "timeseries.csv", "metrics.json", "report.html"):
         assert (out / name).stat().st_size > 0, name
     info = json.loads((out / "metrics.json").read_text())
     assert res.success and info["complete"] and len(info["metrics"]) == (2 if task else res.n)

@@ -4,7 +4,9 @@ The laws are ``--controllers a,b,c`` (names from ``torquelab controllers``,
 with their default gains for the robot: see docs/experiments.md), else the
 file's ``compare:`` list (with gains), else its one ``controller``. Each run
 gets its own folder (as ``torquelab run`` writes it); the top folder has the
-overlaid plots, ``summary.json`` and ``report.html``.
+comparison's resolved ``experiment.yaml`` (``torquelab compare`` on it reruns
+every law as it ran), the overlaid plots, ``summary.json`` and ``report.html``
+(see :mod:`torquelab.experiment._compare`).
 """
 
 from __future__ import annotations
@@ -26,7 +28,7 @@ and controller.damping_ratio). Exit status: 0 all ran, 1 a run failed, 2 bad inp
 
 
 def add_arguments(parser) -> None:
-    from .cmd_run import add_set_argument
+    from .cmd_run import add_csv_argument, add_set_argument
 
     parser.formatter_class = argparse.RawDescriptionHelpFormatter
     parser.epilog = EXAMPLES
@@ -35,6 +37,7 @@ def add_arguments(parser) -> None:
                         help="comma-separated law names (default: the file's compare list, else its controller)")
     parser.add_argument("-o", "--output", metavar="OUTDIR", help="output folder (default ./runs/<name>-compare-<timestamp>)")
     parser.add_argument("--no-plots", action="store_true", help="skip the PNG plots (quicker)")
+    add_csv_argument(parser)
     add_set_argument(parser)
 
 
@@ -65,12 +68,11 @@ def _labels(blocks) -> list[str]:
 def run(args) -> int:
     from .._io import atomic_write
     from ..experiment import build, load
-    from ..experiment._report import compare_report
-    from ..experiment._run import METRIC_COLUMNS, _dump_yaml, figures, summary_row, write_figures, write_run
+    from ..experiment._compare import _copy_urdf, compared, run_folder, write_comparison
+    from ..experiment._run import EXPERIMENT_FILE, METRIC_COLUMNS, _dump_yaml, write_run
     from ..experiment._wrappers import StopRequest
-    from ..experiment._build import resolved
     from .cmd_run import (EXIT_FAILED, EXIT_INTERRUPTED, EXIT_OK, format_table, interruptible, output_folder, progress_bar,
-                          simulate_or_explain)
+                          simulate_or_explain, stopping_notice)
 
     ex, data = load(args.experiment, args.overrides)
     name = ex.name or os.path.splitext(os.path.basename(args.experiment))[0]
@@ -84,26 +86,25 @@ def run(args) -> int:
         builts.append(build(ex, source=args.experiment, source_dir=source_dir, controller=block))
     out = output_folder(args, f"{name}-compare")
     stop = StopRequest()
-    results, failures, summary = {}, {}, []
+    results, failures, folders, summary = {}, {}, {}, []
     try:
-        with interruptible(stop):
+        with interruptible(stop, stopping_notice("compare", out)):
+            # the comparison as it runs (every law's block resolved): `torquelab compare` on it reruns it all
+            text = _dump_yaml(compared(builts, urdf=_copy_urdf(out, builts[0])))
+            atomic_write(os.path.join(out, EXPERIMENT_FILE), lambda fh: fh.write(text))
             for built in builts:
                 if stop.requested:
                     break
                 with progress_bar(ex.duration, f"{name} ({built.label})") as update:
                     res = simulate_or_explain(built, stop, update, args.experiment)
-                info = write_run(os.path.join(out, _folder(built.label)), built, res, plots=not args.no_plots)
+                folders[built.label] = run_folder(built.label)
+                info = write_run(os.path.join(out, folders[built.label]), built, res, plots=not args.no_plots,
+                                 csv=args.csv, notice=_notice)
                 results[built.label] = res
-                summary.append(summary_row(built.label, res))
                 if info["failure"]:
                     failures[built.label] = info["failure"]
-            sizes = {r.n for r in results.values()}
-            images = write_figures(out, figures(results)) if results and len(sizes) == 1 and not args.no_plots else []
-            text = _dump_yaml(resolved(builts[0])).decode()
-            page = compare_report(name, ex.description, summary, failures, images, text)
-            atomic_write(os.path.join(out, "report.html"), lambda fh: fh.write(page.encode()))
-            blob = json.dumps({"name": name, "runs": summary, "failures": failures}, indent=1).encode()
-            atomic_write(os.path.join(out, "summary.json"), lambda fh: fh.write(blob))
+            summary = write_comparison(out, name, ex.description, results, folders, failures,
+                                       experiment_yaml=text.decode(), plots=not args.no_plots)
     except KeyboardInterrupt:
         print(f"torquelab compare: interrupted again while writing {out}/; the files there are whole "
               "(each written atomically) but some may be missing", file=sys.stderr)
@@ -120,7 +121,5 @@ def run(args) -> int:
     return EXIT_FAILED if failures else EXIT_OK
 
 
-def _folder(label: str) -> str:
-    import re
-
-    return re.sub(r"[^A-Za-z0-9_.+-]+", "_", label)
+def _notice(text: str) -> None:
+    print(text, file=sys.stderr, flush=True)

@@ -24,6 +24,7 @@ EXAMPLES = """examples:
   torquelab run examples/experiments/puma560_computed_torque.yaml
   torquelab run exp.yaml -o out --animate
   torquelab run exp.yaml --set duration=5 --set controller.kp=200 --set controller.name=PID
+  torquelab run exp.yaml --set duration=600 --csv        # timeseries.csv too for a long run
 
 Every field of an experiment file, with its unit and default, is in docs/experiments.md.
 Exit status: 0 ok, 1 the run failed (partial result written), 2 bad input, 130 interrupted."""
@@ -40,7 +41,16 @@ def add_arguments(parser) -> None:
     parser.add_argument("--no-plots", action="store_true", help="skip the PNG plots (quicker; the report keeps "
                         "its tables)")
     parser.add_argument("--animate", action="store_true", help="also write animation.gif (and show it in the report)")
+    add_csv_argument(parser)
     add_set_argument(parser)
+
+
+def add_csv_argument(parser) -> None:
+    from ..experiment._run import CSV_MAX_SAMPLES
+
+    parser.add_argument("--csv", action="store_true", default=None,
+                        help=f"also write timeseries.csv for runs of more than {CSV_MAX_SAMPLES:,} samples "
+                             "(timeseries.parquet is always written; a CSV of a million samples takes a minute or two)")
 
 
 def add_set_argument(parser) -> None:
@@ -59,13 +69,25 @@ def output_folder(args, name: str) -> str:
     return out
 
 
+def stopping_notice(command: str, out: str):
+    """What the first Ctrl-C prints at once: the run stops, and what is kept where."""
+    def say() -> None:
+        print(f"\ntorquelab {command}: Ctrl-C: stopping the run at its next sample; what was simulated is written "
+              f"to {out}/ (Ctrl-C again quits without finishing the files)", file=sys.stderr, flush=True)
+
+    return say
+
+
 @contextmanager
-def interruptible(stop):
-    """Ctrl-C (SIGINT) asks ``stop`` to end the run; a second Ctrl-C raises KeyboardInterrupt as usual."""
+def interruptible(stop, on_stop=None):
+    """Ctrl-C (SIGINT) asks ``stop`` to end the run (and calls ``on_stop()``); a second Ctrl-C raises
+    KeyboardInterrupt as usual."""
     def handler(signum, frame):
         if stop.requested:
             raise KeyboardInterrupt
         stop.request()
+        if on_stop is not None:
+            on_stop()
 
     try:
         previous = signal.signal(signal.SIGINT, handler)
@@ -149,10 +171,13 @@ def run(args) -> int:
           "what was simulated)", flush=True)
     stop = StopRequest()
     try:
-        with interruptible(stop):
+        with interruptible(stop, stopping_notice("run", out)):
             with progress_bar(ex.duration, f"{name} ({built.label})") as update:
                 result = simulate_or_explain(built, stop, update, args.experiment, name)
-            info = write_run(out, built, result, animate=args.animate, plots=not args.no_plots)
+            if result.status == 5:
+                print(f"{name}: {result.message}", file=sys.stderr, flush=True)
+            info = write_run(out, built, result, animate=args.animate, plots=not args.no_plots, csv=args.csv,
+                             notice=lambda text: print(f"{name}: {text}", file=sys.stderr, flush=True))
     except KeyboardInterrupt:
         print(f"torquelab run: interrupted again while writing {out}/; the files there are whole "
               "(each written atomically) but some may be missing", file=sys.stderr)

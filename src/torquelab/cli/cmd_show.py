@@ -1,9 +1,11 @@
 """``torquelab show RESULT_OR_FOLDER``: re-plot and re-report a saved run.
 
-Takes a ``result.npz`` (any file written by ``Result.save``) or the folder
-``torquelab run`` wrote. With the folder's ``experiment.yaml`` the report has
-everything a run's has (the Lyapunov function included); with a bare Result
-file, what the Result itself carries.
+Takes a ``result.npz`` (any file written by ``Result.save``), the folder
+``torquelab run`` wrote, or the folder ``torquelab compare`` wrote. With the
+folder's ``experiment.yaml`` the report has everything a run's has (the
+Lyapunov function included); with a bare Result file, what the Result itself
+carries. A comparison's folder (it has ``summary.json``) gets its table, the
+overlaid plots and its report again, from each run's ``result.npz``.
 """
 
 from __future__ import annotations
@@ -11,39 +13,64 @@ from __future__ import annotations
 import argparse
 import os
 
-HELP = "re-plot and re-report a saved run (a result.npz or the folder torquelab run wrote)"
+HELP = "re-plot and re-report a saved run (a result.npz, or the folder torquelab run or compare wrote)"
 
 EXAMPLES = """examples:
   torquelab show runs/puma560_computed_torque-20260101-120000
+  torquelab show runs/planar2_compare-compare-20260101-120000     # the table and the overlaid plots
   torquelab show out/result.npz -o replotted --animate"""
 
 
 def add_arguments(parser) -> None:
+    from .cmd_run import add_csv_argument
+
     parser.formatter_class = argparse.RawDescriptionHelpFormatter
     parser.epilog = EXAMPLES
-    parser.add_argument("path", metavar="RESULT_OR_FOLDER", help="a Result file or a run's output folder")
+    parser.add_argument("path", metavar="RESULT_OR_FOLDER", help="a Result file, a run's output folder or a "
+                        "comparison's")
     parser.add_argument("-o", "--output", metavar="OUTDIR", help="where to write (default: the run's folder)")
     parser.add_argument("--no-plots", action="store_true", help="skip the PNG plots (quicker; the report keeps "
                         "its tables)")
-    parser.add_argument("--animate", action="store_true", help="also write animation.gif")
+    parser.add_argument("--animate", action="store_true", help="also write animation.gif (a single run)")
+    add_csv_argument(parser)
 
 
 def run(args) -> int:
-    from ..experiment import build, load
-    from ..experiment._run import EXPERIMENT_FILE, RESULT_FILE, metric_columns, write_run
-    from ..sim import Result
+    from ..experiment._compare import SUMMARY_FILE
+    from ..experiment._run import RESULT_FILE, metric_columns, write_run
     from .cmd_demo import _output_folder
     from .cmd_run import format_table
 
     path = args.path
     if os.path.isdir(path):
         folder, file = path, os.path.join(path, RESULT_FILE)
+        if not os.path.isfile(file) and os.path.isfile(os.path.join(path, SUMMARY_FILE)):
+            return _show_comparison(args, path)
         if not os.path.isfile(file):
-            raise ValueError(f"{path}: no {RESULT_FILE} in this folder; expected a folder written by torquelab run")
+            raise ValueError(f"{path}: no {RESULT_FILE} in this folder (nor a comparison's {SUMMARY_FILE}); expected "
+                             "a folder written by torquelab run or torquelab compare")
     elif os.path.isfile(path):
         folder, file = os.path.dirname(path) or ".", path
     else:
         raise FileNotFoundError(2, "No such file or directory", path)
+    result, built = _saved_run(folder, file)
+    out = args.output or folder
+    _output_folder(out)
+    info = write_run(out, built, result, animate=args.animate, plots=not args.no_plots, csv=args.csv)
+    columns = metric_columns(result)
+    if info["metrics"]:
+        print(format_table(columns, info["metrics"]))
+    print(result.message if result.success else info["failure"])
+    print(f"plots and report.html written to {os.path.abspath(out)}/")
+    return 0
+
+
+def _saved_run(folder: str, file: str):
+    """(Result, Built or None) of a saved run: the Result file, and the folder's experiment.yaml where there is one."""
+    from ..experiment import build, load
+    from ..experiment._run import EXPERIMENT_FILE
+    from ..sim import Result
+
     result = Result.load(file)
     built = None
     experiment = os.path.join(folder, EXPERIMENT_FILE)
@@ -52,12 +79,47 @@ def run(args) -> int:
         built = build(ex, source=experiment, source_dir=os.path.dirname(os.path.abspath(experiment)))
         if built.plant.n != result.n:
             raise ValueError(f"{experiment}: describes a robot with {built.plant.n} joints, but {file} has {result.n}")
+    return result, built
+
+
+def _show_comparison(args, folder: str) -> int:
+    """A comparison's folder: each run's result read back, the table, overlaid plots and report written again."""
+    from ..experiment._compare import read_comparison, write_comparison
+    from ..experiment._run import EXPERIMENT_FILE, METRIC_COLUMNS, RESULT_FILE, failure_text
+    from .cmd_demo import _output_folder
+    from .cmd_run import format_table
+
+    if args.animate:
+        raise ValueError("--animate: a comparison has no one arm to animate; show one of its run folders")
+    info = read_comparison(folder)
+    results, folders, failures = {}, {}, {}
+    description, text = "", ""
+    for label, sub in info["runs"]:
+        file = os.path.join(sub, RESULT_FILE)
+        if not os.path.isfile(file):
+            raise ValueError(f"{folder}: the run {label!r} has no {file} (the comparison was interrupted before it "
+                             "ran?)")
+        result, built = _saved_run(sub, file)
+        results[label], folders[label] = result, os.path.relpath(sub, folder)
+        if built is not None:
+            description = description or built.experiment.description
+        if not result.success:
+            failures[label] = failure_text(built, result)
+    for candidate in (os.path.join(folder, EXPERIMENT_FILE), os.path.join(info["runs"][0][1], EXPERIMENT_FILE)):
+        if os.path.isfile(candidate):  # the comparison's own file; in older folders, the first run's
+            with open(candidate, encoding="utf-8") as fh:
+                text = fh.read()
+            break
     out = args.output or folder
     _output_folder(out)
-    info = write_run(out, built, result, animate=args.animate, plots=not args.no_plots)
-    columns = metric_columns(result)
-    if info["metrics"]:
-        print(format_table(columns, info["metrics"]))
-    print(result.message if result.success else info["failure"])
+    summary = write_comparison(out, info["name"], description, results, folders if out == folder else
+                               {k: os.path.relpath(os.path.join(folder, v), out) for k, v in folders.items()},
+                               failures, experiment_yaml=text, plots=not args.no_plots)
+    columns = ["controller", "status"] + [f"{c} [{u}]" for c, u in METRIC_COLUMNS[1:]]
+    rows = [[s["controller"], s["status"]] + [s[c] for c, _ in METRIC_COLUMNS[1:]] for s in summary]
+    print(f"{info['name']}: {len(results)} controllers (worst joint of each metric)")
+    print(format_table(columns, rows))
+    for label, why in failures.items():
+        print(f"{label}: {why}")
     print(f"plots and report.html written to {os.path.abspath(out)}/")
     return 0

@@ -476,6 +476,8 @@ def build(experiment: S.Experiment, *, source: str = "experiment", source_dir: s
 
     ex = experiment
     block = controller or ex.controller
+    if controller is not None:  # this run's experiment is the file with this law: what its resolved file says
+        ex = ex.model_copy(update={"controller": controller})
     bare = _robot(ex.robot, source_dir, source)
     plant = _payload(bare, ex.robot.payload, source)
     model = _model(plant if ex.model.payload_known else bare, ex.model, ex.seed, source)

@@ -5,7 +5,10 @@ so no file is ever half-written)::
 
     experiment.yaml   the resolved experiment: every default written in
     result.npz        the Result (Result.save / Result.load)
-    timeseries.csv    Result.to_pandas(), plus the disturbance d_<joint> [N m]
+    timeseries.parquet  Result.to_pandas(), plus the disturbance d_<joint> [N m]
+                      (pandas.read_parquet reads it back, indexed by t)
+    timeseries.csv    the same as text, for runs of at most CSV_MAX_SAMPLES
+                      samples or when asked (a million samples take ~80 s)
     metrics.json      the metrics table
     *.png, *.gif      plots (and the animation with --animate)
     report.html       one self-contained page
@@ -33,10 +36,16 @@ from ._build import Built, resolved
 from ._wrappers import Monitor, StopRequest
 
 __all__ = ["simulate_built", "metrics_rows", "summary_row", "failure_text", "lyapunov_trace", "write_run",
-           "figures", "write_figures", "RESULT_FILE", "EXPERIMENT_FILE"]
+           "figures", "write_figures", "timeseries", "write_timeseries", "RESULT_FILE", "EXPERIMENT_FILE",
+           "TIMESERIES_FILE", "CSV_FILE", "CSV_MAX_SAMPLES"]
 
 RESULT_FILE = "result.npz"
 EXPERIMENT_FILE = "experiment.yaml"
+TIMESERIES_FILE = "timeseries.parquet"
+CSV_FILE = "timeseries.csv"
+#: runs of at most this many samples also get timeseries.csv by default (a CSV of 20,000 samples of a 6-joint arm
+#: writes in about 2 s; of a million, 80 s)
+CSV_MAX_SAMPLES = 20_000
 _PROGRESS_STEPS = 200  # progress callbacks per run
 _SETTLE_TOL = 0.02  # settling band: 2 % of the move, as Result.settling_time's default
 
@@ -235,8 +244,63 @@ def _dump_yaml(data: dict) -> bytes:
     return yaml.safe_dump(data, sort_keys=False, allow_unicode=True).encode()
 
 
+def timeseries(built: Built | None, result):
+    """The run's time series: ``Result.to_pandas()`` plus the disturbance ``d_<joint>`` [N m] where there is one.
+
+    Parameters
+    ----------
+    built : Built or None
+        What ran (its disturbance); None for a bare Result.
+    result : Result
+
+    Returns
+    -------
+    pandas.DataFrame
+        Indexed by t [s].
+    """
+    frame = result.to_pandas()
+    if built is not None and built.disturbance is not None:
+        d = built.disturbance.sample(result.t)
+        for i, j in enumerate(result.joint_names):
+            frame[f"d_{j}"] = d[:, i]
+    return frame
+
+
+def write_timeseries(folder: str, built: Built | None, result, *, csv: bool | None = None) -> list[str]:
+    """Write ``timeseries.parquet`` (and ``timeseries.csv``) into ``folder``; returns the names written.
+
+    Parquet (zstd, a million samples of a 6-joint arm in about 2 s) always;
+    CSV (text: ~80 s for the same run) only when asked, or by default when the
+    run has at most :data:`CSV_MAX_SAMPLES` samples. ``pandas.read_parquet``
+    reads it back as ``timeseries(built, result)``, indexed by t, to the bit.
+
+    Parameters
+    ----------
+    folder : str
+        Existing folder.
+    built : Built or None
+        What ran; None for a bare Result.
+    result : Result
+    csv : bool or None
+        True: write the CSV too; False: never; None: when the run is small.
+
+    Returns
+    -------
+    list of str
+    """
+    frame = timeseries(built, result)
+    atomic_write(os.path.join(folder, TIMESERIES_FILE),
+                 lambda fh: frame.to_parquet(fh, engine="pyarrow", compression="zstd"))
+    names = [TIMESERIES_FILE]
+    if csv or (csv is None and len(frame) <= CSV_MAX_SAMPLES):
+        atomic_write(os.path.join(folder, CSV_FILE), lambda fh: fh.write(frame.to_csv().encode()))
+        names.append(CSV_FILE)
+    return names
+
+
 def write_run(folder: str, built: Built | None, result, *, animate: bool = False, report: bool = True,
-              plots: bool = True, robot=None) -> dict[str, Any]:
+              plots: bool = True, robot=None, csv: bool | None = None,
+              notice: Callable[[str], None] | None = None) -> dict[str, Any]:
     """Write one run's output folder (see the module docstring).
 
     Parameters
@@ -257,6 +321,13 @@ def write_run(folder: str, built: Built | None, result, *, animate: bool = False
     robot : Robot, optional
         The plant, for the animation when ``built`` is None (default: rebuilt
         from ``result.spec``).
+    csv : bool or None
+        ``timeseries.csv`` besides ``timeseries.parquet``: True always, False
+        never, None (default) for runs of at most :data:`CSV_MAX_SAMPLES`.
+    notice : callable, optional
+        ``notice(text)``: a line for the user, at once, saying what is
+        written (for runs of more than :data:`CSV_MAX_SAMPLES` samples, or
+        interrupted ones, which take seconds).
 
     Returns
     -------
@@ -267,6 +338,9 @@ def write_run(folder: str, built: Built | None, result, *, animate: bool = False
     from ._report import run_report
 
     os.makedirs(folder, exist_ok=True)
+    if notice is not None and (len(result.t) > CSV_MAX_SAMPLES or result.status == 5):
+        what = "result.npz, timeseries.parquet" + (", timeseries.csv" if csv else "") + (", plots" if plots else "")
+        notice(f"writing {len(result.t):,} samples ({what}, report.html) to {folder}/ ...")
     files = []
     text = b""
     label = built.label if built is not None else "run"
@@ -287,14 +361,7 @@ def write_run(folder: str, built: Built | None, result, *, animate: bool = False
         text = json.dumps(result.spec, indent=1).encode()
     result.save(os.path.join(folder, RESULT_FILE))
     files.append(RESULT_FILE)
-    frame = result.to_pandas()
-    if built is not None and built.disturbance is not None:
-        d = built.disturbance.sample(result.t)
-        for i, j in enumerate(result.joint_names):
-            frame[f"d_{j}"] = d[:, i]
-    csv = frame.to_csv().encode()
-    atomic_write(os.path.join(folder, "timeseries.csv"), lambda fh: fh.write(csv))
-    files.append("timeseries.csv")
+    files += write_timeseries(folder, built, result, csv=csv)
     rows = metrics_rows(result)
     failure = failure_text(built, result)
     items = figures({label: result}) if plots else []

@@ -2,7 +2,10 @@
 
 Every figure takes Results (one, or a mapping of label to Result to overlay)
 and returns a matplotlib Figure, with one look (:data:`PALETTE`, Okabe-Ito,
-colour-blind safe) and units on every axis.
+colour-blind safe) and units on every axis. A line of more than
+``MAX_DRAWN`` (20,000) samples is drawn as the lowest and highest sample of
+each of 10,000 bins (``_style.thin``): the same picture at a figure's
+resolution, in a fraction of the time.
 """
 
 from ._animation import animate, arm_points

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._style import LIMIT_STYLE, SATURATED_COLOR, as_runs, color, figure, finish, spans
+from ._style import LIMIT_STYLE, SATURATED_COLOR, as_runs, color, figure, finish, spans, thin
 
 __all__ = ["torques", "voltages"]
 
@@ -22,10 +22,10 @@ def _effort(runs, values, commanded, limits, ylabel: str, title: str | None, wha
             ax.set_visible(False)
             continue
         for k, (label, res) in enumerate(runs.items()):
-            ax.plot(res.t, values[label][:, i], color=color(k), linewidth=1.3, label=label or f"{what} applied",
+            ax.plot(*thin(res.t, values[label][:, i]), color=color(k), linewidth=1.3, label=label or f"{what} applied",
                     marker="o" if len(res.t) < 3 else None)
             if np.any(commanded[label][:, i] != values[label][:, i]):
-                ax.plot(res.t, commanded[label][:, i], color=color(k), linewidth=0.8, alpha=0.5,
+                ax.plot(*thin(res.t, commanded[label][:, i]), color=color(k), linewidth=0.8, alpha=0.5,
                         linestyle="-.", label=f"{label} commanded".strip())
             for a, b in spans(res.saturated[:, i], res.t):
                 ax.axvspan(a, b, color=SATURATED_COLOR, alpha=0.12, linewidth=0,

@@ -9,6 +9,7 @@ from collections.abc import Mapping
 import numpy as np
 
 from .._io import atomic_write
+from ._style import thin
 
 __all__ = ["joint_angles", "save_figure"]
 
@@ -57,8 +58,8 @@ def joint_angles(results, *, title: str | None = None, columns: int = 2):
             ax.set_visible(False)
             continue
         for label, res in results.items():
-            ax.plot(res.t, res.q[:, i], label=label or None)
-        ax.plot(first.t, first.q_des[:, i], "k--", linewidth=1.0, label="reference")
+            ax.plot(*thin(res.t, res.q[:, i]), label=label or None)
+        ax.plot(*thin(first.t, first.q_des[:, i]), "k--", linewidth=1.0, label="reference")
         ax.set_ylabel("q [rad]")
         ax.set_title(first.joint_names[i], fontsize="medium")
         ax.grid(True, alpha=0.3)

@@ -7,7 +7,7 @@ from collections.abc import Mapping
 
 import numpy as np
 
-from ._style import LIMIT_STYLE, color, figure
+from ._style import LIMIT_STYLE, color, figure, thin
 
 __all__ = ["lyapunov", "controller_state"]
 
@@ -37,10 +37,10 @@ def lyapunov(traces, *, title: str | None = None, units: str = "J"):
     for k, (label, tr) in enumerate(runs.items()):
         if not all(hasattr(tr, a) for a in ("t", "V", "name")):
             raise ValueError(f"traces[{label!r}]: expected a LyapunovTrace, got {type(tr).__name__}")
-        ax.plot(tr.t, tr.V, color=color(k), linewidth=1.4, label=label or tr.name)
+        ax.plot(*thin(tr.t, tr.V), color=color(k), linewidth=1.4, label=label or tr.name)
         bound = tr.bound()
         if bound is not None:
-            ax.plot(tr.t, bound, label=f"{label} bound V(0) exp(-{tr.decay_rate:.3g} t)".strip(), **LIMIT_STYLE)
+            ax.plot(*thin(tr.t, bound), label=f"{label} bound V(0) exp(-{tr.decay_rate:.3g} t)".strip(), **LIMIT_STYLE)
     ax.set_ylabel(f"V [{units}]")
     ax.set_xlabel("t [s]")
     ax.legend(fontsize="x-small")
@@ -117,7 +117,7 @@ def controller_state(results, *, labels=None, units: str | None = None, title: s
             continue
         i = shown[p]
         for k, (label, res) in enumerate(runs.items()):
-            ax.plot(res.t, res.z[:, i], color=color(k), linewidth=1.3, label=label or None)
+            ax.plot(*thin(res.t, res.z[:, i]), color=color(k), linewidth=1.3, label=label or None)
         unit = units if units is not None else (_unit(names[i]) or "-")
         ax.set_ylabel(f"{names[i]} [{unit}]", fontsize="x-small")
     default = "controller state" + (f": the {len(shown)} of {m} entries that move most" if len(shown) < m else "")

@@ -6,6 +6,8 @@ from collections.abc import Mapping
 
 import numpy as np
 
+from ._style import thin
+
 __all__ = ["task_path", "task_errors", "singular_values"]
 
 
@@ -85,8 +87,8 @@ def task_errors(results, *, title: str | None = None):
     fig = _figure((7.0, 4.6))
     top, bottom = fig.subplots(2, 1, sharex=True)
     for label, res in runs.items():
-        top.plot(res.t, 1e3 * res.position_error, label=label or None)
-        bottom.plot(res.t, np.degrees(res.orientation_error), label=label or None)
+        top.plot(*thin(res.t, 1e3 * res.position_error), label=label or None)
+        bottom.plot(*thin(res.t, np.degrees(res.orientation_error)), label=label or None)
     top.set_ylabel("|p - p_d| [mm]")
     bottom.set_ylabel("angle of R_d' R [deg]")
     bottom.set_xlabel("t [s]")

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from ._style import REFERENCE_STYLE, as_runs, color, figure, finish
+from ._style import REFERENCE_STYLE, as_runs, color, figure, finish, thin
 
 __all__ = ["tracking"]
 
@@ -31,11 +31,11 @@ def tracking(results, *, title: str | None = None):
     fig, axes = figure(n, 2)
     for i in range(n):
         left, right = axes[i]
-        left.plot(first.t, first.q_des[:, i], label="reference q_des", **REFERENCE_STYLE)
+        left.plot(*thin(first.t, first.q_des[:, i]), label="reference q_des", **REFERENCE_STYLE)
         for k, (label, res) in enumerate(runs.items()):
             dot = "o" if len(res.t) < 3 else None  # a run that failed at once: its samples still show
-            left.plot(res.t, res.q[:, i], color=color(k), linewidth=1.4, marker=dot, label=label or "q")
-            right.plot(res.t, res.error[:, i], color=color(k), linewidth=1.2, marker=dot, label=label or "e")
+            left.plot(*thin(res.t, res.q[:, i]), color=color(k), linewidth=1.4, marker=dot, label=label or "q")
+            right.plot(*thin(res.t, res.error[:, i]), color=color(k), linewidth=1.2, marker=dot, label=label or "e")
         right.axhline(0.0, **REFERENCE_STYLE)
         name = first.joint_names[i]
         left.set_ylabel(f"{name}\nq [rad]", fontsize="small")
