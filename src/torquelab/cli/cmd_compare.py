@@ -53,7 +53,8 @@ def _blocks(args, data, ex):
     base = {k: v for k, v in (data.get("controller") or {}).items() if k in ("bandwidth", "damping_ratio")}
     trial = dict(data)
     trial["compare"] = [{"name": n, **base} for n in names]
-    return list(validate(trial, f"{args.experiment} (--controllers)").compare)
+    folder = os.path.dirname(os.path.abspath(args.experiment))
+    return list(validate(trial, f"{args.experiment} (--controllers)", folder=folder).compare)
 
 
 def _labels(blocks) -> list[str]:
@@ -68,7 +69,7 @@ def _labels(blocks) -> list[str]:
 def run(args) -> int:
     from .._io import atomic_write
     from ..experiment import build, load
-    from ..experiment._compare import _copy_urdf, compared, run_folder, write_comparison
+    from ..experiment._compare import compared, copy_sources, run_folder, write_comparison
     from ..experiment._run import EXPERIMENT_FILE, METRIC_COLUMNS, _dump_yaml, write_run
     from ..experiment._wrappers import StopRequest
     from .cmd_run import (EXIT_FAILED, EXIT_INTERRUPTED, EXIT_OK, format_table, interruptible, output_folder, progress_bar,
@@ -90,7 +91,7 @@ def run(args) -> int:
     try:
         with interruptible(stop, stopping_notice("compare", out)):
             # the comparison as it runs (every law's block resolved): `torquelab compare` on it reruns it all
-            text = _dump_yaml(compared(builts, urdf=_copy_urdf(out, builts[0])))
+            text = _dump_yaml(compared(builts, urdf=copy_sources(out, builts)))
             atomic_write(os.path.join(out, EXPERIMENT_FILE), lambda fh: fh.write(text))
             for built in builts:
                 if stop.requested:

@@ -1,7 +1,9 @@
-"""``torquelab controllers``: list the control laws torquelab ships.
+"""``torquelab controllers``: list the control laws torquelab ships, and those installed packages declare.
 
 The list comes from ``torquelab.control.available()``, so a new law appears
 here, and in ``docs/controllers.md`` (made with ``--markdown``), by existing.
+Installed packages' laws (entry point group ``torquelab.controllers``) follow,
+read from the packages' metadata: nothing of theirs is imported.
 """
 
 from __future__ import annotations
@@ -44,6 +46,14 @@ def run(args) -> int:
     if args.markdown:
         print(markdown(), end="")
         return 0
+    from ..control import ENTRY_POINT_GROUP, installed_laws
+
     for name, cls in available().items():
         print(f"{name:18s} {_summary(cls).split('. ')[0]}")
+    installed = {k: ep for k, ep in installed_laws().items() if k not in available()}
+    if installed:
+        print(f"\ninstalled packages' laws (entry point group {ENTRY_POINT_GROUP}; not imported until named):")
+        for name, ep in installed.items():
+            dist = getattr(getattr(ep, "dist", None), "name", None)
+            print(f"{name:18s} {ep.value}" + (f"  (package {dist})" if dist else ""))
     return 0

@@ -2,12 +2,15 @@
 
 A new law is a :class:`Controller` subclass in a module of this package; it is
 listed by :func:`available` (and so by ``torquelab controllers`` and the docs)
-without any other registration.
+without any other registration. A law of one's own, in one's own module, is
+found by :func:`find_law` from the name an experiment gives it: an installed
+package's entry point (group ``torquelab.controllers``) or ``module:Class``.
 """
 
 from ._base import Controller, ControllerCheckError, check_controller, check_protocol, output_problems, sized
 from ._compiled import CompiledLaw, check_compiled, compiled_pair, law_signature, ref_width, reference_rows
 from .combinators import Disturbance, Disturbed, Measured
+from ._find import ENTRY_POINT_GROUP, find_law, installed_laws
 from .adaptive import AdaptiveInverseDynamics, SlotineLi
 from .computed_torque import ComputedTorque
 from .open_loop import ConstantTorque
@@ -25,6 +28,7 @@ __all__ = [
     "Controller",
     "ControllerCheckError",
     "Disturbance",
+    "ENTRY_POINT_GROUP",
     "Disturbed",
     "Measured",
     "PD",
@@ -42,6 +46,8 @@ __all__ = [
     "compiled_pair",
     "law_signature",
     "check_protocol",
+    "find_law",
+    "installed_laws",
     "output_problems",
     "ref_width",
     "reference_rows",

@@ -18,7 +18,7 @@ from pydantic import ValidationError
 from . import _schema as S
 from ._wrappers import Disturbance, Disturbed, Measured
 
-__all__ = ["ExperimentError", "Built", "load", "validate", "build", "apply_override", "resolved"]
+__all__ = ["ExperimentError", "Built", "load", "validate", "build", "apply_override", "resolved", "copy_law_files"]
 
 # independent random streams of one seed: np.random.default_rng([seed, stream])
 STREAM_MODEL, STREAM_NOISE = 1, 2
@@ -88,7 +88,7 @@ def _describe(error: dict) -> str:
     return f"{path or '(top level)'}: {text}"
 
 
-def validate(data: Any, source: str = "experiment") -> S.Experiment:
+def validate(data: Any, source: str = "experiment", *, folder: str | os.PathLike | None = None) -> S.Experiment:
     """The checked experiment of plain data (a parsed file).
 
     Parameters
@@ -97,6 +97,10 @@ def validate(data: Any, source: str = "experiment") -> S.Experiment:
         As read from the YAML file.
     source : str
         The file's name, for messages.
+    folder : str or path-like, optional
+        The file's folder: a controller named ``module:Class`` is looked for
+        as ``module.py`` there first (then on the Python path); see
+        :func:`torquelab.control.find_law`.
 
     Returns
     -------
@@ -105,7 +109,7 @@ def validate(data: Any, source: str = "experiment") -> S.Experiment:
     if not isinstance(data, dict):
         raise ExperimentError(f"{source}: expected a mapping of fields, got {type(data).__name__}")
     try:
-        return S.Experiment.model_validate(data)
+        return S.Experiment.model_validate(data, context={"folder": None if folder is None else os.fspath(folder)})
     except ValidationError as exc:
         errors = exc.errors(include_url=False)
         text = "; ".join(_describe(e) for e in errors[:_MAX_ERRORS])
@@ -192,7 +196,7 @@ def load(path: str | os.PathLike, overrides: list[str] | tuple[str, ...] = ()) -
             apply_override(data, item)
         except ExperimentError as exc:
             raise ExperimentError(f"{path}: {exc}") from None
-    return validate(data, path), data
+    return validate(data, path, folder=os.path.dirname(os.path.abspath(path))), data
 
 
 # ------------------------------------------------------------------ building
@@ -377,10 +381,14 @@ def _reference(block, robot, q0: np.ndarray, source: str):
         raise _fail(source, "reference", exc) from None
 
 
-def _law(block: S.ControllerBlock, model, q0: np.ndarray, where: str, source: str):
+def _law(block: S.ControllerBlock, model, q0: np.ndarray, where: str, source: str, folder: str | None = None):
     """(law, gains as used) for a controller block."""
-    from ..control import available
-    cls = available()[block.name]
+    from ..control import find_law
+
+    try:
+        cls = find_law(block.name, folder=folder)
+    except ValueError as exc:
+        raise _fail(source, where, exc) from None
     given = block.parameters
     params = S._law_parameters(cls)
     if block.name == "VoltageDrive":
@@ -388,7 +396,7 @@ def _law(block: S.ControllerBlock, model, q0: np.ndarray, where: str, source: st
                                                                  damping_ratio=block.damping_ratio)
         if inner_block.name == "VoltageDrive":
             raise ExperimentError(f"{source}: {where}.torque_controller: expected a torque law, got VoltageDrive")
-        inner, inner_gains = _law(inner_block, model, q0, f"{where}.torque_controller", source)
+        inner, inner_gains = _law(inner_block, model, q0, f"{where}.torque_controller", source, folder)
         if model.actuators is None:
             raise ExperimentError(f"{source}: {where}: VoltageDrive needs actuators, and {model.name!r} has none "
                                   "(robot.actuators, or a robot option such as actuators: true)")
@@ -417,13 +425,17 @@ def _law(block: S.ControllerBlock, model, q0: np.ndarray, where: str, source: st
         raise _fail(source, where, exc) from None
     from ..control import sized
 
+    from .._spec import jsonable
+    from ..control import available
+
     law = sized(law, model.n)
     used = {}
+    # torquelab's laws keep each argument as an attribute of its name (normalised: per-joint arrays); a user's law
+    # need not (its `lam` may be stored as an array of its scalar argument), so its arguments are written as given
+    own = available().get(block.name) is cls
     for p in params:
-        value = getattr(law, p, args.get(p))
+        value = getattr(law, p, args.get(p)) if own else args.get(p)
         if p in args or value is not None:
-            from .._spec import jsonable
-
             try:
                 used[p] = jsonable(value)
             except TypeError:
@@ -484,7 +496,7 @@ def build(experiment: S.Experiment, *, source: str = "experiment", source_dir: s
     q0 = _joints(ex.initial.q, plant, "initial.q", source)
     qd0 = _joints(ex.initial.qd, plant, "initial.qd", source)
     reference = _reference(ex.reference, plant, q0, source)
-    law, gains = _law(block, model, q0, "controller", source)
+    law, gains = _law(block, model, q0, "controller", source, source_dir)
     n_states, output, kind, update = check_protocol(law)
     ref_kind = getattr(reference, "kind", "joint")
     if kind != ref_kind:
@@ -519,6 +531,50 @@ def build(experiment: S.Experiment, *, source: str = "experiment", source_dir: s
     label = block.label or block.name
     return Built(experiment=ex, label=label, plant=plant, model=model, law=law, controller=run,
                  reference=reference, options=options, disturbance=disturbance, source_dir=source_dir, gains=gains)
+
+
+def _law_names(block) -> list[str]:
+    names = [block.name]
+    if block.torque_controller is not None:
+        names += _law_names(block.torque_controller)
+    return names
+
+
+def copy_law_files(built: Built, folder: str) -> list[str]:
+    """Copy the files of the user's laws that sit beside the experiment (``module:Class``) into ``folder``.
+
+    So that the resolved experiment written there, which names them the same
+    way, finds them beside itself: a run's folder reruns without the original
+    one. Only single-file modules (``module.py``) are copied; a package beside
+    the experiment must be on the Python path to rerun elsewhere.
+
+    Parameters
+    ----------
+    built : Built
+    folder : str
+        Existing folder.
+
+    Returns
+    -------
+    list of str
+        The names written in ``folder``.
+    """
+    from .._io import atomic_write
+    from ..control._find import law_file
+
+    written = []
+    for name in _law_names(built.experiment.controller):
+        module = name.partition(":")[0] if ":" in name else None
+        path = law_file(module, built.source_dir) if module else None
+        if path is None or os.path.basename(path) == "__init__.py":
+            continue
+        target = os.path.join(folder, os.path.basename(path))
+        if os.path.abspath(target) != path:
+            with open(path, "rb") as fh:
+                data = fh.read()
+            atomic_write(target, lambda fh: fh.write(data))
+        written.append(os.path.basename(path))
+    return written
 
 
 def resolved(built: Built, *, urdf: str | None = None) -> dict[str, Any]:

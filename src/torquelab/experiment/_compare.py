@@ -24,9 +24,9 @@ import re
 from typing import Any
 
 from .._io import atomic_write
-from ._build import Built, resolved
+from ._build import Built, copy_law_files, resolved
 
-__all__ = ["SUMMARY_FILE", "run_folder", "compared", "write_comparison", "read_comparison"]
+__all__ = ["SUMMARY_FILE", "run_folder", "compared", "copy_sources", "write_comparison", "read_comparison"]
 
 SUMMARY_FILE = "summary.json"
 
@@ -58,7 +58,24 @@ def compared(builts: list[Built], *, urdf: str | None = None) -> dict[str, Any]:
     return data
 
 
-def _copy_urdf(folder: str, built: Built) -> str | None:
+def copy_sources(folder: str, builts: list[Built]) -> str | None:
+    """Copy what the comparison's resolved experiment names beside itself: the URDF, the user's law files.
+
+    Parameters
+    ----------
+    folder : str
+        The comparison's folder (existing).
+    builts : list of Built
+        Its runs.
+
+    Returns
+    -------
+    str or None
+        The URDF's name in ``folder`` (``robot.urdf``), or None for a built-in robot.
+    """
+    for b in builts:
+        copy_law_files(b, folder)
+    built = builts[0]
     if built.experiment.robot.urdf is None:
         return None
     with open(os.path.join(built.source_dir, built.experiment.robot.urdf), "rb") as fh:

@@ -32,7 +32,7 @@ import numpy as np
 import yaml
 
 from .._io import atomic_write
-from ._build import Built, resolved
+from ._build import Built, copy_law_files, resolved
 from ._wrappers import Monitor, StopRequest
 
 __all__ = ["simulate_built", "metrics_rows", "summary_row", "failure_text", "lyapunov_trace", "write_run",
@@ -353,6 +353,7 @@ def write_run(folder: str, built: Built | None, result, *, animate: bool = False
                 data = fh.read()
             atomic_write(os.path.join(folder, urdf), lambda fh: fh.write(data))
             files.append(urdf)
+        files += copy_law_files(built, folder)  # a law of the user's beside the experiment: beside its copy too
         text = _dump_yaml(resolved(built, urdf=urdf))
         atomic_write(os.path.join(folder, EXPERIMENT_FILE), lambda fh: fh.write(text))
         files.append(EXPERIMENT_FILE)

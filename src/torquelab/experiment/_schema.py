@@ -15,7 +15,7 @@ from __future__ import annotations
 
 from typing import Annotated, Any, Literal, Union
 
-from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, model_validator
+from pydantic import BaseModel, BeforeValidator, ConfigDict, Field, ValidationInfo, model_validator
 
 from ._sweep import SweepBlock
 
@@ -146,7 +146,9 @@ class ControllerBlock(BaseModel):
 
     model_config = ConfigDict(extra="allow", strict=True, allow_inf_nan=False, validate_default=True)
 
-    name: str = Field(description="a control law (`torquelab controllers` lists them) [-]")
+    name: str = Field(description="a control law: built in (`torquelab controllers` lists them), an installed "
+                      "package's (entry point group `torquelab.controllers`), or `module:Class` of your own, from "
+                      "`module.py` beside the experiment or on the Python path (imported: it runs that code) [-]")
     label: str | None = Field(None, description="its name in tables and plots; default the law's name [-]")
     bandwidth: float = Field(10.0, gt=0, description="closed-loop natural frequency the default gains aim "
                              "at [rad/s]")
@@ -155,14 +157,13 @@ class ControllerBlock(BaseModel):
                                                         "it turns into voltages; default PDGravity [-]")
 
     @model_validator(mode="after")
-    def _parameters(self):
+    def _parameters(self, info: ValidationInfo):
         from .._spec import jsonable
-        from ..control import available
+        from ..control import find_law
 
-        laws = available()
-        if self.name not in laws:
-            raise ValueError(f"name: no control law {self.name!r}; expected one of {sorted(laws)}")
-        allowed = _law_parameters(laws[self.name])
+        # the experiment's folder (validate's context): module:Class finds module.py there
+        folder = (info.context or {}).get("folder") if isinstance(info.context, dict) else None
+        allowed = _law_parameters(find_law(self.name, folder=folder))
         for key, value in (self.model_extra or {}).items():
             if key not in allowed:
                 expected = ", ".join(allowed) or "none"

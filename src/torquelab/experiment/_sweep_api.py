@@ -46,7 +46,7 @@ def _check_value(data, path: str, value, source: str, where: str) -> None:
     trial.pop("sweep", None)
     try:
         apply_override(trial, f"{path}={_json(value)}")
-        validate(trial, source)
+        validate(trial, source, folder=os.path.dirname(os.path.abspath(source)))
     except ExperimentError as exc:
         text = str(exc).removeprefix(f"{source}: ").removeprefix("--set ")
         raise ExperimentError(f"{source}: sweep.{where}.{path} = {value!r:.40}: {text}") from None
@@ -170,12 +170,14 @@ def write_experiment(output: str, p: Plan, run: Run) -> str:
     """The resolved experiment of one run, as ``experiments/<run_id>.yaml``; returns its path."""
     import yaml
 
-    from ._build import build, resolved
+    from ._build import build, copy_law_files, resolved
 
     data = apply_run(p.context.data, run)
-    built = build(validate(data, p.source), source=p.source, source_dir=p.context.source_dir)
+    built = build(validate(data, p.source, folder=p.context.source_dir), source=p.source,
+                  source_dir=p.context.source_dir)
     folder = os.path.join(output, "experiments")
     os.makedirs(folder, exist_ok=True)
+    copy_law_files(built, folder)  # a law of the user's beside the sweep's file: beside this file too
     urdf = None
     if built.experiment.robot.urdf is not None:
         urdf = os.path.relpath(os.path.join(p.context.source_dir, built.experiment.robot.urdf), folder)

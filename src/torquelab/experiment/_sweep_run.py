@@ -150,7 +150,8 @@ def run_one(context: Context, run: Run) -> dict[str, Any]:
     measured_names = sorted(set(names) | set(context.success))
     try:
         data = apply_run(context.data, run)
-        built = build(validate(data, context.source), source=context.source, source_dir=context.source_dir)
+        built = build(validate(data, context.source, folder=context.source_dir), source=context.source,
+                      source_dir=context.source_dir)
         result = simulate(built.plant, built.controller, built.reference, **built.options)
         status = "ok" if result.success else "failed"
         message = result.message
