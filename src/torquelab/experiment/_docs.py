@@ -23,7 +23,10 @@ twice). Every block rejects fields it does not know, and a bad value is reported
 naming the file, the field path and what is wrong (`torquelab run` exits with status 2).
 The output folder of a run holds the *resolved* experiment, with every default written in,
 so `torquelab run <folder>/experiment.yaml` runs it again. The same seed gives bit-identical
-results. `--set PATH=VALUE` on `run` and `compare` overrides one field (`--set duration=5`,
+results (a run's folder holds `result.npz`, the time series as `timeseries.parquet` — and as
+`timeseries.csv` for runs of at most 20,000 samples or with `--csv` — the metrics, plots and
+`report.html`; a comparison's folder holds one such folder per law and its own resolved
+`experiment.yaml`, which `torquelab compare` reruns). `--set PATH=VALUE` on `run` and `compare` overrides one field (`--set duration=5`,
 `--set controller.kp=[100,50]`, `--set disturbances.0.time=0.5`), checked like the file.
 
 Units are in brackets; `[-]` means none. Joint vectors are a number (every joint), a list of
@@ -139,14 +142,30 @@ def schema_markdown() -> str:
             "(`kp`, `kd`, `ki`, `u_max`, ...; `docs/controllers.md` lists every law's signature, and",
             "`torquelab controllers` their names). The controller's model, its actuators and VoltageDrive's",
             "inner law come from the experiment (`model`, `robot.actuators`, `torque_controller`). A name",
-            "that is not one of the law's parameters is refused, listing the ones it has.", ""]
+            "that is not one of the law's parameters is refused, listing the ones it has.", "",
+            "### A law of your own", "",
+            "`name` may also name a law that is not torquelab's (a `torquelab.control.CompiledLaw`, which",
+            "runs on the compiled loop, or any `Controller`; `examples/compiled_law.py` writes two); its",
+            "constructor's arguments are the block's further fields, and `model` is the controller's model",
+            "where the constructor has such a parameter:", "",
+            "- `name: SlidingMode`: a law an installed package declares in the entry point group",
+            "  `torquelab.controllers` (in its `pyproject.toml`: `[project.entry-points.\"torquelab.controllers\"]`",
+            "  `SlidingMode = \"my_laws:SlidingMode\"`); `torquelab controllers` lists them. A built-in",
+            "  name is never taken from a package.",
+            "- `name: \"my_laws:SlidingMode\"`: the class `SlidingMode` of `my_laws.py` (or the package",
+            "  `my_laws/`) in the experiment's folder, else of the module `my_laws` on the Python path. A",
+            "  run's folder keeps a copy of such a file, so its `experiment.yaml` reruns the run there.", "",
+            "Either way torquelab imports that module, which **runs its code**: your own code, imported",
+            "only when an experiment (or `--set`, `--controllers`) names it. Nothing else in a file is",
+            "ever executed. `run`, `compare`, `sweep` (each worker process imports it too) and `show`",
+            "find it the same way (`torquelab.control.find_law`).", ""]
     out += ["## `reference` (one of, by `kind`)", ""]
     for cls in S.REFERENCE_BLOCKS:
         out += _section(f"`kind: {_kind(cls)}`", cls, "###")
     out += ["## `disturbances[i]` (one of, by `kind`)", "",
             "Joint torques added to the law's output before the plant's limits (an input disturbance;",
             "for a law that commands voltages, turned into volts with the plant's `r K_m / R`). They",
-            "show in the Result's `u_commanded` and as `d_<joint>` columns of `timeseries.csv`.", ""]
+            "show in the Result's `u_commanded` and as `d_<joint>` columns of `timeseries.parquet`.", ""]
     for cls in S.DISTURBANCE_BLOCKS:
         out += _section(f"`kind: {_kind(cls)}`", cls, "###")
     out.append(DEFAULTS)
