@@ -12,7 +12,6 @@ every law as it ran), the overlaid plots, ``summary.json`` and ``report.html``
 from __future__ import annotations
 
 import argparse
-import json
 import os
 import sys
 

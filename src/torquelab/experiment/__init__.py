@@ -5,8 +5,10 @@ control law with its gains, a reference, how long and how to simulate, the
 disturbances and the sensors. ``torquelab run FILE`` checks it against the
 schema (:mod:`torquelab.experiment._schema`; every field and its unit are in
 ``docs/experiments.md``), runs it and writes an output folder: the resolved
-experiment (every default written in), the Result, a CSV of the time series,
-plots and ``report.html``.
+experiment (every default written in), the Result, the time series
+(``timeseries.parquet``; a CSV too for short runs), plots and ``report.html``.
+``torquelab compare`` writes one such folder per law beside the comparison's
+own resolved experiment (:mod:`torquelab.experiment._compare`).
 """
 
 from ._build import Built, ExperimentError, apply_override, build, load, resolved, validate

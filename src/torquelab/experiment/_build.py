@@ -18,7 +18,7 @@ from pydantic import ValidationError
 from . import _schema as S
 from ._wrappers import Disturbance, Disturbed, Measured
 
-__all__ = ["ExperimentError", "Built", "load", "validate", "build", "apply_override", "resolved", "copy_law_files"]
+__all__ = ["ExperimentError", "Built", "load", "validate", "build", "apply_override", "resolved"]
 
 # independent random streams of one seed: np.random.default_rng([seed, stream])
 STREAM_MODEL, STREAM_NOISE = 1, 2
@@ -531,50 +531,6 @@ def build(experiment: S.Experiment, *, source: str = "experiment", source_dir: s
     label = block.label or block.name
     return Built(experiment=ex, label=label, plant=plant, model=model, law=law, controller=run,
                  reference=reference, options=options, disturbance=disturbance, source_dir=source_dir, gains=gains)
-
-
-def _law_names(block) -> list[str]:
-    names = [block.name]
-    if block.torque_controller is not None:
-        names += _law_names(block.torque_controller)
-    return names
-
-
-def copy_law_files(built: Built, folder: str) -> list[str]:
-    """Copy the files of the user's laws that sit beside the experiment (``module:Class``) into ``folder``.
-
-    So that the resolved experiment written there, which names them the same
-    way, finds them beside itself: a run's folder reruns without the original
-    one. Only single-file modules (``module.py``) are copied; a package beside
-    the experiment must be on the Python path to rerun elsewhere.
-
-    Parameters
-    ----------
-    built : Built
-    folder : str
-        Existing folder.
-
-    Returns
-    -------
-    list of str
-        The names written in ``folder``.
-    """
-    from .._io import atomic_write
-    from ..control._find import law_file
-
-    written = []
-    for name in _law_names(built.experiment.controller):
-        module = name.partition(":")[0] if ":" in name else None
-        path = law_file(module, built.source_dir) if module else None
-        if path is None or os.path.basename(path) == "__init__.py":
-            continue
-        target = os.path.join(folder, os.path.basename(path))
-        if os.path.abspath(target) != path:
-            with open(path, "rb") as fh:
-                data = fh.read()
-            atomic_write(target, lambda fh: fh.write(data))
-        written.append(os.path.basename(path))
-    return written
 
 
 def resolved(built: Built, *, urdf: str | None = None) -> dict[str, Any]:

@@ -24,7 +24,8 @@ import re
 from typing import Any
 
 from .._io import atomic_write
-from ._build import Built, copy_law_files, resolved
+from ._build import Built, resolved
+from ._rerun import copy_law_files
 
 __all__ = ["SUMMARY_FILE", "run_folder", "compared", "copy_sources", "write_comparison", "read_comparison"]
 

@@ -150,7 +150,7 @@ def compare_report(name: str, description: str, summary: list[dict[str, Any]], f
     images : list of (name, caption, png bytes)
         The overlaid plots.
     experiment_yaml : str
-        The experiment (resolved, first controller).
+        The comparison's resolved experiment (every law's block in ``compare``).
 
     Returns
     -------
@@ -174,5 +174,8 @@ def compare_report(name: str, description: str, summary: list[dict[str, Any]], f
     parts.append(table_html(columns, rows, "metrics"))
     parts.append("<h2>Plots</h2>")
     parts += [_image(n, c, d) for n, c, d in images]
-    parts.append(f"<h2>Experiment</h2><pre id=\"experiment\">{escape(experiment_yaml)}</pre>")
+    parts.append("<h2>Experiment</h2><p>The comparison resolved (every law as it ran, in <code>compare</code>); "
+                 "<code>torquelab compare experiment.yaml</code> in this folder runs it again, and each law's "
+                 "folder has its own <code>experiment.yaml</code>.</p>")
+    parts.append(f"<pre id=\"experiment\">{escape(experiment_yaml)}</pre>")
     return _page(f"{name}: comparison", "\n".join(parts))

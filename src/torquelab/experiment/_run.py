@@ -32,7 +32,8 @@ import numpy as np
 import yaml
 
 from .._io import atomic_write
-from ._build import Built, copy_law_files, resolved
+from ._build import Built, resolved
+from ._rerun import copy_law_files
 from ._wrappers import Monitor, StopRequest
 
 __all__ = ["simulate_built", "metrics_rows", "summary_row", "failure_text", "lyapunov_trace", "write_run",
@@ -339,7 +340,8 @@ def write_run(folder: str, built: Built | None, result, *, animate: bool = False
 
     os.makedirs(folder, exist_ok=True)
     if notice is not None and (len(result.t) > CSV_MAX_SAMPLES or result.status == 5):
-        what = "result.npz, timeseries.parquet" + (", timeseries.csv" if csv else "") + (", plots" if plots else "")
+        with_csv = csv or (csv is None and len(result.t) <= CSV_MAX_SAMPLES)
+        what = "result.npz, timeseries.parquet" + (", timeseries.csv" if with_csv else "") + (", plots" if plots else "")
         notice(f"writing {len(result.t):,} samples ({what}, report.html) to {folder}/ ...")
     files = []
     text = b""

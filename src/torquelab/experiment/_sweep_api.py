@@ -170,7 +170,8 @@ def write_experiment(output: str, p: Plan, run: Run) -> str:
     """The resolved experiment of one run, as ``experiments/<run_id>.yaml``; returns its path."""
     import yaml
 
-    from ._build import build, copy_law_files, resolved
+    from ._build import build, resolved
+    from ._rerun import copy_law_files
 
     data = apply_run(p.context.data, run)
     built = build(validate(data, p.source, folder=p.context.source_dir), source=p.source,
