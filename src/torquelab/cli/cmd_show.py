@@ -6,6 +6,11 @@ folder's ``experiment.yaml`` the report has everything a run's has (the
 Lyapunov function included); with a bare Result file, what the Result itself
 carries. A comparison's folder (it has ``summary.json``) gets its table, the
 overlaid plots and its report again, from each run's ``result.npz``.
+
+A folder whose ``experiment.yaml`` names a law of the user's
+(``module:Class``, or an installed package's) imports that module to rebuild
+the run, as ``torquelab run`` does: that runs its code. Show only folders
+whose code you trust, or give the bare ``result.npz`` (nothing is executed).
 """
 
 from __future__ import annotations
@@ -18,7 +23,10 @@ HELP = "re-plot and re-report a saved run (a result.npz, or the folder torquelab
 EXAMPLES = """examples:
   torquelab show runs/puma560_computed_torque-20260101-120000
   torquelab show runs/planar2_compare-compare-20260101-120000     # the table and the overlaid plots
-  torquelab show out/result.npz -o replotted --animate"""
+  torquelab show out/result.npz -o replotted --animate
+
+A folder whose experiment.yaml names a law of your own (module:Class) imports it, which runs its
+code, as torquelab run does; a bare result.npz executes nothing."""
 
 
 def add_arguments(parser) -> None:
