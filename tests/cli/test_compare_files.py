@@ -126,6 +126,14 @@ def test_show_names_a_compare_folder_whose_run_is_missing(tmp_path):
     proc = cli("show", out, expect=2)
     err = proc.stderr.strip()
     assert "\n" not in err and "'PDGravity' has no" in err and "result.npz" in err, err
+    err = cli("show", out, "--animate", expect=2).stderr.strip()
+    assert "\n" not in err and "--animate: a comparison has no one arm to animate" in err, err
+    (out / "summary.json").write_text('{"runs": 3}')
+    err = cli("show", out, expect=2).stderr.strip()
+    assert "\n" not in err and "summary.json: not a comparison's summary" in err, err
+    (out / "summary.json").write_text('{"runs": [{"controller": "PD", "folder": "../../etc"}]}')
+    err = cli("show", out, expect=2).stderr.strip()
+    assert "\n" not in err and "expected a run folder inside" in err, err
 
 
 def test_the_run_and_the_time_series_files_agree(tmp_path):
