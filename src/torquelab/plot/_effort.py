@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._style import LIMIT_STYLE, SATURATED_COLOR, as_runs, color, figure, finish, spans
+from ._style import LIMIT_STYLE, SATURATED_COLOR, as_runs, color, figure, finish, spans, thin
 
 __all__ = ["torques", "voltages"]
 
@@ -47,11 +47,11 @@ def _effort(runs, values, commanded, limits, ylabel: str, title: str | None, wha
             name = label or f"{what} applied"
             if label in off:
                 name = f"{label} (failed: off scale, peak |{what}| {off[label]:.2g} {unit})"
-            ax.plot(res.t, values[label][:, i], color=color(k), linewidth=1.3, label=name,
+            ax.plot(*thin(res.t, values[label][:, i]), color=color(k), linewidth=1.3, label=name,
                     marker="o" if len(res.t) < 3 else None)
             c, v = commanded[label][:, i], values[label][:, i]
             if np.any((c != v) & ~(np.isnan(c) & np.isnan(v))):  # NaN after a blow-up is not a clipped command
-                ax.plot(res.t, commanded[label][:, i], color=color(k), linewidth=0.8, alpha=0.5,
+                ax.plot(*thin(res.t, commanded[label][:, i]), color=color(k), linewidth=0.8, alpha=0.5,
                         linestyle="-.", label=f"{label} commanded".strip())
             for a, b in spans(res.saturated[:, i], res.t):
                 ax.axvspan(a, b, color=SATURATED_COLOR, alpha=0.12, linewidth=0,
