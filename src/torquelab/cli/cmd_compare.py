@@ -27,7 +27,7 @@ and controller.damping_ratio). Exit status: 0 all ran, 1 a run failed, 2 bad inp
 
 
 def add_arguments(parser) -> None:
-    from .cmd_run import add_csv_argument, add_set_argument
+    from .cmd_run import add_csv_argument, add_overwrite_argument, add_set_argument
 
     parser.formatter_class = argparse.RawDescriptionHelpFormatter
     parser.epilog = EXAMPLES
@@ -38,6 +38,7 @@ def add_arguments(parser) -> None:
     parser.add_argument("--no-plots", action="store_true", help="skip the PNG plots (quicker)")
     add_csv_argument(parser)
     add_set_argument(parser)
+    add_overwrite_argument(parser)
 
 
 def _blocks(args, data, ex):
@@ -90,7 +91,7 @@ def run(args) -> int:
     for block, label in zip(blocks, labels):
         block = block.model_copy(update={"label": label})
         builts.append(build(ex, source=args.experiment, source_dir=source_dir, controller=block))
-    out = output_folder(args, f"{name}-compare")
+    out, before = output_folder(args, f"{name}-compare")
     stop = StopRequest()
     results, failures, folders, summary = {}, {}, {}, []
     try:
@@ -115,6 +116,10 @@ def run(args) -> int:
         print(f"torquelab compare: interrupted again while writing {out}/; the files there are whole "
               "(each written atomically) but some may be missing", file=sys.stderr)
         return EXIT_INTERRUPTED
+    finally:
+        from .._outputs import record
+
+        record(out, set(os.listdir(out)) - before)  # the comparison's files and run folders: --overwrite's to remove
     columns = ["controller", "status"] + [f"{c} [{u}]" for c, u in METRIC_COLUMNS[1:]]
     rows = [[s["controller"], s["status"]] + [s[c] for c, _ in METRIC_COLUMNS[1:]] for s in summary]
     print(f"{name}: {len(results)} controllers on {builts[0].plant.name} (worst joint of each metric)")

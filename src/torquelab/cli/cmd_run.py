@@ -43,6 +43,7 @@ def add_arguments(parser) -> None:
     parser.add_argument("--animate", action="store_true", help="also write animation.gif (and show it in the report)")
     add_csv_argument(parser)
     add_set_argument(parser)
+    add_overwrite_argument(parser)
 
 
 def add_csv_argument(parser) -> None:
@@ -59,14 +60,22 @@ def add_set_argument(parser) -> None:
                              "(VALUE is YAML; validated like the file); repeatable")
 
 
-def output_folder(args, name: str) -> str:
-    """The output folder, created and checked for writing before anything runs."""
+def output_folder(args, name: str) -> tuple[str, set[str]]:
+    """The output folder, created and checked for writing before anything runs: empty, or with ``--overwrite``
+    an earlier run's, whose files are removed (``torquelab._outputs``). Returns it and the entries left there."""
+    from .._outputs import claim
     from .cmd_demo import _output_folder
 
     safe = re.sub(r"[^A-Za-z0-9_.-]+", "_", name) or "experiment"
     out = args.output or os.path.join("runs", f"{safe}-{_dt.datetime.now():%Y%m%d-%H%M%S}")
     _output_folder(out)
-    return out
+    return out, claim(out, bool(getattr(args, "overwrite", False)))
+
+
+def add_overwrite_argument(parser) -> None:
+    parser.add_argument("--overwrite", action="store_true",
+                        help="write into a non-empty -o folder that an earlier torquelab run wrote, removing that "
+                             "run's files first (a folder torquelab did not write is refused, nothing deleted)")
 
 
 def stopping_notice(command: str, out: str):
@@ -166,7 +175,7 @@ def run(args) -> int:
     name = ex.name or os.path.splitext(os.path.basename(args.experiment))[0]
     if ex.name is None:
         ex.name = name
-    out = output_folder(args, name)
+    out, _ = output_folder(args, name)
     print(f"{name}: running {built.label} on {built.plant.name} for {ex.duration:g} s (Ctrl-C stops and keeps "
           "what was simulated)", flush=True)
     stop = StopRequest()

@@ -30,7 +30,7 @@ code, as torquelab run does; a bare result.npz executes nothing."""
 
 
 def add_arguments(parser) -> None:
-    from .cmd_run import add_csv_argument
+    from .cmd_run import add_csv_argument, add_overwrite_argument
 
     parser.formatter_class = argparse.RawDescriptionHelpFormatter
     parser.epilog = EXAMPLES
@@ -41,6 +41,7 @@ def add_arguments(parser) -> None:
                         "its tables)")
     parser.add_argument("--animate", action="store_true", help="also write animation.gif (a single run)")
     add_csv_argument(parser)
+    add_overwrite_argument(parser)
 
 
 def run(args) -> int:
@@ -64,6 +65,10 @@ def run(args) -> int:
     result, built = _saved_run(folder, file)
     out = args.output or folder
     _output_folder(out)
+    if out != folder:  # a new folder: empty, or an earlier run's with --overwrite (in place rewrites its own)
+        from .._outputs import claim
+
+        claim(out, bool(args.overwrite))
     info = write_run(out, built, result, animate=args.animate, plots=not args.no_plots, csv=args.csv)
     columns = metric_columns(result)
     if info["metrics"]:
@@ -120,6 +125,9 @@ def _show_comparison(args, folder: str) -> int:
             break
     out = args.output or folder
     _output_folder(out)
+    from .._outputs import claim, record
+
+    before = claim(out, bool(args.overwrite)) if out != folder else set(os.listdir(out))
     summary = write_comparison(out, info["name"], description, results, folders if out == folder else
                                {k: os.path.relpath(os.path.join(folder, v), out) for k, v in folders.items()},
                                failures, experiment_yaml=text, plots=not args.no_plots)
@@ -129,5 +137,6 @@ def _show_comparison(args, folder: str) -> int:
     print(format_table(columns, rows))
     for label, why in failures.items():
         print(f"{label}: {why}")
+    record(out, set(os.listdir(out)) - before)
     print(f"plots and report.html written to {os.path.abspath(out)}/")
     return 0

@@ -438,4 +438,7 @@ def write_run(folder: str, built: Built | None, result, *, animate: bool = False
                           notes=[offset] if offset else [])
         atomic_write(os.path.join(folder, "report.html"), lambda fh: fh.write(page.encode()))
         files.append("report.html")
+    from .._outputs import record
+
+    record(folder, files)  # what this run owns in the folder: --overwrite later removes exactly these
     return {"metrics": rows, "complete": bool(result.success), "failure": failure, "files": files, "pd_offset": offset}
