@@ -22,7 +22,7 @@ import time
 from collections.abc import Callable
 from typing import BinaryIO
 
-__all__ = ["atomic_write", "TEMP_PREFIX", "STALE_AFTER_S"]
+__all__ = ["atomic_write", "open_regular", "read_regular", "TEMP_PREFIX", "STALE_AFTER_S"]
 
 TEMP_PREFIX = ".torquelab-tmp-"
 
@@ -33,6 +33,88 @@ TEMP_PREFIX = ".torquelab-tmp-"
 STALE_AFTER_S = 60.0
 
 _TEMP_NAME = re.compile(re.escape(TEMP_PREFIX) + r"(?P<host>[0-9a-f]{8})-(?P<pid>[0-9]+)-[0-9a-f]{16}")
+
+
+def open_regular(path: str | os.PathLike, what: str) -> tuple[BinaryIO, int]:
+    """Open a regular file for reading, never blocking on a pipe or a device; return it and its size.
+
+    A FIFO with no writer would block ``open`` forever, and a device
+    (``/dev/zero``) never ends: every file torquelab reads by path
+    (experiment files, URDFs, result files, system files) is opened here.
+    The file is opened non-blocking and checked with ``fstat`` on the open
+    descriptor, so a file swapped for a pipe after a check cannot slip by.
+
+    Parameters
+    ----------
+    path : str or path-like
+        The file.
+    what : str
+        What it should be, for messages (``"experiment file"``).
+
+    Returns
+    -------
+    (file object, int)
+        The open binary file (the caller closes it) and its size in bytes.
+
+    Raises
+    ------
+    OSError
+        ``FileNotFoundError``, ``IsADirectoryError``, ``PermissionError`` as the
+        system gives them, or ``OSError(EINVAL)`` for a pipe, socket or device;
+        each names ``path``.
+    """
+    path = os.fspath(path)
+    flags = os.O_RDONLY | getattr(os, "O_NONBLOCK", 0) | getattr(os, "O_CLOEXEC", 0)
+    fd = os.open(path, flags)
+    try:
+        info = os.fstat(fd)
+        if stat.S_ISDIR(info.st_mode):
+            raise IsADirectoryError(errno.EISDIR, f"expected a {what}, got a folder", path)
+        if not stat.S_ISREG(info.st_mode):
+            raise OSError(errno.EINVAL, f"expected a {what} (a regular file), got a pipe, socket or device", path)
+        fh = os.fdopen(fd, "rb")
+    except BaseException:
+        os.close(fd)
+        raise
+    return fh, info.st_size
+
+
+def read_regular(path: str | os.PathLike, max_bytes: int, what: str) -> bytes:
+    """The bytes of a regular file of at most ``max_bytes``, refused before reading when larger.
+
+    The size is checked twice: from ``fstat`` before anything is read, and by
+    reading at most ``max_bytes + 1`` bytes (a file that grows meanwhile is
+    refused too, never read whole).
+
+    Parameters
+    ----------
+    path : str or path-like
+        The file (see :func:`open_regular`: pipes and devices are refused).
+    max_bytes : int
+        The largest size accepted.
+    what : str
+        What it should be, for messages.
+
+    Returns
+    -------
+    bytes
+
+    Raises
+    ------
+    OSError
+        As :func:`open_regular`.
+    ValueError
+        ``"<path>: expected a <what> of at most N bytes, got M"``.
+    """
+    path = os.fspath(path)
+    fh, size = open_regular(path, what)
+    with fh:
+        if size > max_bytes:
+            raise ValueError(f"{path}: expected a {what} of at most {max_bytes} bytes, got {size}")
+        data = fh.read(max_bytes + 1)
+    if len(data) > max_bytes:
+        raise ValueError(f"{path}: expected a {what} of at most {max_bytes} bytes, got more (it grew while read)")
+    return data
 
 
 def _host_tag() -> str:

@@ -145,7 +145,7 @@ def test_yaml_exponent_without_dot_is_a_number(write):
 
 def test_a_huge_file_is_refused(write):
     path = write("description: '" + "x" * 1_100_000 + "'\n")
-    with pytest.raises(ValueError, match="larger than"):
+    with pytest.raises(ValueError, match="at most 1000000 bytes"):
         load(path)
 
 

@@ -283,7 +283,7 @@ def _robot(block: S.RobotBlock, source_dir: str, source: str):
             robot = robots.load(block.name, **block.options)
         else:
             path = os.path.join(source_dir, block.urdf)
-            if not os.path.isfile(path):
+            if not os.path.lexists(path):  # a folder, pipe or device: from_urdf says what it is
                 raise ExperimentError(f"{source}: robot.urdf: no such file {path!r}")
             robot = from_urdf(path, **block.options)
     except ExperimentError:

@@ -98,13 +98,17 @@ def load_yaml(path: str | os.PathLike) -> dict[str, Any]:
     Raises
     ------
     ValueError
-        Naming the file and the line for bad YAML; OSError when it cannot be read.
+        Naming the file and the line for bad YAML, or a file over ``MAX_BYTES``;
+        an integer of more digits than Python converts (``MAX_INT_DIGITS``) or
+        a mapping key that is not text, naming the key and the line.
+    OSError
+        When it cannot be read, or is not a regular file (a FIFO with no
+        writer would block the read forever; a device never ends).
     """
+    from .._io import read_regular
+
     path = os.fspath(path)
-    with open(path, "rb") as fh:
-        data = fh.read(MAX_BYTES + 1)
-    if len(data) > MAX_BYTES:
-        raise ValueError(f"{path}: larger than {MAX_BYTES} bytes; an experiment file is a few hundred")
+    data = read_regular(path, MAX_BYTES, "experiment file (a few hundred bytes)")
     try:
         text = data.decode("utf-8")
     except UnicodeDecodeError as exc:

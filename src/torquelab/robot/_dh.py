@@ -22,17 +22,13 @@ import pinocchio as pin
 
 from .._validation import check_finite_scalar, check_matrix, check_vector, strict_kwargs
 from ._actuator import Actuator
-from ._robot import Robot, check_mass_matrix
+from ._robot import MAX_JOINTS, Robot, check_mass_matrix
 from ._spec import set_source
 
 __all__ = ["DHLink", "as_dh_links", "from_dh"]
 
 _INERTIA_FIELDS = ("Ixx", "Iyy", "Izz", "Ixy", "Ixz", "Iyz")
 _INERTIA_TOL = 1e-12  # relative: eigenvalues above -tol*max|I| count as >= 0 (round-off)
-# Builders refuse robots with more joints than this: Pinocchio's scratch memory
-# grows about as n^2 to n^3 (about 0.5 GB per kernel at 200 joints, about 8 GB at
-# 1,000), and no serial manipulator comes near it.
-MAX_JOINTS = 200
 # The largest condition number of M(0) a builder accepts: beyond it, solving
 # M qdd = u keeps fewer than 4 of float64's 16 significant digits (cond * eps
 # > 1e-4), so forward dynamics would be noise (e.g. a 1e300 kg link next to a

@@ -159,10 +159,18 @@ class RobotParameters:
         ndarray, shape (n, 13 n)
             With ``Y @ robot.parameters`` the torque above [N m].
         """
+        from ._robot import _finite_result
+
         q, qd = self._q(q), self._q(qd, "qd")
         if a is None:
-            return self._k.regressor(q, qd, self._q(v, "qdd"))
-        return self._k.reference_regressor(q, qd, self._q(v, "v"), self._q(a, "a"))
+            qdd = self._q(v, "qdd")
+            with np.errstate(all="ignore"):
+                out = self._k.regressor(q, qd, qdd)
+            return _finite_result(out, "the regressor Y", qd=qd, qdd=qdd)
+        v, a = self._q(v, "v"), self._q(a, "a")
+        with np.errstate(all="ignore"):
+            out = self._k.reference_regressor(q, qd, v, a)
+        return _finite_result(out, "the regressor Y", qd=qd, v=v, a=a)
 
     @strict_kwargs
     def base_parameters(self, *, seed=0):

@@ -55,6 +55,11 @@ def check_robot(value: Any, name: str = "robot") -> "Robot":
     return value
 
 
+#: Robots with more joints than this are refused, by the builders and by ``Robot`` itself:
+#: Pinocchio's scratch memory (``createData``, the kernels' work arrays) grows about as n^2 to n^3
+#: (about 0.5 GB per kernel at 200 joints, about 8 GB at 1,000: ``Robot`` of a 2,000-joint model
+#: raised MemoryError inside Pinocchio), and no serial manipulator comes near it.
+MAX_JOINTS = 200
 MAX_MASS_MATRIX_CONDITION = 1e12
 MAX_MASS_MATRIX_ENTRY = 1e12
 
@@ -91,6 +96,22 @@ def _readonly(arr: np.ndarray) -> np.ndarray:
     return arr
 
 
+def _finite_result(out: Any, what: str, **inputs: np.ndarray) -> Any:
+    """``out`` when finite; else the ValueError of every checked query whose result overflows float64.
+
+    The kernel stays unchecked (the simulator and the laws call it with
+    trusted arrays); a checked query computes under ``np.errstate(all="ignore")``
+    and hands its result here, so qd = 1e200 is refused naming the arguments
+    instead of returning NaN or inf silently.
+    """
+    if np.all(np.isfinite(out)):
+        return out
+    units = {"u": " N m", "qd": " rad/s", "v": " rad/s", "qdd": " rad/s^2", "a": " rad/s^2"}
+    sizes = " and ".join(f"|{k}| up to {np.abs(v).max():.3g}{units.get(k, '')}" for k, v in inputs.items() if v.size)
+    raise ValueError(f"{', '.join(inputs)}: {what} overflows float64 for {sizes}; "
+                     "expected arguments of physical size")
+
+
 def _limits(value: Any, name: str, n: int) -> np.ndarray:
     """A per-joint bound > 0 (inf for none)."""
     if value is None:
@@ -120,7 +141,9 @@ class Robot(RobotKinematics, RobotParameters):
     ----------
     model : pinocchio.Model
         Rigid-body model with ``n`` one-degree-of-freedom joints (revolute or
-        prismatic, ``nq == nv``). It is copied; its armature is replaced.
+        prismatic, ``nq == nv``), 1 <= n <= ``MAX_JOINTS`` (200; the builders'
+        cap, refused before Pinocchio allocates its scratch data). It is
+        copied; its armature is replaced.
     name : str
         A label for reports.
     actuators : sequence of Actuator or None, length n
@@ -170,6 +193,9 @@ class Robot(RobotKinematics, RobotParameters):
             )
         if model.nv == 0:
             raise ValueError("model: expected at least one joint, got none")
+        if model.nv > MAX_JOINTS:  # before any copy or Data of it: Pinocchio's scratch grows as n^2..n^3
+            raise ValueError(f"model: expected at most MAX_JOINTS = {MAX_JOINTS} joints (Pinocchio's scratch memory "
+                             f"grows about as n^3), got {model.nv}")
         set_ = object.__setattr__
         model = pin.Model(model)
         n = model.nv
@@ -420,7 +446,10 @@ class Robot(RobotKinematics, RobotParameters):
         ndarray, shape (n, n)
             [N m s/rad]
         """
-        return self._k.coriolis(self._q(q), self._q(qd, "qd"))
+        qd = self._q(qd, "qd")
+        with np.errstate(all="ignore"):
+            out = self._k.coriolis(self._q(q), qd)
+        return _finite_result(out, "C(q, qd)", qd=qd)
 
     @strict_kwargs
     def gravity_torque(self, q) -> np.ndarray:
@@ -458,7 +487,10 @@ class Robot(RobotKinematics, RobotParameters):
         q, qd, qdd : array_like, shape (n,)
             Joint positions, velocities and accelerations.
         """
-        return self._k.inverse(self._q(q), self._q(qd, "qd"), self._q(qdd, "qdd"))
+        q, qd, qdd = self._q(q), self._q(qd, "qd"), self._q(qdd, "qdd")
+        with np.errstate(all="ignore"):
+            out = self._k.inverse(q, qd, qdd)
+        return _finite_result(out, "the torque", qd=qd, qdd=qdd)
 
     @strict_kwargs
     def forward_dynamics(self, q, qd, u) -> np.ndarray:
@@ -479,11 +511,7 @@ class Robot(RobotKinematics, RobotParameters):
         q, qd, u = self._q(q), self._q(qd, "qd"), self._q(u, "u")
         with np.errstate(all="ignore"):
             qdd = self._k.forward(q, qd, u)
-        if not np.all(np.isfinite(qdd)):  # the kernel stays unchecked; this checked call says so
-            raise ValueError(f"u, qd: the acceleration overflows float64 (got {qdd.tolist()}) for |u| up to "
-                             f"{np.abs(u).max():.3g} N m and |qd| up to {np.abs(qd).max():.3g}; "
-                             "expected arguments of physical size")
-        return qdd
+        return _finite_result(qdd, "the acceleration", u=u, qd=qd)
 
     @strict_kwargs
     def state_derivative(self, t: float, z, u) -> np.ndarray:
@@ -506,7 +534,9 @@ class Robot(RobotKinematics, RobotParameters):
         z = check_vector(z, "z", 2 * self.n)
         u = self._q(u, "u")
         q, qd = z[: self.n], z[self.n :]
-        return np.concatenate([qd, self._k.forward(q, qd, u)])
+        with np.errstate(all="ignore"):
+            qdd = self._k.forward(q, qd, u)
+        return np.concatenate([qd, _finite_result(qdd, "the acceleration", u=u, qd=qd)])
 
     # --------------------------------------------------------------- energy
     @strict_kwargs
@@ -519,7 +549,9 @@ class Robot(RobotKinematics, RobotParameters):
             Joint positions and velocities.
         """
         q, qd = self._q(q), self._q(qd, "qd")
-        return 0.5 * float(qd @ self._k.mass(q) @ qd)
+        with np.errstate(all="ignore"):
+            out = 0.5 * float(qd @ self._k.mass(q) @ qd)
+        return _finite_result(out, "the kinetic energy", qd=qd)
 
     @strict_kwargs
     def potential_energy(self, q) -> float:

@@ -27,7 +27,7 @@ from ._robot import check_mass_matrix
 from ._robot import Robot
 from ._spec import set_source
 
-__all__ = ["from_urdf"]
+__all__ = ["from_urdf", "MAX_URDF_BYTES"]
 
 # Relative tolerance on the inertia checks (positive semi-definite, triangle
 # inequality of the principal moments): URDF files print numbers with about 6
@@ -40,6 +40,25 @@ _NUMBER = re.compile(r"\s*[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?\s*$")
 # urdfdom reads a link's mass and inertia with a strict float parser: " 1 " is refused there (the
 # inertial silently dropped), so torquelab refuses it too instead of reporting a singular M later
 _STRICT_NUMBER = re.compile(r"[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?$")
+#: The largest URDF file read [bytes]. A link with full inertial, visual and collision elements and
+#: its joint take about 1-2 kB of XML, so a robot at the MAX_JOINTS = 200 joint cap is well under
+#: 1 MB; 10 MB leaves a tenfold margin for comments and extra frames, and refuses a multi-GB file
+#: before a byte of it is read (it would be read whole, then parsed twice).
+MAX_URDF_BYTES = 10_000_000
+
+
+def _read(path: str) -> bytes:
+    """The file's bytes: a regular file of at most ``MAX_URDF_BYTES``, else a ValueError naming ``path``."""
+    from .._io import read_regular
+
+    try:
+        return read_regular(path, MAX_URDF_BYTES, "URDF file")
+    except FileNotFoundError:
+        raise FileNotFoundError(f"path: no URDF file at {path!r}") from None
+    except OSError as exc:
+        raise ValueError(f"path: cannot read the URDF {path!r}: {exc.strerror or exc}") from None
+    except ValueError as exc:
+        raise ValueError(f"path: {exc}") from None
 
 
 class _EntityDeclared(Exception):
@@ -236,7 +255,9 @@ def from_urdf(
         semi-definite with principal moments satisfying the triangle
         inequality; nonzero joint axes (normalised, as the URDF format
         says); efforts, velocities, damping and friction >= 0; lower
-        position limit <= upper. At most 200 moving joints.
+        position limit <= upper. At most 200 moving joints (``MAX_JOINTS``),
+        at most ``MAX_URDF_BYTES`` (10 MB) and a regular file (a pipe or a
+        device is refused before it is read).
     locked_joints : mapping of joint name to position, or sequence of names, optional
         Joints to lock (e.g. a gripper's fingers) at the given position
         (0 when only names are given); they leave the model.
@@ -272,7 +293,8 @@ def from_urdf(
     FileNotFoundError
         If ``path`` does not exist.
     ValueError
-        If the file does not parse, declares XML entities, has a number
+        If the file is larger than ``MAX_URDF_BYTES``, not a regular file or
+        unreadable, does not parse, declares XML entities, has a number
         that is not finite or not physical (the message names the link or
         joint), more than 200 moving joints, a singular mass matrix (e.g.
         every moving link massless), or a joint name is unknown.
@@ -280,12 +302,11 @@ def from_urdf(
     if not isinstance(path, (str, os.PathLike)):
         raise ValueError(f"path: expected a file path, got {type(path).__name__}")
     path = os.fspath(path)
-    if not os.path.isfile(path):
+    if not os.path.lexists(path):
         raise FileNotFoundError(f"path: no URDF file at {path!r}")
     use_limits = _flag(limits, "limits")
     use_friction = _flag(friction, "friction")
-    with open(path, "rb") as f:
-        data = f.read()
+    data = _read(path)
     _check_urdf(_parse_xml(data, path), path)
     try:
         # the text checked above, not the file again (it could have changed in between)
