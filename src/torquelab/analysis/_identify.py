@@ -72,6 +72,11 @@ class IdentificationResult:
 
 def _arrays(data, n: int):
     if hasattr(data, "q") and hasattr(data, "u") and hasattr(data, "mode"):
+        got = np.shape(data.q)
+        if len(got) != 2 or got[1] != n:  # another robot's run: refuse before Pinocchio asserts on the size
+            names = getattr(data, "joint_names", ())
+            raise ValueError(f"data: expected a run of a robot with {n} joints (the model's), got one with q of "
+                             f"shape {got}{' (joints ' + ', '.join(names) + ')' if names else ''}")
         return (np.asarray(data.t, float), np.asarray(data.q, float), np.asarray(data.qd, float),
                 np.asarray(data.u, float), None, data.mode == "sampled")
     if not isinstance(data, Mapping):
@@ -101,6 +106,26 @@ def _arrays(data, n: int):
     return out["t"], out["q"], out["qd"], out["u"], out.get("qdd"), False
 
 
+#: The largest |u| [N m], and the largest entry of the regressor, identify accepts: the least squares
+#: square them (W'W, |U|^2 summed over up to ~1e8 equations), which must stay below float64's 1.8e308.
+MAX_DATA_MAGNITUDE = 1e150
+
+
+def _check_scale(W: np.ndarray, q, qd, qdd, u, n: int) -> None:
+    """Refuse data whose regressor or torques would overflow the least squares (naming which)."""
+    with np.errstate(all="ignore"):
+        bad_w = ~np.all(np.isfinite(W) & (np.abs(W) <= MAX_DATA_MAGNITUDE), axis=1)
+    if bad_w.any():
+        k = int(np.argmax(bad_w)) // n
+        raise ValueError(f"data['qd'], data['qdd']: the regressor overflows float64 (entries above "
+                         f"MAX_DATA_MAGNITUDE = {MAX_DATA_MAGNITUDE:g}) at usable sample {k} (|qd| up to "
+                         f"{np.abs(qd[k]).max():.3g}, |qdd| up to {np.abs(qdd[k]).max():.3g}); expected data of "
+                         "physical size")
+    if np.abs(u).max(initial=0.0) > MAX_DATA_MAGNITUDE:
+        raise ValueError(f"data['u']: expected torques of at most MAX_DATA_MAGNITUDE = {MAX_DATA_MAGNITUDE:g} N m "
+                         f"(the least squares square them), got up to {np.abs(u).max():.3g}")
+
+
 @strict_kwargs
 def identify(model, data, *, smoothing=None, seed=0) -> IdentificationResult:
     """Estimate the base parameters of ``model``'s kinematics from a run by least squares.
@@ -122,6 +147,14 @@ def identify(model, data, *, smoothing=None, seed=0) -> IdentificationResult:
     Returns
     -------
     IdentificationResult
+
+    Raises
+    ------
+    ValueError
+        For data of another robot (q not (T, n)), too few usable samples,
+        or data whose regressor or torques exceed ``MAX_DATA_MAGNITUDE``
+        (1e150: the least squares square them) or whose solution leaves
+        float64, naming the field.
     """
     model = check_robot(model, "model")
     n = model.n
@@ -153,23 +186,29 @@ def identify(model, data, *, smoothing=None, seed=0) -> IdentificationResult:
         raise ValueError(f"data: {K} usable samples give {K * n} equations for {p} base parameters; expected more")
     kernel = model.kernel()
     W = np.empty((K * n, p))
-    for k in range(K):
-        W[k * n : (k + 1) * n] = kernel.regressor(q[k], qd[k], qdd[k])[:, base.independent]
+    with np.errstate(all="ignore"):  # an overflow is refused below, naming the data
+        for k in range(K):
+            W[k * n : (k + 1) * n] = kernel.regressor(q[k], qd[k], qdd[k])[:, base.independent]
+    _check_scale(W, q, qd, qdd, u, n)
     U = u.reshape(-1)
     norms = np.linalg.norm(W, axis=0)
     Wn = W / np.where(norms > 0, norms, 1.0)
     sv = np.linalg.svd(Wn, compute_uv=False)
     cond = float(sv[0] / sv[-1]) if sv[-1] > 0 else float("inf")
-    sol = np.linalg.lstsq(Wn, U, rcond=None)[0]
-    theta_b = sol / np.where(norms > 0, norms, 1.0)
-    resid = U - W @ theta_b
-    dof = max(K * n - p, 1)
-    sigma2 = float(resid @ resid) / dof
-    with np.errstate(divide="ignore", invalid="ignore"):
+    with np.errstate(all="ignore"):  # a result that leaves float64 is refused below
+        sol = np.linalg.lstsq(Wn, U, rcond=None)[0]
+        theta_b = sol / np.where(norms > 0, norms, 1.0)
+        resid = U - W @ theta_b
+        dof = max(K * n - p, 1)
+        sigma2 = float(resid @ resid) / dof
         cov_diag = np.diag(np.linalg.pinv(Wn.T @ Wn)) / np.where(norms > 0, norms, 1.0) ** 2
-    stderr = np.sqrt(sigma2 * cov_diag)
-    rms = np.sqrt(np.mean(resid.reshape(K, n) ** 2, axis=0))
-    rel = float(np.linalg.norm(resid) / max(np.linalg.norm(U), np.finfo(float).tiny))
+        stderr = np.sqrt(sigma2 * cov_diag)
+        rms = np.sqrt(np.mean(resid.reshape(K, n) ** 2, axis=0))
+        rel = float(np.linalg.norm(resid) / max(np.linalg.norm(U), np.finfo(float).tiny))
+    if not (np.isfinite(rel) and np.all(np.isfinite(theta_b)) and np.isfinite(sigma2)):
+        raise ValueError(f"data: the least squares do not stay finite in float64 (|u| up to {np.abs(u).max():.3g} N m, "
+                         f"|qd| up to {np.abs(qd).max():.3g}, |qdd| up to {np.abs(qdd).max():.3g}); expected data of "
+                         "physical size")
     theta0 = model.parameters
     message = f"{p} base parameters from {K} samples; cond(W) = {cond:.3g}; relative residual {rel:.3g}"
     robot, problems = None, []

@@ -309,6 +309,11 @@ class ControllerCheckError(ValueError):
     """A controller broke the protocol; the message lists every problem found."""
 
 
+#: The most trials :func:`check_controller` runs: each calls the law twice, a Python law takes ~10-100 us
+#: a call, so 10,000 trials are at most a few seconds; a conformance check gains nothing from more.
+MAX_TRIALS = 10_000
+
+
 def check_controller(controller: Any, robot: Any, *, n_trials: int = 5, seed: int = 0) -> None:
     """Check that ``controller`` follows the Controller protocol on ``robot``.
 
@@ -326,7 +331,7 @@ def check_controller(controller: Any, robot: Any, *, n_trials: int = 5, seed: in
     robot : Robot
         The plant it is meant for (sets n and the range of random states).
     n_trials : int
-        Number of random trials, >= 1.
+        Number of random trials, 1 <= n_trials <= ``MAX_TRIALS`` (10,000).
     seed : int
         For ``numpy.random.default_rng``, >= 0.
 
@@ -337,7 +342,7 @@ def check_controller(controller: Any, robot: Any, *, n_trials: int = 5, seed: in
     """
     robot = check_robot(robot)
     n = robot.n
-    n_trials = check_int(n_trials, "n_trials", minimum=1)
+    n_trials = check_int(n_trials, "n_trials", minimum=1, maximum=MAX_TRIALS)
     seed = check_int(seed, "seed", minimum=0)
     controller = sized(controller, n)
     try:

@@ -147,17 +147,26 @@ class PID(CompiledLaw):
         self.kp, self.ki, self.kd = full["kp"], full["ki"], full["kd"]
         self.u_max = full.get("u_max")
         self.anti_windup = anti_windup
-        if "tracking_time" in full:
-            self.tracking_time = full["tracking_time"]
-        else:
-            self.tracking_time = np.sqrt((self.kp / self.ki) * (self.kd / self.kp))
+        # T_t = sqrt(T_i T_d) = sqrt(Kd / Ki) and 1 / (Ki T_t) = 1 / sqrt(Ki Kd), each written as a
+        # product of square roots: Kp / Ki for Ki = 1e-320 overflows to inf (and the gain to 0) although
+        # T_t = 1e160 and the gain 1e160 are finite
+        with np.errstate(all="ignore"):
+            if "tracking_time" in full:
+                self.tracking_time = full["tracking_time"]
+                self._back_gain = 1.0 / (self.ki * self.tracking_time)
+            else:
+                self.tracking_time = np.sqrt(self.kd) / np.sqrt(self.ki)
+                self._back_gain = 1.0 / (np.sqrt(self.ki) * np.sqrt(self.kd))
         self._limited = self.u_max is not None
-        with np.errstate(over="ignore"):
-            self._back_gain = 1.0 / (self.ki * self.tracking_time)
-        if not np.all(np.isfinite(self._back_gain)):
+        if not np.all(np.isfinite(self.tracking_time)):
             raise ValueError(
-                "tracking_time: the back-calculation gain 1 / (Ki T_t) overflows for "
-                f"Ki = {self.ki.tolist()} and T_t = {self.tracking_time.tolist()}; expected a larger tracking_time"
+                "tracking_time: the default T_t = sqrt(Kd / Ki) overflows float64 for "
+                f"Ki = {self.ki.tolist()} and Kd = {self.kd.tolist()}; expected a larger Ki or a tracking_time"
+            )
+        if not np.all(np.isfinite(self._back_gain) & (self._back_gain > 0)):
+            raise ValueError(
+                "tracking_time: the back-calculation gain 1 / (Ki T_t) is not a finite number > 0 in float64 for "
+                f"Ki = {self.ki.tolist()} and T_t = {self.tracking_time.tolist()}; expected gains of physical size"
             )
         for arr in (self.kp, self.ki, self.kd, self.tracking_time, self._back_gain):
             arr.setflags(write=False)
