@@ -25,10 +25,18 @@ from ._linearize import IOLinearization
 from ._parse import as_expression, parse_expression
 from ._system import ControlAffineSystem
 
-__all__ = ["SimulationResult", "simulate", "law_from_strings"]
+__all__ = ["SimulationResult", "simulate", "law_from_strings", "MAX_SAMPLES", "MAX_STEPS"]
 
 _METHODS = {"RK45": RK45, "DOP853": DOP853, "Radau": Radau, "LSODA": LSODA}
 _BISECT_STEPS = 60  # halvings of a step to locate the escape time: 2^-60 of a step is round-off
+#: The most samples a run logs: each keeps a state, output and input row in Python lists (~200 bytes
+#: with their objects), so 10^6 samples are ~200 MB; a phase portrait needs a few thousand.
+MAX_SAMPLES = 1_000_000
+#: The most solver steps of one run. A stiff closed loop (``u = -1e6 x2``) makes an explicit
+#: solver take steps of ~1e-6 s, millions of them at 0.1-0.6 ms each of Python (DOP853: 12
+#: evaluations of the lambdified law a step); 10^4 steps are 1-6 s, and a well-posed example of
+#: the lecture needs a few hundred to a few thousand.
+MAX_STEPS = 10_000
 
 
 class _NonFinite(Exception):
@@ -118,6 +126,7 @@ def simulate(
     atol: float = 1e-11,
     escape_bound: float = 1e6,
     max_step: float = np.inf,
+    max_steps: int = MAX_STEPS,
 ) -> SimulationResult:
     """Simulate ``xdot = f(x) + G(x) u`` under the feedback ``u = law(x)``.
 
@@ -133,12 +142,18 @@ def simulate(
     t_final : float
         [s], > 0.
     n_samples : int
-        Samples on a uniform grid over ``[0, t_final]`` (cut at a blow-up).
+        Samples on a uniform grid over ``[0, t_final]`` (cut at a blow-up),
+        2 <= n_samples <= ``MAX_SAMPLES`` (10^6, about 200 MB of samples).
     method : {"DOP853", "RK45", "Radau", "LSODA"}
     rtol, atol : float
     escape_bound : float
         A state component beyond this magnitude counts as escaped to infinity.
     max_step : float
+    max_steps : int
+        The most solver steps, >= 1 (default ``MAX_STEPS`` = 10,000, a few
+        seconds). A run that needs more (a stiff closed loop with
+        an explicit method, or a tiny ``max_step``) stops there with
+        ``success=False`` and a message that says so, keeping its samples.
 
     Returns
     -------
@@ -155,7 +170,8 @@ def simulate(
     x0 = check_vector(x0, "x0", system.n)
     t_final = check_finite_scalar(t_final, "t_final", positive=True)
     escape_bound = check_finite_scalar(escape_bound, "escape_bound", positive=True)
-    n_samples = check_int(n_samples, "n_samples", minimum=2)
+    n_samples = check_int(n_samples, "n_samples", minimum=2, maximum=MAX_SAMPLES)
+    max_steps = check_int(max_steps, "max_steps", minimum=1)
     if method not in _METHODS:
         raise ValueError(f"method: expected one of {sorted(_METHODS)}, got {method!r}")
     values = system.param_values(require=True)
@@ -190,7 +206,15 @@ def simulate(
     def bad(x: np.ndarray) -> bool:
         return not np.all(np.isfinite(x)) or np.max(np.abs(x)) > escape_bound or not np.all(np.isfinite(law_at(x)))
 
+    steps = 0
     while solver.status == "running":
+        if steps >= max_steps:
+            success, t_escape = False, None
+            message = (f"gave up after max_steps = {max_steps} solver steps at t = {solver.t:.6g} s of {t_final:g} s "
+                       f"(last step {solver.step_size:.3g} s): the closed loop is stiff for {method} (a large gain) or "
+                       "max_step is small; try method='Radau' or 'LSODA', or a larger max_steps")
+            break
+        steps += 1
         t_prev = solver.t
         try:
             status = solver.step()

@@ -11,7 +11,21 @@ import numpy as np
 from .._validation import check_vector
 from ._reference import Trajectory
 
-__all__ = ["PiecewisePolynomial"]
+__all__ = ["PiecewisePolynomial", "MAX_SEGMENTS"]
+
+#: The most segments a piecewise-polynomial trajectory (and so a via-point one, one segment per pair
+#: of points) may have, checked before its tables are built. Each segment of degree d for n joints
+#: keeps about 64 (d + 1) n bytes of tables (the coefficients, their derivatives and the compiled
+#: evaluator's copy), so at the cap a cubic for 6 joints takes ~150 MB; a planned path has tens to
+#: thousands of via points, and 10^5 is a 100 s recording at 1 kHz. 10^7 points would need GiB.
+MAX_SEGMENTS = 100_000
+
+
+def check_segments(count: int, name: str, what: str) -> None:
+    """Refuse more than ``MAX_SEGMENTS`` segments before anything of their size is allocated."""
+    if count > MAX_SEGMENTS:
+        raise ValueError(f"{name}: expected at most MAX_SEGMENTS = {MAX_SEGMENTS} {what}, got {count} "
+                         "(the trajectory's tables grow as 64 (d + 1) n bytes per segment)")
 
 
 def _kind(value) -> str:
@@ -44,7 +58,8 @@ class PiecewisePolynomial(Trajectory):
     Parameters
     ----------
     breaks : array_like, shape (K + 1,)
-        Segment boundaries [s], strictly increasing, ``breaks[0] >= 0``.
+        Segment boundaries [s], strictly increasing, ``breaks[0] >= 0``;
+        K <= ``MAX_SEGMENTS`` (100,000).
     coefficients : array_like, shape (K, d + 1, n)
         Polynomial coefficients in ascending powers of the time since the
         start of the segment [rad / s^i or m / s^i]; ``d`` is the degree.
@@ -72,6 +87,8 @@ class PiecewisePolynomial(Trajectory):
     """
 
     def __init__(self, breaks, coefficients, *, label: str | None = None) -> None:
+        if np.ndim(breaks) == 1:
+            check_segments(len(breaks) - 1, "breaks", "segments (boundaries minus one)")
         breaks = check_vector(breaks, "breaks")
         try:
             raw = np.asarray(coefficients)

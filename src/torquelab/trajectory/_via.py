@@ -6,12 +6,19 @@ import numpy as np
 from scipy.interpolate import CubicSpline
 
 from .._validation import check_vector, strict_kwargs
-from ._piecewise import VALUE_LIMIT, PiecewisePolynomial, build, fmt, joint_vector
+from ._piecewise import MAX_SEGMENTS, VALUE_LIMIT, PiecewisePolynomial, build, fmt, joint_vector
 
 __all__ = ["via_points"]
 
 
 def _points(points) -> np.ndarray:
+    try:
+        count = len(points)  # before any array of them is made
+    except TypeError:
+        count = 0
+    if count > MAX_SEGMENTS + 1:  # one segment per pair of points
+        raise ValueError(f"points: expected at most MAX_SEGMENTS + 1 = {MAX_SEGMENTS + 1} via points, got {count} "
+                         "(the spline's tables grow as about 256 n bytes per point)")
     try:
         raw = np.asarray(points)
         if raw.dtype.kind not in "fiuO":  # booleans, strings, complex numbers
@@ -51,8 +58,9 @@ def via_points(points, times, *, qd_start=None, qd_end=None) -> PiecewisePolynom
     Parameters
     ----------
     points : array_like, shape (m, n)
-        The ``m >= 2`` via points [rad or m], time-major; a 1-D array of
-        length ``m`` means one joint.
+        The ``2 <= m <= MAX_SEGMENTS + 1`` (100,001) via points [rad or m],
+        time-major; a 1-D array of length ``m`` means one joint. The count is
+        checked before the spline's tables (GiB for 10^7 points) are built.
     times : array_like, shape (m,)
         When each point is reached [s]: strictly increasing, ``times[0] >= 0``.
         Before ``times[0]`` the trajectory holds ``points[0]``.
