@@ -268,7 +268,10 @@ class Measured(Around):
     control_period : float
         T [s]: sample k is at ``t = k T``.
     samples : int
-        Number of samples of the run (noise is drawn for each).
+        Number of samples of the run (noise is drawn for each). The two
+        tables (16 n bytes a sample) must fit the run budget
+        (``torquelab._budget.RUN_BYTES``, 4 GiB, the simulator's log limit):
+        checked from the shape before anything is drawn.
     q_noise, qd_noise : ndarray, shape (n,)
         Standard deviations [rad], [rad/s].
     encoder_counts : int or None
@@ -285,11 +288,19 @@ class Measured(Around):
     def __init__(self, inner: Any, control_period: float, samples: int, q_noise: np.ndarray,
                  qd_noise: np.ndarray, encoder_counts: int | None, rng: np.random.Generator) -> None:
         super().__init__(inner)
+        from .._budget import check_run_bytes
+
         n = q_noise.shape[0]
+        # the two tables, from their shape, before a number is drawn (drawn in place: no temporaries)
+        check_run_bytes(16 * int(samples) * n, f"samples: {samples} samples of sensor noise for {n} joints",
+                        "fewer samples (a shorter run or a longer control period)")
         self.control_period = control_period
         self.encoder_counts = encoder_counts
-        self._nq = np.ascontiguousarray(rng.standard_normal((samples, n)) * q_noise)
-        self._nqd = np.ascontiguousarray(rng.standard_normal((samples, n)) * qd_noise)
+        self._nq = np.empty((samples, n))
+        self._nqd = np.empty((samples, n))
+        for table, sd in ((self._nq, q_noise), (self._nqd, qd_noise)):
+            rng.standard_normal(out=table)  # the same stream as standard_normal((samples, n))
+            table *= sd
         if encoder_counts is None:
             self._enc = np.zeros(2)
         else:

@@ -17,6 +17,7 @@ from pydantic import ValidationError
 
 from .._validation import close_match
 from . import _schema as S
+from .._budget import check_run_bytes, log_bytes
 from ._wrappers import Disturbance, Disturbed, Measured
 
 __all__ = ["ExperimentError", "Built", "load", "validate", "build", "apply_override", "resolved"]
@@ -46,7 +47,10 @@ def _path(loc: tuple) -> tuple[str, type | None]:
     block: type | None = S.Experiment
     for i, item in enumerate(loc):
         if isinstance(item, int):
-            parts[-1] += f"[{item}]"
+            if parts:
+                parts[-1] += f"[{item}]"
+            else:  # a key that is a number at the top level (``1: x``): its own path
+                parts.append(f"[{item}]")
             continue
         top = loc[0]
         if i > 0 and top == "reference" and item in _REF_TAGS and len(parts) == 1:
@@ -119,6 +123,10 @@ def validate(data: Any, source: str = "experiment") -> S.Experiment:
     """
     if not isinstance(data, dict):
         raise ExperimentError(f"{source}: expected a mapping of fields, got {type(data).__name__}")
+    for key in data:
+        if not isinstance(key, str):
+            raise ExperimentError(f"{source}: {key!r:.40}: expected a field name (text) at the top level, got "
+                                  f"{type(key).__name__} {key!r:.40}{_fields(S.Experiment)}")
     try:
         return S.Experiment.model_validate(data)
     except ValidationError as exc:
@@ -517,6 +525,15 @@ def build(experiment: S.Experiment, *, source: str = "experiment", source_dir: s
                 raise ExperimentError(f"{source}: measurement.{name}: expected standard deviations >= 0, "
                                       f"got {sd.tolist()}")
         samples = max(1, math.ceil(ex.duration / T - 1e-9)) + 1
+        # the noise tables and the run's log together, before either is allocated (the simulator checks
+        # only its log, after the noise would have been drawn)
+        need = log_bytes(samples, plant.n, n_states) + 16 * samples * plant.n
+        try:
+            check_run_bytes(need, f"duration: {ex.duration:g} s at control_period = {T:g} s gives {samples:.3g} "
+                            f"samples, whose log and sensor-noise tables", "a shorter duration or a longer "
+                            "control_period")
+        except ValueError as exc:
+            raise ExperimentError(f"{source}: {exc}") from None
         run = Measured(run, T, samples, sd_q, sd_qd, m.encoder_counts,
                        np.random.default_rng([ex.seed, STREAM_NOISE]))
     disturbance = _disturbance(ex.disturbances, plant, source)

@@ -16,11 +16,35 @@ from typing import Any
 
 import yaml
 
-__all__ = ["load_yaml", "parse_value", "MAX_BYTES"]
+__all__ = ["load_yaml", "parse_value", "MAX_BYTES", "MAX_INT_DIGITS"]
 
 MAX_BYTES = 1_000_000  # an experiment file is a few hundred bytes; more is a mistake
+#: Digits of an integer in an experiment file: Python's own limit on converting text to int
+#: (``sys.int_info.default_max_str_digits``), which would otherwise raise "Exceeds the limit (4300
+#: digits)" naming no field; here the key and the line are named. Seeds and counts need < 40 digits.
+MAX_INT_DIGITS = 4300
+
+_INT_TAG = "tag:yaml.org,2002:int"
+
+
+def _digits(node: yaml.Node) -> int:
+    """Digits of an int scalar node (0 for any other node)."""
+    if not isinstance(node, yaml.ScalarNode) or node.tag != _INT_TAG:
+        return 0
+    return sum(ch.isalnum() for ch in node.value)  # hex digits count too
+
+
+def _too_long(where: str, node: yaml.Node) -> yaml.MarkedYAMLError:
+    return yaml.MarkedYAMLError(None, None, f"{where}: expected an integer of at most MAX_INT_DIGITS = "
+                                f"{MAX_INT_DIGITS} digits, got one of {_digits(node)}", node.start_mark)
+
 
 class _Loader(yaml.SafeLoader):
+    def construct_yaml_int(self, node):
+        if _digits(node) > MAX_INT_DIGITS:  # a scalar not under a key (a --set value, a nested list)
+            raise _too_long("a number", node)
+        return super().construct_yaml_int(node)
+
     def compose_node(self, parent, index):
         if self.check_event(yaml.AliasEvent):
             event = self.peek_event()
@@ -30,8 +54,16 @@ class _Loader(yaml.SafeLoader):
 
     def construct_mapping(self, node, deep=False):
         seen = set()
-        for key_node, _ in node.value:
+        for key_node, value_node in node.value:
+            if _digits(key_node) > MAX_INT_DIGITS:
+                raise _too_long("a mapping key", key_node)
             key = self.construct_object(key_node, deep=True)
+            if _digits(value_node) > MAX_INT_DIGITS:
+                raise _too_long(str(key)[:40], value_node)
+            if isinstance(value_node, yaml.SequenceNode):
+                for i, item in enumerate(value_node.value):
+                    if _digits(item) > MAX_INT_DIGITS:
+                        raise _too_long(f"{str(key)[:40]}[{i}]", item)
             try:
                 duplicate = key in seen
             except TypeError:
@@ -44,6 +76,7 @@ class _Loader(yaml.SafeLoader):
 
 
 # numbers like 1e-3 and 2E5 (no dot) are floats, as in YAML 1.2
+_Loader.add_constructor(_INT_TAG, _Loader.construct_yaml_int)
 _Loader.add_implicit_resolver(
     "tag:yaml.org,2002:float",
     re.compile(r"^[-+]?[0-9][0-9_]*(?:\.[0-9_]*)?[eE][-+]?[0-9]+$"),
