@@ -228,7 +228,7 @@ def test_memory_is_said_up_front_and_capped():
     held = sum(getattr(batch, f).nbytes for f in FIELDS) + sum(a.nbytes for a in batch.reference.values()) \
         + batch.t.nbytes
     need = batch_memory(3, 2, 0.1, n_states=2)
-    assert held <= need <= held + 3 * 1000  # plus the per-rollout metrics and status
+    assert held <= need <= held + 3 * 2048 + 16 * len(batch.t)  # plus the per-rollout metrics, status and records
     assert batch_memory(10_000, 7, 10.0, keep="metrics") < 20 * 2**20
     assert batch_memory(10_000, 7, 10.0, keep="decimate", decimate=100) < 0.5 * 2**30
     with pytest.raises(ValueError, match=r"keep: 10000 rollouts of 10001 samples would need [\d.]+ GiB.*keep='decimate'"):

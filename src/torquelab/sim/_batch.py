@@ -47,9 +47,35 @@ def _samples(t_final: float, T: float) -> int:
     return max(1, math.ceil(t_final / T - 1e-9)) + 1
 
 
+# Python objects each rollout keeps besides its arrays: a Rollout (object and attribute dict), its options
+# dict, its own copies of q0 and qd0 (two small ndarrays) and its message string; tracemalloc measures
+# ~700 bytes of them at n = 2 (tests/reliability/test_batch_memory.py checks the estimate against it).
+_ROLLOUT_OBJECT_BYTES = 1024
+
+
+def _per_rollout_bytes(n: int, n_z: int) -> int:
+    """Bytes of every per-rollout array simulate_batch makes (and of its Python objects), for one rollout."""
+    floats = (2 * n + n_z  # q_final, qd_final, z_final
+              + n + n_z  # the law's last output and state (messages)
+              + 3 * n  # rms, max error, saturation fraction
+              + 2 * n  # first velocity-limit excursion (int64) and its time
+              + 2 * n  # the checked copies of q0s and qd0s
+              + 2 * n)  # the Rollout's own q0 and qd0
+    ints = 6  # status, last sample, steps, n_samples, n_kept, nfev (int64)
+    pointers = 2  # the entries of the messages and rollouts tuples
+    return 8 * (floats + ints + pointers) + 1 + _ROLLOUT_OBJECT_BYTES  # + success (bool)
+
+
 def batch_memory(n_rollouts: int, n: int, t_final: float, *, control_period: float = 1e-3,
-                 keep: str = "all", decimate: int | None = None, n_states: int = 0) -> int:
-    """Bytes a :func:`simulate_batch` run will hold: its kept samples, metrics and one rollout's scratch log.
+                 keep: str = "all", decimate: int | None = None, n_states: int = 0, threads: int = 1) -> int:
+    """Bytes a :func:`simulate_batch` run will hold at its peak: kept samples, per-rollout arrays, scratch logs.
+
+    Every per-rollout array is counted (final states, the law's last output,
+    metrics, statuses, the copies of q0s and qd0s, the messages and the
+    :class:`Rollout` records, about ``80 n + 16 n_z + 1.1 kB`` per rollout),
+    and one scratch log per thread group. The estimate is checked against
+    tracemalloc's peak (tests/reliability/test_batch_memory.py: it must not
+    be below it).
 
     Parameters
     ----------
@@ -67,6 +93,8 @@ def batch_memory(n_rollouts: int, n: int, t_final: float, *, control_period: flo
         With ``keep="decimate"``: every how many samples one is kept.
     n_states : int
         The law's state size (PID: n).
+    threads : int
+        Thread groups (each has its own scratch log).
 
     Returns
     -------
@@ -79,13 +107,26 @@ def batch_memory(n_rollouts: int, n: int, t_final: float, *, control_period: flo
     T = check_finite_scalar(control_period, "control_period", positive=True)
     K = _samples(check_finite_scalar(t_final, "t_final", positive=True), T)
     keep, dec = _check_keep(keep, decimate)
+    groups = min(check_int(threads, "threads", minimum=1), N)
     row = 7 * n + n_z  # one sample of one rollout
-    per_rollout = 8 * (8 * n + n_z) + 64  # metrics, final state, status
+    per_rollout = _per_rollout_bytes(n, n_z)
+    times = 8 * 2 * K  # the result's t and each group's time log (bounded by two of them)
     if keep == "all":
-        return 8 * (N * K * row + K) + N * per_rollout
-    scratch = 8 * K * (row + 1)
+        return 8 * N * K * row + times + groups * 8 * K + N * per_rollout
+    scratch = groups * 8 * K * (row + 1)
     kept = 0 if keep == "metrics" else 8 * (N * _kept(K, dec) * row + _kept(K, dec))
-    return kept + scratch + N * per_rollout
+    return kept + times + scratch + N * per_rollout
+
+
+def _check_batch_memory(N: int, n: int, K: int, t_final: float, T: float, keep: str, dec: int, n_z: int,
+                        threads: int) -> None:
+    need = batch_memory(N, n, t_final, control_period=T, keep=keep, decimate=dec if keep == "decimate" else None,
+                        n_states=n_z, threads=threads)
+    if need > _MAX_LOG_BYTES:
+        hint = "keep='decimate' or keep='metrics'" if keep == "all" else "a larger decimate or keep='metrics'" \
+            if keep == "decimate" else "fewer rollouts per call (each keeps ~1 kB of metrics and records)"
+        raise ValueError(f"keep: {N} rollouts of {K} samples would need {need / 2**30:.3g} GiB "
+                         f"(at most {_MAX_LOG_BYTES / 2**30:g} GiB); use {hint}")
 
 
 def _kept(K: int, dec: int) -> int:
@@ -226,21 +267,18 @@ def simulate_batch(
         raise ValueError(f"threads: expected at most {_MAX_THREADS} (one per core is the most that helps), got {threads}")
     q0s = _rollout_matrix(q0s, "q0s", None, None)
     N, n = q0s.shape
+    K = _samples(t_final, T)
+    # a first check from the shapes alone (no state: a lower bound), before the per-rollout Python work
+    # below (10^7 rows took minutes there before the check came)
+    _check_batch_memory(N, n, K, t_final, T, keep, dec, 0, threads)
     plant_list = _per_rollout(plants, "plants", N, "Robot")
     law_list = _per_rollout(controllers, "controllers", N, "controller")
     ref_list = _per_rollout(references, "references", N, "reference")
     qd0s = np.zeros((N, n)) if qd0s is None else _rollout_matrix(qd0s, "qd0s", N, n)
     if not _numba_available():
         raise ValueError("simulate_batch: needs numba (pip install numba); without it run each with torquelab.simulate")
-    K = _samples(t_final, T)
     plan = _Plan(plant_list, law_list, ref_list, n, K, T)
-    need = batch_memory(N, n, t_final, control_period=T, keep=keep, decimate=dec if keep == "decimate" else None,
-                        n_states=plan.n_z)
-    if need > _MAX_LOG_BYTES:
-        hint = "keep='decimate' or keep='metrics'" if keep == "all" else "a larger decimate or keep='metrics'" \
-            if keep == "decimate" else "fewer rollouts per call or a shorter t_final"
-        raise ValueError(f"keep: {N} rollouts of {K} samples would need {need / 2**30:.3g} GiB "
-                         f"(at most {_MAX_LOG_BYTES / 2**30:g} GiB); use {hint}")
+    _check_batch_memory(N, n, K, t_final, T, keep, dec, plan.n_z, threads)
     options = {"t_final": t_final, "control_period": T, "substeps": substeps, "max_speed": max_speed}
     return plan.run(q0s, qd0s, K, T, substeps, max_speed, keep, dec, options, threads)
 
