@@ -76,10 +76,12 @@ def test_cli_bad_paths_give_one_line_and_exit_2(tmp_path, capsys, monkeypatch):
     unreadable = tmp_path / "secret.yaml"
     unreadable.write_text("states: [x1]\n")
 
-    def refuse(self, *args, **kwargs):
-        raise PermissionError(13, "Permission denied", str(self))
+    def refuse(path, *args, **kwargs):
+        raise PermissionError(13, "Permission denied", str(path))
 
-    monkeypatch.setattr(Path, "read_text", refuse)  # root reads any file, so the refusal is simulated
+    import torquelab._io
+
+    monkeypatch.setattr(torquelab._io, "open_regular", refuse)  # root reads any file, so the refusal is simulated
     assert "Permission denied" in _one_line_error(capsys, ["linearize", str(unreadable)])
 
 

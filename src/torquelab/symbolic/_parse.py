@@ -107,6 +107,12 @@ def _depth_and_nodes(tree: ast.AST) -> tuple[int, int]:
     return deepest, nodes
 
 
+_DIGITS = re.compile(r"(?<![A-Za-z_0-9])[0-9][0-9_]*")  # a literal's digits, not the tail of a name
+# digits of the largest literal MAX_CONSTANT_BITS admits (4096 bits: 1234 digits); a longer run of
+# digits is refused from the text, before int() meets Python's 4300-digit conversion limit
+_MAX_DIGITS = math.ceil(MAX_CONSTANT_BITS * math.log10(2)) + 1
+
+
 def _bits(q: sp.Rational) -> int:
     return max(int(q.p).bit_length(), int(q.q).bit_length())
 
@@ -169,6 +175,10 @@ def parse_expression(text: str, symbols: Mapping[str, sp.Symbol], *, name: str =
     source = text.replace("^", "**").strip()
     if not source:
         raise ValueError(f"{name}: expected an expression, got an empty string")
+    longest = max((len(m) for m in _DIGITS.findall(source)), default=0)
+    if longest > _MAX_DIGITS:  # before Python's parser converts it (its own limit names no field)
+        raise ValueError(f"{name}: numbers are limited to MAX_CONSTANT_BITS = {MAX_CONSTANT_BITS} bits (about "
+                         f"{_MAX_DIGITS} digits), got a literal of {longest} digits")
     tokens = sum(1 for _ in _TOKEN.finditer(source))
     if tokens > MAX_EXPRESSION_NODES:
         raise ValueError(f"{name}: expected at most MAX_EXPRESSION_NODES = {MAX_EXPRESSION_NODES} names, numbers "
