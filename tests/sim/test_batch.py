@@ -229,7 +229,7 @@ def test_memory_is_said_up_front_and_capped():
         + batch.t.nbytes
     need = batch_memory(3, 2, 0.1, n_states=2)
     assert held <= need <= held + 3 * 2048 + 16 * len(batch.t)  # plus the per-rollout metrics, status and records
-    assert batch_memory(10_000, 7, 10.0, keep="metrics") < 20 * 2**20
+    assert batch_memory(10_000, 7, 10.0, keep="metrics") < 32 * 2**20  # ~1.6 kB a rollout and one scratch log
     assert batch_memory(10_000, 7, 10.0, keep="decimate", decimate=100) < 0.5 * 2**30
     with pytest.raises(ValueError, match=r"keep: 10000 rollouts of 10001 samples would need [\d.]+ GiB.*keep='decimate'"):
         simulate_batch(planar, law, tl.trajectory.Setpoint([0.0, 0.0]), q0s=np.zeros((10_000, 2)), t_final=10.0)
