@@ -1,7 +1,6 @@
 """Loops a small input could make endless are bounded, with a message naming the bound (issue 20)."""
 
 import inspect
-import os
 import time
 
 import numpy as np

@@ -4,7 +4,6 @@ unknown fields, odd keys and extreme numbers; the durations are tiny so each run
 
 import os
 
-import pytest
 import yaml
 from hypothesis import HealthCheck, event, given, settings
 from hypothesis import strategies as st
