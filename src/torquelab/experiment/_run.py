@@ -385,8 +385,10 @@ def write_run(folder: str, built: Built | None, result, *, animate: bool = False
         if built.experiment.robot.urdf is not None:
             src = os.path.join(built.source_dir, built.experiment.robot.urdf)
             urdf = "robot.urdf"
-            with open(src, "rb") as fh:
-                data = fh.read()
+            from .._io import read_regular
+            from ..robot._urdf import MAX_URDF_BYTES
+
+            data = read_regular(src, MAX_URDF_BYTES, "URDF file")  # as from_urdf read it: capped, no pipe
             atomic_write(os.path.join(folder, urdf), lambda fh: fh.write(data))
             files.append(urdf)
         files += copy_law_files(built, folder)  # a law of the user's beside the experiment: beside its copy too

@@ -33,6 +33,7 @@ from typing import Any
 import numpy as np
 from scipy.integrate import solve_ivp
 
+from .._budget import RUN_BYTES
 from .._validation import check_finite_scalar, check_int, check_vector, strict_kwargs
 from ..robot import Robot
 from ._fast import MAX_SUBSTEPS, general, plan
@@ -46,7 +47,7 @@ __all__ = ["simulate"]
 
 _METHODS = ("RK45", "RK23", "DOP853", "Radau", "BDF", "LSODA")
 _CHUNKS = 20  # output segments integrated one after another, so a failure keeps what came before
-_MAX_LOG_BYTES = 4 * 2**30  # a run's log may take at most this much memory (4 GiB)
+_MAX_LOG_BYTES = RUN_BYTES  # a run's log may take at most this much memory (4 GiB, torquelab._budget)
 _CONTINUOUS_ONLY = ("method", "rtol", "atol", "output_period", "max_evaluations")
 # A continuous run whose solver, after _PACE_AFTER evaluations, has advanced so little that it would need more
 # than _PACE_FACTOR times max_evaluations to reach t_final (checked every _PACE_EVERY evaluations) gives up
