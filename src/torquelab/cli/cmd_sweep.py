@@ -2,8 +2,11 @@
 
 Exit status: 0 every run is recorded (runs that blew up are rows with their
 message, not an error of the sweep); 2 bad input (one line: the file, the
-field, what is wrong; also a folder that holds another sweep); 130
-interrupted (the finished runs are kept: the same command resumes).
+field, what is wrong; also a folder that holds another sweep, or that another
+sweep is writing into, and a scheduler address that is not Dask); 130
+interrupted (the finished runs are kept: the same command resumes). A bad
+record found on resuming is one warning line on stderr (at most
+``WARNINGS_SHOWN``, then a count) and its run is done again.
 """
 
 from __future__ import annotations
@@ -25,6 +28,7 @@ command again with the same -o folder to resume an interrupted sweep (only the m
 Exit status: 0 all runs recorded, 2 bad input, 130 interrupted."""
 
 EXIT_OK, EXIT_BAD_INPUT, EXIT_INTERRUPTED = 0, 2, 130
+WARNINGS_SHOWN = 10  # bad records named one per line; the rest are counted (all are in runs/*.json.bad)
 
 
 def _workers(text: str) -> int:
@@ -57,6 +61,7 @@ def run(args) -> int:
     import sys
 
     from ..experiment._sweep_api import execute, plan
+    from ..experiment._sweep_folder import SweepFolder
 
     if args.scheduler is not None and args.scheduler != "local" and not re.match(r"^[a-z]+://\S+$",
                                                                                   args.scheduler):
@@ -67,13 +72,24 @@ def run(args) -> int:
     where = f"Dask ({args.scheduler})" if args.scheduler else f"{args.workers or os.cpu_count()} local processes"
     print(f"{p.name}: {len(p.runs)} runs on {where}, into {out}/ (Ctrl-C stops; the same command resumes)",
           flush=True)
+    shown = [0]
+
+    def notify(line: str) -> None:
+        shown[0] += 1
+        if shown[0] <= WARNINGS_SHOWN:
+            print(f"torquelab sweep: warning: {line}", file=sys.stderr, flush=True)
+
     try:
-        info = execute(p, out, workers=args.workers, scheduler=args.scheduler, report=not args.no_report)
+        info = execute(p, out, workers=args.workers, scheduler=args.scheduler, report=not args.no_report,
+                       notify=notify)
     except KeyboardInterrupt:
-        done = len(os.listdir(os.path.join(out, "runs"))) if os.path.isdir(os.path.join(out, "runs")) else 0
+        done = SweepFolder(out, p.digest, p.context.data).count()
         print(f"torquelab sweep: interrupted; {done} of {len(p.runs)} runs are recorded in {out}/runs/; "
               "run the same command again to finish", file=sys.stderr)
         return EXIT_INTERRUPTED
+    if shown[0] > WARNINGS_SHOWN:
+        print(f"torquelab sweep: warning: and {shown[0] - WARNINGS_SHOWN} more bad records set aside "
+              f"({out}/runs/*.json.bad); their runs were done again", file=sys.stderr)
     frame = info["frame"]
     n_ok = int((frame["status"] == "ok").sum())
     print(f"{len(frame)} runs ({info['ran']} run now, {info['resumed']} found done): {n_ok} reached their end, "

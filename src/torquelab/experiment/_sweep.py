@@ -11,7 +11,14 @@ numbers) and a draw does not depend on how many samples there are.
 Each run has a ``run_id``: a hash of its parameters (the values it sets, and
 its draw number), the same on every machine and in every order. A sweep's
 *definition hash* covers the whole file (the experiment and the sweep block):
-resuming into a folder written by another definition is refused.
+resuming into a folder written by another definition is refused. Each run's
+*experiment key* (:func:`experiment_key`) says what the run is: its record
+carries it, and a record is reused only for the run it names, made from the
+same experiment and measured the same way.
+
+Limits (each checked before anything is built: see docs/sweeps.md): at most
+:data:`MAX_RUNS` runs and :data:`MAX_CHECKED_VALUES` grid and choice values;
+a draw's range must be one float64 (or numpy's int64) holds.
 """
 
 from __future__ import annotations
@@ -27,9 +34,19 @@ from typing import Annotated, Any, Literal, Union
 import numpy as np
 from pydantic import BaseModel, ConfigDict, Field, model_validator
 
-__all__ = ["SweepBlock", "Run", "METRICS", "expand", "definition_hash", "run_id", "MAX_RUNS"]
+__all__ = ["SweepBlock", "Run", "METRICS", "expand", "definition_hash", "run_id", "experiment_key",
+           "MAX_RUNS", "MAX_CHECKED_VALUES"]
 
-MAX_RUNS = 10_000_000  # a sweep that expands to more is a typo (a grid of grids)
+# Planning holds every run in memory (about 1.3 kB each) and takes 20-60 us per run to expand (a draw's
+# generator is the larger part); every run is one record file in runs/. At 1e5 runs that is ~6 s and
+# ~150 MB before the first run starts, and hours of compute at ~12 runs/s per core: past it, a sweep is
+# more likely a typo (a 3000 x 3000 grid) than a plan; a larger study is several sweeps (a seed each).
+MAX_RUNS = 100_000
+# Every grid value and choice value is checked against the schema before anything runs, ~1 ms each
+# (a whole experiment is validated per value): 5000 values is ~5 s of checks.
+MAX_CHECKED_VALUES = 5_000
+_INT64 = (-(2 ** 63), 2 ** 63 - 1)  # numpy's integers() draws int64
+_NORMAL_REACH = 100.0  # a standard normal draw of numpy's ziggurat is below ~14 in size: 100 std is safe
 
 #: The metrics a run can report: name -> (unit, meaning). Joint-wise figures are the worst joint's.
 METRICS: dict[str, tuple[str, str]] = {
@@ -56,12 +73,15 @@ class UniformDraw(_Block):
 
     dist: Literal["uniform"] = Field(description="uniform [-]")
     low: float = Field(description="lower end [the field's unit]")
-    high: float = Field(description="upper end, > low [the field's unit]")
+    high: float = Field(description="upper end, > low, with high - low below 1.8e308 [the field's unit]")
 
     @model_validator(mode="after")
     def _order(self):
         if not self.high > self.low:
             raise ValueError(f"high: expected a value above low = {self.low}, got {self.high}")
+        if not math.isfinite(self.high - self.low):
+            raise ValueError(f"high: expected high - low to be a float64 (below 1.8e308), got high - low = "
+                             f"{self.high} - {self.low} = inf")
         return self
 
 
@@ -84,18 +104,31 @@ class NormalDraw(_Block):
 
     dist: Literal["normal"] = Field(description="normal [-]")
     mean: float = Field(description="mean [the field's unit]")
-    std: float = Field(gt=0, description="standard deviation, > 0 [the field's unit]")
+    std: float = Field(gt=0, description="standard deviation, > 0, with |mean| + 100 std below 1.8e308 "
+                       "[the field's unit]")
+
+    @model_validator(mode="after")
+    def _reach(self):
+        if not math.isfinite(abs(self.mean) + _NORMAL_REACH * self.std):
+            raise ValueError(f"std: expected |mean| + {_NORMAL_REACH:g} std to be a float64 (below 1.8e308), "
+                             f"got mean = {self.mean}, std = {self.std}")
+        return self
 
 
 class IntegerDraw(_Block):
     """Uniform on the integers low, ..., high (both included): seeds, counts."""
 
     dist: Literal["integer"] = Field(description="uniform integers [-]")
-    low: int = Field(description="smallest [-]")
-    high: int = Field(description="largest, >= low [-]")
+    low: int = Field(description="smallest, >= -2**63 [-]")
+    high: int = Field(description="largest, >= low, <= 2**63 - 1 [-]")
 
     @model_validator(mode="after")
     def _order(self):
+        for name in ("low", "high"):
+            value = getattr(self, name)
+            if not _INT64[0] <= value <= _INT64[1]:
+                raise ValueError(f"{name}: expected an integer numpy can draw (int64: -2**63 to 2**63 - 1), "
+                                 f"got {value}")
         if self.high < self.low:
             raise ValueError(f"high: expected a value >= low = {self.low}, got {self.high}")
         return self
@@ -115,7 +148,7 @@ Draw = Annotated[Union[DRAWS], Field(discriminator="dist")]  # type: ignore[vali
 class RandomBlock(_Block):
     """Monte Carlo: ``samples`` draws of every field in ``draws``."""
 
-    samples: int = Field(ge=1, le=MAX_RUNS, description="how many draws [-]")
+    samples: int = Field(ge=1, le=MAX_RUNS, description=f"how many draws, at most {MAX_RUNS} [-]")
     seed: int = Field(0, ge=0, description="seeds the draws (not the experiment's own seed) [-]")
     draws: dict[str, Draw] = Field(min_length=1, description="field path -> distribution (`dist`: uniform, "
                                    "log_uniform, normal, integer, choice) [-]")
@@ -159,9 +192,20 @@ class SweepBlock(_Block):
             both = set(self.grid) & set(self.random.draws)
             if both:
                 raise ValueError(f"random.draws: {sorted(both)[0]} is also in grid; a field is swept one way")
-        size = math.prod(len(v) for v in self.grid.values()) * (self.random.samples if self.random else 1)
+        # counted from the axis lengths, before anything is built: a refusal takes milliseconds
+        size = self.size
         if size > MAX_RUNS:
-            raise ValueError(f"expected at most {MAX_RUNS} runs, got {size}")
+            shape = " x ".join(str(len(v)) for v in self.grid.values())
+            if self.random is not None:
+                shape = f"{shape} grid points x {self.random.samples} draws" if shape else \
+                    f"{self.random.samples} draws"
+            raise ValueError(f"expected at most {MAX_RUNS} runs (docs/sweeps.md: split a larger study into "
+                             f"several sweeps), got {size} ({shape})")
+        checked = sum(len(v) for v in self.grid.values()) + sum(
+            len(d.values) for d in (self.random.draws.values() if self.random else ()) if d.dist == "choice")
+        if checked > MAX_CHECKED_VALUES:
+            raise ValueError(f"expected at most {MAX_CHECKED_VALUES} grid and choice values in all (each is "
+                             f"checked before the sweep runs; docs/sweeps.md), got {checked}")
         return self
 
     @property
@@ -201,6 +245,24 @@ class Run:
         """(path, value) to set in the experiment (``sample`` is not a field)."""
         return [(k, v) for k, v in self.parameters.items() if k != "sample"]
 
+    def experiment(self, key: str) -> str:
+        """This run's experiment key: 16 hex digits of the SHA-256 of the shared ``key`` and its assignments.
+
+        Two runs with the same key ran the same experiment (the file's, with the same fields set to the same
+        values, in the same order) measured the same way; the key is computed in microseconds, so a resume
+        checks every record with it.
+
+        Parameters
+        ----------
+        key : str
+            :func:`experiment_key` of the sweep.
+
+        Returns
+        -------
+        str
+        """
+        return hashlib.sha256(f"{key}:{_canonical(self.assignments)}".encode()).hexdigest()[:16]
+
 
 def _canonical(value: Any) -> str:
     return json.dumps(value, sort_keys=True, separators=(",", ":"), allow_nan=False)
@@ -236,6 +298,28 @@ def definition_hash(data: dict[str, Any]) -> str:
     return hashlib.sha256(_canonical(data).encode()).hexdigest()[:16]
 
 
+def experiment_key(data: dict[str, Any], metrics, success: dict[str, float]) -> str:
+    """The part of every run's experiment key that the runs share: hex SHA-256 of the experiment and its measure.
+
+    Parameters
+    ----------
+    data : dict
+        The parsed file, after ``--set`` (its ``sweep`` block is left out: only ``metrics`` and
+        ``success`` of it change what a run records).
+    metrics : sequence of str
+    success : dict
+        Metric -> bound.
+
+    Returns
+    -------
+    str
+        64 hex digits; :meth:`Run.experiment` completes it for one run.
+    """
+    base = {k: v for k, v in data.items() if k != "sweep"}
+    return hashlib.sha256(_canonical({"experiment": base, "metrics": list(metrics), "success": success})
+                          .encode()).hexdigest()
+
+
 def _draw(spec, rng: np.random.Generator) -> Any:
     if spec.dist == "uniform":
         return float(rng.uniform(spec.low, spec.high))
@@ -257,7 +341,11 @@ def draws(block: SweepBlock) -> list[dict[str, Any]]:
         rng = np.random.default_rng([block.random.seed, i])
         values: dict[str, Any] = {"sample": i}
         for path, spec in block.random.draws.items():
-            values[path] = _draw(spec, rng)
+            value = _draw(spec, rng)
+            if isinstance(value, float) and not math.isfinite(value):  # the schema's bounds make this unlikely
+                raise ValueError(f"sweep.random.draws.{path}: draw {i} is {value} (not a float64); "
+                                 "expected a narrower distribution")
+            values[path] = value
         out.append(values)
     return out
 

@@ -6,11 +6,12 @@ import copy
 import os
 import sys
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Callable
 
 from .._io import atomic_write
 from ._build import ExperimentError, apply_override, validate
-from ._sweep import SweepBlock, Run, apply_run, definition_hash, expand
+from ._sweep import SweepBlock, Run, apply_run, definition_hash, expand, experiment_key
+from ._sweep_folder import BAD_SUFFIX
 from ._sweep_run import Context
 
 __all__ = ["Plan", "plan", "execute", "sweep", "WORST_LISTED"]
@@ -94,7 +95,8 @@ def plan(path: str | os.PathLike, overrides=()) -> Plan:
     runs = expand(block)
     name = ex.name or os.path.splitext(os.path.basename(path))[0]
     context = Context(data=data, source=path, source_dir=os.path.dirname(os.path.abspath(path)),
-                      metrics=tuple(block.metrics), success=dict(block.success))
+                      metrics=tuple(block.metrics), success=dict(block.success),
+                      key=experiment_key(data, block.metrics, block.success))
     return Plan(name=name, source=path, block=block, runs=runs, context=context, digest=definition_hash(data))
 
 
@@ -106,8 +108,12 @@ def _progress(total: int, initial: int, name: str, enabled):
 
 
 def execute(p: Plan, output: str, *, workers: int | None = None, scheduler: Any = None, progress=None,
-            report: bool = True) -> dict[str, Any]:
+            report: bool = True, notify: Callable[[str], None] | None = None) -> dict[str, Any]:
     """Run what is missing of a planned sweep in ``output``, then write its table (and report).
+
+    The folder is locked while this runs (``sweep.lock``: a second sweep into it is refused). Its records are
+    checked first: a record that is not its run's complete record is set aside as ``*.json.bad`` and its run
+    done again; a record of another experiment refuses the resume (docs/sweeps.md, Resume).
 
     Parameters
     ----------
@@ -123,47 +129,74 @@ def execute(p: Plan, output: str, *, workers: int | None = None, scheduler: Any 
         Show a progress bar on stderr (None: when stderr is a terminal).
     report : bool
         Write report.html (and the worst runs' experiments).
+    notify : callable, optional
+        ``notify(line)`` for each record set aside (default: ``warnings.warn``).
 
     Returns
     -------
     dict
-        ``frame`` (DataFrame), ``ran`` (runs done now), ``resumed`` (runs found recorded), ``files``.
+        ``frame`` (DataFrame), ``ran`` (runs done now), ``resumed`` (runs found recorded), ``set_aside``
+        (list of (path, why) of the bad records renamed), ``files``.
+
+    Raises
+    ------
+    ExperimentError
+        The folder holds another sweep, or another sweep is writing into it.
     """
-    from ._sweep_exec import SweepFolder, run_dask, run_local, table, write_table
+    from ._sweep_exec import run_dask, run_local, table, write_table
+    from ._sweep_folder import SweepFolder
+    from ._sweep_lock import SweepLock
+
+    if notify is None:
+        import warnings
+
+        def notify(line: str) -> None:
+            warnings.warn(line, stacklevel=3)
 
     workers = workers or os.cpu_count() or 1
     folder = SweepFolder(output, p.digest, p.context.data)
-    planned = {r.run_id for r in p.runs}
-    done = folder.done() & planned
-    todo = [r for r in p.runs if r.run_id not in done]
-    bar = _progress(len(p.runs), len(done), p.name, progress)
-    failures = [0]
-    ran = [0]
+    with SweepLock(output):
+        has_definition = folder.check_definition()
+        records, bad = folder.recorded(p.runs, p.context.key, p.block.metrics)
+        if not has_definition:
+            folder.write_definition()
+        set_aside = []
+        for run, why in bad:
+            set_aside.append((folder.set_aside(run), why))
+            notify(f"{folder.record_path(run.run_id)}: {why}; set aside as {run.run_id}.json{BAD_SUFFIX}, "
+                   "and the run is done again")
+        resumed = len(records)
+        todo = [r for r in p.runs if r.run_id not in records]
+        bar = _progress(len(p.runs), resumed, p.name, progress)
+        failures = [0]
 
-    def on_record(record: dict) -> None:
-        folder.write(record)
-        ran[0] += 1
-        if record["status"] != "ok":
-            failures[0] += 1
-            bar.set_postfix_str(f"{failures[0]} failed", refresh=False)
-        bar.update(1)
+        def on_record(record: dict) -> None:
+            folder.write(record)
+            records[record["run_id"]] = record
+            if record["status"] != "ok":
+                failures[0] += 1
+                bar.set_postfix_str(f"{failures[0]} failed", refresh=False)
+            bar.update(1)
 
-    try:
-        if todo:
-            if scheduler is None:
-                run_local(p.context, todo, min(workers, len(todo)), on_record)
-            else:
-                run_dask(p.context, todo, scheduler, workers, on_record)
-    finally:
-        bar.close()
-    records = [folder.read(r.run_id) for r in p.runs]
-    frame = table(records, p.block.parameters, list(p.block.metrics))
-    files = write_table(output, frame)
-    if report:
-        from ._sweep_report import write_report
+        try:
+            if todo:
+                if scheduler is None:
+                    run_local(p.context, todo, min(workers, len(todo)), on_record)
+                else:
+                    run_dask(p.context, todo, scheduler, workers, on_record)
+        finally:
+            bar.close()
+        missing = [r.run_id for r in p.runs if r.run_id not in records]
+        if missing:  # pragma: no cover - every run ends in a record; a bug if not
+            raise RuntimeError(f"{len(missing)} runs have no record (first: {missing[0]})")
+        frame = table([records[r.run_id] for r in p.runs], p.block.parameters, list(p.block.metrics))
+        files = write_table(output, frame)
+        if report:
+            from ._sweep_report import write_report
 
-        files += write_report(output, p, frame)
-    return {"frame": frame, "ran": ran[0], "resumed": len(done), "files": files}
+            files += write_report(output, p, frame)
+    return {"frame": frame, "ran": len(p.runs) - resumed, "resumed": resumed, "set_aside": set_aside,
+            "files": files}
 
 
 def write_experiment(output: str, p: Plan, run: Run) -> str:

@@ -9,10 +9,14 @@ The output folder::
     experiments/*.yaml    the resolved experiment of the worst and the failed runs
     report.html           the summary
 
+    sweep.lock            while a sweep runs: its pid (_sweep_lock)
+
 Resume: a folder that already has ``sweep.json`` is resumed when its hash is
-this sweep's (only the runs without a record are run) and refused otherwise.
-Only the parent process writes records; a worker that dies mid-run (killed,
-out of memory) loses nothing but that run, which is retried alone.
+this sweep's (only the runs without a good record are run; _sweep_folder says
+which records are reused) and refused otherwise. Only the parent process
+writes records; a worker that dies mid-run (killed, out of memory) loses
+nothing but that run, which is retried alone; a worker whose parent dies ends
+(_sweep_run).
 """
 
 from __future__ import annotations
@@ -28,76 +32,30 @@ from typing import Any, Callable
 from .._io import atomic_write
 from ._build import ExperimentError
 from ._sweep import Run
+from ._sweep_folder import SweepFolder
 from ._sweep_run import Context, init_worker, run_one
 
-__all__ = ["SweepFolder", "run_local", "run_dask", "table", "write_table", "MAX_DEATHS"]
+__all__ = ["SweepFolder", "run_local", "run_dask", "table", "write_table", "MAX_DEATHS", "DASK_CONNECT_S"]
 
 MAX_DEATHS = 2  # a run whose worker dies this many times, alone, is recorded as an error
-DEFINITION_FILE, RUNS_DIR = "sweep.json", "runs"
+DASK_CONNECT_S = 10.0  # how long a scheduler address may take to answer as a Dask scheduler
 _WINDOW = 2  # runs in flight per worker: enough to keep it busy, few to retry after a crash
 
 
-class SweepFolder:
-    """The output folder of one sweep definition: its records, what is missing.
-
-    Parameters
-    ----------
-    path : str
-        Created if missing.
-    digest : str
-        The definition hash.
-    definition : dict
-        The parsed file, written into ``sweep.json``.
-    """
-
-    def __init__(self, path: str, digest: str, definition: dict[str, Any]):
-        self.path = os.fspath(path)
-        self.runs_dir = os.path.join(self.path, RUNS_DIR)
-        os.makedirs(self.runs_dir, exist_ok=True)
-        meta = os.path.join(self.path, DEFINITION_FILE)
-        if os.path.exists(meta):
-            try:
-                with open(meta, encoding="utf-8") as fh:
-                    old = json.load(fh).get("hash")
-            except (OSError, ValueError, AttributeError):
-                old = None
-            if old != digest:
-                raise ExperimentError(
-                    f"{self.path}: holds a different sweep (definition hash {old}, this one {digest}); "
-                    "resuming would mix two sweeps: give a new -o folder, or delete this one")
-        else:
-            blob = json.dumps({"format": "torquelab.sweep/1", "hash": digest, "definition": definition},
-                              indent=1).encode()
-            atomic_write(meta, lambda fh: fh.write(blob))
-
-    def record_path(self, run_id: str) -> str:
-        return os.path.join(self.runs_dir, f"{run_id}.json")
-
-    def done(self) -> set[str]:
-        """Ids of the runs recorded."""
-        return {name[:-5] for name in os.listdir(self.runs_dir) if name.endswith(".json")}
-
-    def write(self, record: dict[str, Any]) -> None:
-        blob = json.dumps(record, allow_nan=True).encode()
-        atomic_write(self.record_path(record["run_id"]), lambda fh: fh.write(blob))
-
-    def read(self, run_id: str) -> dict[str, Any]:
-        with open(self.record_path(run_id), encoding="utf-8") as fh:
-            return json.load(fh)
-
-
-def _death_record(run: Run, metrics, deaths: int) -> dict[str, Any]:
-    return {"run_id": run.run_id, "index": run.index, "parameters": run.parameters, "status": "error",
+def _death_record(run: Run, context: Context, deaths: int) -> dict[str, Any]:
+    return {"run_id": run.run_id, "experiment": run.experiment(context.key), "index": run.index,
+            "parameters": run.parameters, "status": "error",
             "message": f"its worker process died {deaths} times while running it (killed, or out of memory)",
-            "metrics": {k: math.nan for k in metrics}, "success": False, "wall_s": math.nan}
+            "metrics": {k: math.nan for k in context.metrics}, "success": False, "wall_s": math.nan}
 
 
 def _pool(workers: int) -> ProcessPoolExecutor:
     import multiprocessing
 
-    # spawn: a clean interpreter per worker (no inherited threads or locks), torquelab imported once there
+    # spawn: a clean interpreter per worker (no inherited threads or locks), torquelab imported once there;
+    # each worker ends when this process dies
     return ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"),
-                               initializer=init_worker)
+                               initializer=init_worker, initargs=(os.getpid(),))
 
 
 def _stop(pool: ProcessPoolExecutor) -> None:
@@ -173,7 +131,7 @@ def _isolated(context: Context, suspects: list[Run], on_record) -> None:
                     pool = _pool(1)
                     deaths += 1
                     if deaths >= MAX_DEATHS:
-                        on_record(_death_record(run, context.metrics, deaths))
+                        on_record(_death_record(run, context, deaths))
                         break
     finally:
         _stop(pool)
@@ -209,11 +167,7 @@ def run_dask(context: Context, runs: list[Run], scheduler: Any, workers: int | N
                                dashboard_address=None)
         client = Client(cluster)
     else:
-        try:
-            client = Client(scheduler, timeout=10)
-        except (OSError, ValueError, TimeoutError) as exc:
-            raise ExperimentError(f"--scheduler: cannot reach {scheduler!r} ({' '.join(str(exc).split())})") \
-                from None
+        client = _connect(Client, scheduler)
     try:
         threads = max(1, sum(client.nthreads().values()))
         shared = client.scatter(context, broadcast=True)
@@ -234,7 +188,7 @@ def run_dask(context: Context, runs: list[Run], scheduler: Any, workers: int | N
             try:
                 on_record(future.result())
             except (KilledWorker, FutureCancelledError):
-                on_record(_death_record(run, context.metrics, MAX_DEATHS))
+                on_record(_death_record(run, context, MAX_DEATHS))
             future.release()
             if queue:
                 submit(queue.popleft())
@@ -243,6 +197,23 @@ def run_dask(context: Context, runs: list[Run], scheduler: Any, workers: int | N
             client.close()
         if cluster is not None:
             cluster.close()
+
+
+def _connect(Client, address: str):
+    """A Client of the scheduler at ``address``, or one line saying why not (nothing there, or not Dask)."""
+
+    def why(exc: BaseException) -> str:
+        text = " ".join(str(exc).split())
+        return f"{type(exc).__name__}: {text:.120}" if text else type(exc).__name__
+
+    try:
+        return Client(address, timeout=DASK_CONNECT_S)
+    except (OSError, TimeoutError) as exc:
+        raise ExperimentError(f"--scheduler: cannot reach {address!r} ({why(exc)})") from None
+    except Exception as exc:  # noqa: BLE001 - what a non-Dask answer makes Dask raise (a MemoryError for a
+        # garbage frame length of exabytes, a msgpack error, ...): the address is not a Dask scheduler
+        raise ExperimentError(f"--scheduler: {address!r} answered, but not as a Dask scheduler ({why(exc)})") \
+            from None
 
 
 def _column(values: list[Any]) -> list[Any]:

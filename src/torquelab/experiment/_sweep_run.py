@@ -8,6 +8,10 @@ pool's initializer), not per run.
 lines ``start <run_id> <pid>`` and ``end <run_id> <pid>`` to FILE (one
 ``write`` each, opened for appending): which process ran what, for debugging
 a sweep and for its tests.
+
+A worker ends when the sweep's process dies, however it dies (SIGKILL
+included): on Linux the kernel kills it (``PR_SET_PDEATHSIG``), elsewhere a
+thread of the worker polls its parent pid every :data:`PARENT_POLL_S` seconds.
 """
 
 from __future__ import annotations
@@ -23,9 +27,11 @@ import numpy as np
 
 from ._sweep import Run, apply_run
 
-__all__ = ["Context", "run_one", "measure", "init_worker", "TRACE_ENV"]
+__all__ = ["Context", "run_one", "measure", "init_worker", "TRACE_ENV", "PARENT_POLL_S"]
 
 TRACE_ENV = "TORQUELAB_SWEEP_TRACE"
+PARENT_POLL_S = 1.0  # where the kernel cannot be asked: how late an orphaned worker notices (it sleeps otherwise)
+_PR_SET_PDEATHSIG = 1  # linux/prctl.h
 _SETTLE_TOL = 0.02  # as `torquelab run`'s metrics table: 2 % of the move
 
 
@@ -43,6 +49,9 @@ class Context:
         Metric names (keys of ``METRICS``).
     success : dict
         Metric -> upper bound for a run to count as a success.
+    key : str
+        :func:`~torquelab.experiment._sweep.experiment_key` of these: each record carries its run's
+        ``Run.experiment(key)``.
     """
 
     data: dict[str, Any]
@@ -50,10 +59,43 @@ class Context:
     source_dir: str
     metrics: tuple[str, ...]
     success: dict[str, float]
+    key: str
 
 
-def init_worker() -> None:
-    """Pool initializer: import torquelab's simulation once; Ctrl-C is the parent's to handle."""
+def _die_with(parent: int) -> None:
+    """End this process when ``parent`` (the process that started it) dies, SIGKILL included."""
+    import sys
+
+    if sys.platform.startswith("linux"):
+        import ctypes
+
+        libc = ctypes.CDLL(None, use_errno=True)
+        # relative to the thread that started us: the sweep starts its pools from the thread that runs it,
+        # which outlives them
+        if libc.prctl(_PR_SET_PDEATHSIG, signal.SIGKILL, 0, 0, 0) == 0:
+            if os.getppid() != parent:  # it died before the call: nobody will signal us
+                os._exit(1)
+            return
+    import threading
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(PARENT_POLL_S)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="torquelab-parent-watch", daemon=True).start()
+
+
+def init_worker(parent: int | None = None) -> None:
+    """Pool initializer: die with the sweep's process; import torquelab's simulation once; Ctrl-C is the parent's.
+
+    Parameters
+    ----------
+    parent : int, optional
+        The pid of the process that starts the pool (None: do not watch it).
+    """
+    if parent is not None:
+        _die_with(parent)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     from .. import sim  # noqa: F401
     from . import _build  # noqa: F401
@@ -137,9 +179,10 @@ def run_one(context: Context, run: Run) -> dict[str, Any]:
     Returns
     -------
     dict
-        ``run_id``, ``index``, ``parameters``, ``status`` ("ok": reached its end;
-        "failed": the simulation stopped, e.g. a blow-up; "error": the run could
-        not be built or raised), ``message``, ``metrics``, ``success``, ``wall_s``.
+        ``run_id``, ``experiment`` (its key), ``index``, ``parameters``,
+        ``status`` ("ok": reached its end; "failed": the simulation stopped, e.g. a
+        blow-up; "error": the run could not be built or raised), ``message``,
+        ``metrics``, ``success``, ``wall_s``.
     """
     from ..sim import simulate
     from ._build import build, validate
@@ -158,7 +201,8 @@ def run_one(context: Context, run: Run) -> dict[str, Any]:
     except Exception as exc:  # a run that cannot be built or that raises is a row, not the end of the sweep
         status, message = "error", " ".join(f"{type(exc).__name__}: {exc}".split())
         metrics = {name: math.nan for name in measured_names}
-    record = {"run_id": run.run_id, "index": run.index, "parameters": run.parameters, "status": status,
+    record = {"run_id": run.run_id, "experiment": run.experiment(context.key), "index": run.index,
+              "parameters": run.parameters, "status": status,
               "message": message, "metrics": {k: metrics[k] for k in names},
               "success": _success(status, metrics, context.success), "wall_s": time.perf_counter() - start}
     _trace("end", run.run_id)
