@@ -60,3 +60,39 @@ def wait_for(predicate, what: str):
             return value
         time.sleep(POLL_S)
     raise AssertionError(f"timed out waiting for {what}")
+
+
+def process_state(pid: int) -> str | None:
+    """The state letter of a process (R, S, Z...) from /proc, or None when it is gone."""
+    try:
+        stat = pathlib.Path(f"/proc/{pid}/stat").read_bytes()
+    except OSError:
+        return None
+    return stat[stat.rindex(b")") + 2:].split()[0].decode()
+
+
+def gone(pid: int) -> bool:
+    """True when the process has ended (a zombie has ended: it holds no memory, only its exit status)."""
+    return process_state(pid) in (None, "Z")
+
+
+def children(pid: int) -> list[int]:
+    """The pids whose parent is ``pid`` (Linux /proc)."""
+    out = []
+    for entry in pathlib.Path("/proc").iterdir():
+        if not entry.name.isdigit():
+            continue
+        try:
+            stat = (entry / "stat").read_bytes()
+        except OSError:
+            continue
+        if int(stat[stat.rindex(b")") + 2:].split()[1]) == pid:
+            out.append(int(entry.name))
+    return out
+
+
+def dead_pid() -> int:
+    """The pid of a process that has ended (and been reaped): a lock or a temporary of a killed sweep."""
+    proc = subprocess.Popen([PYTHON, "-c", "pass"])
+    proc.wait()
+    return proc.pid

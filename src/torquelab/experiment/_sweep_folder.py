@@ -48,7 +48,7 @@ def _number(value: Any) -> bool:
     return isinstance(value, (int, float)) and not isinstance(value, bool)
 
 
-def record_problem(record: Any, run: Run, experiment: str, metrics) -> str | None:
+def record_problem(record: Any, run: Run, experiment: str, metrics) -> tuple[bool, str] | None:
     """What keeps ``record`` from being ``run``'s record in this sweep, or None when it is.
 
     Parameters
@@ -64,10 +64,20 @@ def record_problem(record: Any, run: Run, experiment: str, metrics) -> str | Non
 
     Returns
     -------
-    str or None
-        ``"experiment: ..."`` when it is a complete record of the run from another experiment (the caller
-        refuses); another text when it is not a complete record of this run (the caller sets it aside).
+    (bool, str) or None
+        ``(True, why)`` when it is a complete record of the run from another experiment (the caller refuses),
+        ``(False, why)`` when it is not a complete record of this run (the caller sets it aside).
     """
+    problem = _incomplete(record, run, metrics)
+    if problem is not None:
+        return False, problem
+    if record["experiment"] != experiment:
+        return True, (f"recorded from another experiment (key {record['experiment']:.16}, this run's "
+                      f"{experiment})")
+    return None
+
+
+def _incomplete(record: Any, run: Run, metrics) -> str | None:
     if not isinstance(record, dict):
         return f"expected a JSON object, got {type(record).__name__}"
     fields = {"run_id": str, "experiment": str, "index": int, "parameters": dict, "status": str, "message": str,
@@ -92,9 +102,6 @@ def record_problem(record: Any, run: Run, experiment: str, metrics) -> str | Non
         same = False
     if not same:
         return "parameters: not this run's"
-    if record["experiment"] != experiment:
-        return (f"experiment: recorded from another experiment (key {record['experiment']:.16}, this run's "
-                f"{experiment})")
     return None
 
 
@@ -211,16 +218,15 @@ class SweepFolder:
                 continue
             except OSError as exc:
                 record, problem = None, f"unreadable ({exc.strerror or exc})"
-            if problem is None:
-                problem = record_problem(record, run, run.experiment(key), metrics)
-            if problem is None:
+            verdict = (False, problem) if problem is not None else \
+                record_problem(record, run, run.experiment(key), metrics)
+            if verdict is None:
                 good[run.run_id] = {**record, "index": run.index}
-            elif problem.startswith("experiment: "):
-                raise ExperimentError(
-                    f"{self.record_path(run.run_id)}: {problem.removeprefix('experiment: ')}; this folder holds "
-                    "another sweep's runs: give a new -o folder, or delete this one")
+            elif verdict[0]:
+                raise ExperimentError(f"{self.record_path(run.run_id)}: {verdict[1]}; this folder holds another "
+                                      "sweep's runs: give a new -o folder, or delete this one")
             else:
-                bad.append((run, problem))
+                bad.append((run, verdict[1]))
         return good, bad
 
     def set_aside(self, run: Run) -> str:
