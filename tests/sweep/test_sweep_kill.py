@@ -4,15 +4,19 @@ in a browser."""
 import collections
 import os
 import signal
+import time
 
 import pandas as pd
 import pytest
 
-from sweep_helpers import start_cli, trace_lines, wait_for, write_sweep
+from sweep_helpers import children, gone, process_state, start_cli, trace_lines, wait_for, write_sweep
 
 # enough runs, each long enough, that a kill after the second record lands part-way: the compiled loop runs a
 # planar2 run in milliseconds, so 8 runs of 0.6 s could all finish before the signal
 RUNS = 24
+# How soon the workers (and multiprocessing's resource tracker) must be gone once the sweep's process is
+# SIGKILLed: the kernel kills them at once (PR_SET_PDEATHSIG); the tracker ends when its last writer does.
+ORPHANS_GONE_S = 5.0
 
 
 def _file(tmp_path):
@@ -46,6 +50,63 @@ def test_a_sweep_killed_part_way_resumes_with_every_run_once_and_none_rerun(tmp_
     assert len(resumed) == RUNS - len(before), resumed
     assert f"{len(before)} found done" in stdout
     assert not [p for p in out.rglob(".torquelab-tmp-*")]
+
+
+def test_a_sweep_killed_and_its_records_tampered_resumes_redoing_exactly_the_bad_ones(tmp_path):
+    path, out, trace = _file(tmp_path), tmp_path / "out", tmp_path / "trace"
+    proc = start_cli([path, "-o", out, "--workers", "1", "--no-report"], trace)
+    runs = out / "runs"
+    wait_for(lambda: len(_records(runs)) >= 6, "six recorded runs")
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.communicate(timeout=60)
+    records = sorted(_records(runs))
+    assert 6 <= len(records) < RUNS
+    overwritten, empty, braces, half = records[:4]
+    overwritten.write_bytes(records[4].read_bytes())  # another run's record
+    empty.write_bytes(b"")
+    braces.write_text("{}")
+    half.write_bytes(half.read_bytes()[:40])
+    bad = {p.name[:-5] for p in (overwritten, empty, braces, half)}
+    good = {p.name[:-5] for p in records} - bad
+    started_before = len([e for e in trace_lines(trace) if e[0] == "start"])
+
+    proc = start_cli([path, "-o", out, "--workers", "1", "--no-report"], trace)
+    stdout, stderr = proc.communicate(timeout=180)
+    assert proc.returncode == 0, stderr
+    assert stderr.count("torquelab sweep: warning: ") == 4 and all(f"{rid}.json: " in stderr for rid in bad), stderr
+    resumed = [e[1] for e in trace_lines(trace) if e[0] == "start"][started_before:]
+    assert bad <= set(resumed) and not (good & set(resumed))
+    assert len(resumed) == len(set(resumed)) == RUNS - len(good)
+    frame = pd.read_parquet(out / "results.parquet")
+    assert len(frame) == RUNS and frame["run_id"].is_unique and (frame["status"] == "ok").all()
+    assert sorted(p.name for p in runs.glob("*.bad")) == sorted(f"{rid}.json.bad" for rid in bad)
+    assert not [p for p in out.rglob(".torquelab-tmp-*")] and not (out / "sweep.lock").exists()
+
+
+def test_the_workers_end_when_the_sweeps_process_is_killed(tmp_path):
+    path, out, trace = _file(tmp_path), tmp_path / "out", tmp_path / "trace"
+    proc = start_cli([path, "-o", out, "--workers", "2", "--no-report"], trace)
+    try:
+        workers = wait_for(lambda: {e[2] for e in trace_lines(trace) if e[0] == "start"} if len(
+            {e[2] for e in trace_lines(trace) if e[0] == "start"}) == 2 else None, "both workers running")
+        spawned = set(children(proc.pid))
+        assert workers <= spawned and len(spawned) >= 3, spawned  # the two workers and the resource tracker
+        os.kill(proc.pid, signal.SIGKILL)  # the sweep's process alone: its children get no signal from us
+        proc.wait(timeout=60)  # (not communicate: orphaned workers would hold its pipes open)
+        deadline = time.monotonic() + ORPHANS_GONE_S
+        while time.monotonic() < deadline and not all(gone(pid) for pid in spawned):
+            time.sleep(0.05)
+        assert all(gone(pid) for pid in spawned), {pid: process_state(pid) for pid in spawned}
+    finally:
+        try:
+            os.killpg(proc.pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass
+        proc.communicate(timeout=60)
+    proc = start_cli([path, "-o", out, "--workers", "2", "--no-report"], trace)  # and the lock is taken over
+    stdout, stderr = proc.communicate(timeout=180)
+    assert proc.returncode == 0, stderr
+    assert len(pd.read_parquet(out / "results.parquet")) == RUNS
 
 
 def test_a_worker_killed_mid_run_loses_and_duplicates_nothing(tmp_path):
