@@ -17,7 +17,7 @@ from sweep_helpers import trace_lines, write_sweep
 BANDWIDTHS = [6.0, 7.0, 8.0, 9.0, 10.0, 11.0]
 
 
-def _sweep(tmp_path, capsys, path, out, trace):
+def _sweep(capsys, path, out):
     code = main(["sweep", str(path), "-o", str(out), "--workers", "1", "--no-report"])
     captured = capsys.readouterr()
     assert "Traceback" not in captured.err
@@ -31,7 +31,7 @@ def swept(tmp_path, capsys, monkeypatch):
     monkeypatch.setenv("TORQUELAB_SWEEP_TRACE", str(trace))  # spawned workers inherit it
     path = write_sweep(tmp_path, {"grid": {"controller.bandwidth": BANDWIDTHS}})
     out = tmp_path / "out"
-    code, _ = _sweep(tmp_path, capsys, path, out, trace)
+    code, _ = _sweep(capsys, path, out)
     assert code == 0
     frame = pd.read_parquet(out / "results.parquet")
     return path, out, trace, frame
@@ -54,7 +54,7 @@ def test_tampered_records_are_named_set_aside_and_rerun_and_the_rest_reused(swep
     before = len(_started(trace))
     stamps = {rid: (runs / f"{rid}.json").stat().st_mtime_ns for rid in (ids[1], ids[5])}
 
-    code, captured = _sweep(tmp_path, capsys, path, out, trace)
+    code, captured = _sweep(capsys, path, out)
     assert code == 0, captured.err
     warnings = [line for line in captured.err.splitlines() if line.startswith("torquelab sweep: warning: ")]
     assert len(warnings) == 4, captured.err
@@ -76,7 +76,7 @@ def test_tampered_records_are_named_set_aside_and_rerun_and_the_rest_reused(swep
     for rid in ids:  # every record is its own run's again
         assert json.loads((runs / f"{rid}.json").read_text())["run_id"] == rid
 
-    code, captured = _sweep(tmp_path, capsys, path, out, trace)  # and now nothing is left to redo
+    code, captured = _sweep(capsys, path, out)  # and now nothing is left to redo
     assert code == 0 and "0 run now, 6 found done" in captured.out and "warning" not in captured.err
 
 
@@ -94,7 +94,7 @@ def test_a_record_with_a_field_wrong_is_set_aside(swept, tmp_path, capsys, tampe
     record = out / "runs" / f"{rid}.json"
     record.write_text(json.dumps(tamper(json.loads(record.read_text()))))
     before = len(_started(trace))
-    code, captured = _sweep(tmp_path, capsys, path, out, trace)
+    code, captured = _sweep(capsys, path, out)
     assert code == 0 and why in captured.err, captured.err
     assert _started(trace, before) == [rid]
     assert pd.read_parquet(out / "results.parquet")["controller.bandwidth"][2] == BANDWIDTHS[2]
@@ -107,7 +107,7 @@ def test_a_record_that_is_not_a_regular_file_is_set_aside_without_being_read(swe
     os.mkfifo(fifo)  # opening it to read would block forever without O_NONBLOCK
     link.unlink()
     link.symlink_to("/dev/zero")  # reading it whole would never end
-    code, captured = _sweep(tmp_path, capsys, path, out, trace)
+    code, captured = _sweep(capsys, path, out)
     assert code == 0 and captured.err.count("unreadable") == 2, captured.err
     assert "2 run now" in captured.out
 
@@ -117,12 +117,12 @@ def test_with_sweep_json_deleted_an_edited_experiment_is_refused_and_an_unchange
     path, out, trace, _ = swept
     names = sorted(os.listdir(out / "runs"))
     (out / "sweep.json").unlink()
-    code, captured = _sweep(tmp_path, capsys, path, out, trace)  # the same file: its records are good
+    code, captured = _sweep(capsys, path, out)  # the same file: its records are good
     assert code == 0 and "0 run now, 6 found done" in captured.out
     (out / "sweep.json").unlink()
     path.write_text(path.read_text().replace("duration: 0.25", "duration: 0.3"))
     before = len(_started(trace))
-    code, captured = _sweep(tmp_path, capsys, path, out, trace)
+    code, captured = _sweep(capsys, path, out)
     assert code == 2
     err = captured.err.strip()
     assert len(err.splitlines()) == 1 and "recorded from another experiment" in err, err
@@ -133,5 +133,23 @@ def test_with_sweep_json_deleted_an_edited_experiment_is_refused_and_an_unchange
     path.write_text(path.read_text().replace("duration: 0.3", "duration: 0.25"))
     text = path.read_text().replace("sweep:\n", "sweep:\n  metrics: [max_error]\n", 1)
     path.write_text(text)
-    code, captured = _sweep(tmp_path, capsys, path, out, trace)
+    code, captured = _sweep(capsys, path, out)
     assert code == 2 and "recorded from another experiment" in captured.err
+
+
+def test_many_bad_records_are_named_up_to_a_cap_then_counted(tmp_path, capsys):
+    from torquelab.cli.cmd_sweep import WARNINGS_SHOWN
+
+    n = WARNINGS_SHOWN + 2
+    path = write_sweep(tmp_path, {"grid": {"controller.bandwidth": [6.0 + i for i in range(n)]}})
+    out = tmp_path / "out"
+    assert _sweep(capsys, path, out)[0] == 0
+    for record in (out / "runs").glob("*.json"):
+        record.write_text("{}")
+    code, captured = _sweep(capsys, path, out)
+    assert code == 0
+    lines = captured.err.splitlines()
+    assert len([ln for ln in lines if "set aside as" in ln]) == WARNINGS_SHOWN
+    assert lines[-1] == (f"torquelab sweep: warning: and 2 more bad records set aside ({out}/runs/*.json.bad); "
+                         "their runs were done again")
+    assert len(list((out / "runs").glob("*.json.bad"))) == n and f"{n} run now, 0 found done" in captured.out

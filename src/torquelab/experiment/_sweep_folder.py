@@ -173,11 +173,13 @@ class SweepFolder:
         return True
 
     def write_definition(self) -> None:
+        """Write ``sweep.json`` (atomically): the definition and its hash."""
         blob = json.dumps({"format": "torquelab.sweep/1", "hash": self.digest, "definition": self.definition},
                           indent=1).encode()
         atomic_write(os.path.join(self.path, DEFINITION_FILE), lambda fh: fh.write(blob))
 
     def record_path(self, run_id: str) -> str:
+        """``runs/<run_id>.json`` in this folder."""
         return os.path.join(self.runs_dir, f"{run_id}.json")
 
     def recorded(self, runs: list[Run], key: str, metrics) -> tuple[dict[str, dict], list[tuple[Run, str]]]:
@@ -236,6 +238,7 @@ class SweepFolder:
         return target
 
     def write(self, record: dict[str, Any]) -> None:
+        """Write one run's record (atomically: it is whole, or the file is as it was)."""
         blob = json.dumps(record, allow_nan=True).encode()
         atomic_write(self.record_path(record["run_id"]), lambda fh: fh.write(blob))
 
