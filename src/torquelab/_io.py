@@ -5,8 +5,9 @@ target (``<host>`` is a short hash of the host name, ``<pid>`` the writing
 process). A process killed while it writes leaves that file behind; the next
 :func:`atomic_write` into the same folder removes such leftovers when they
 were written on this host by a process that no longer exists and have not
-changed for :data:`STALE_AFTER_S` seconds. Files of any other name, a
-running writer's included, are never touched.
+changed for :data:`STALE_AFTER_S` seconds (a folder is scanned at most once
+per STALE_AFTER_S per process). Files of any other name, a running writer's
+included, are never touched.
 """
 
 from __future__ import annotations
@@ -164,6 +165,27 @@ def remove_stale_temporaries(folder: str) -> list[str]:
     return removed
 
 
+_SCANNED: dict[str, float] = {}  # folder -> monotonic time of this process's last scan for leftovers
+
+
+def _scan_now_and_then(folder: str) -> None:
+    """:func:`remove_stale_temporaries` at most once per :data:`STALE_AFTER_S` per folder and process.
+
+    A leftover becomes removable only STALE_AFTER_S after its writer died, so a
+    scan more often than that finds next to nothing, while its cost grows with
+    the folder (a sweep's runs/ of 10^5 records: 27 ms a write).
+    """
+    key = os.path.abspath(folder)
+    now = time.monotonic()
+    last = _SCANNED.get(key)
+    if last is not None and now - last < STALE_AFTER_S:
+        return
+    if len(_SCANNED) > 1024:
+        _SCANNED.clear()
+    _SCANNED[key] = now
+    remove_stale_temporaries(folder)
+
+
 def _target_error(exc: OSError, path: str, folder: str) -> OSError:
     """The same kind of error, naming the target instead of the temp file."""
     if isinstance(exc, FileNotFoundError) and not os.path.isdir(folder):
@@ -216,7 +238,7 @@ def atomic_write(path: str | os.PathLike, write: Callable[[BinaryIO], None]) -> 
         if not stat.S_ISREG(info.st_mode):  # a device or a pipe: renaming over it would replace it
             raise OSError(errno.EINVAL, "not a regular file, so it cannot be replaced atomically", path)
         mode = stat.S_IMODE(info.st_mode)
-    remove_stale_temporaries(folder)
+    _scan_now_and_then(folder)
     tmp = os.path.join(folder, f"{TEMP_PREFIX}{_host_tag()}-{os.getpid()}-{secrets.token_hex(8)}{suffix}")
     try:
         fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_CLOEXEC", 0), 0o666)
