@@ -172,7 +172,8 @@ def test_module_class_on_the_python_path_and_its_errors(package, tmp_path):
         ("tl_user_laws:NotALaw", "controller.name: 'tl_user_laws:NotALaw' is not a class of control law (got int)", ""),
         ("no_such_module:Law", "controller.name: no module 'no_such_module' on the Python path", ""),
         ("bad name:Law", "controller.name: expected module:Class", ""),
-        ("tl_user_laws:PlainPD", "controller.gain: not a parameter of tl_user_laws:PlainPD", ""),
+        ("tl_user_laws:PlainPD", "controller.gain: neither a field of the controller block", "nor a parameter of "
+         "tl_user_laws:PlainPD (kp, kd)"),
     ]
     for name, *expected in cases:
         block = {"name": name, "gain": 1.0} if name.endswith("PlainPD") else {"name": name}

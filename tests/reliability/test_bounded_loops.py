@@ -57,7 +57,8 @@ def test_linearize_stops_at_its_time_budget_with_one_line(tmp_path, capsys):
     elapsed = time.perf_counter() - t0
     err = capsys.readouterr().err.strip()
     assert status == 2 and err.count("\n") == 0, err
-    assert "gave up after 1 s (--time-budget)" in err and "deg40.yaml" in err
+    # whichever budget ends it first, the CLI's wall clock or the analysis's own between steps: one line, the file
+    assert ("gave up after 1 s (--time-budget)" in err or "pass a larger time_budget" in err) and "deg40.yaml" in err
     assert elapsed < 15.0  # the analysis itself takes ~10-30 s on this system
 
 
