@@ -25,6 +25,8 @@ __all__ = [
     "check_positive",
     "check_gain",
     "check_diagonal_gain",
+    "check_joint_gain",
+    "gain_matrix",
     "check_finite_scalar",
     "check_int",
     "check_kwargs",
@@ -216,10 +218,65 @@ def check_diagonal_gain(value: Any, name: str, n: int | None = None) -> np.ndarr
         off = np.abs(arr - np.diag(diag)).max() if m > 1 else 0.0
         if off > _OFF_DIAGONAL_TOL * max(float(np.abs(diag).max()), np.finfo(float).tiny):
             raise ValueError(f"{name}: expected a diagonal matrix (one gain per joint: this law closes independent "
-                             f"joint loops), got off-diagonal entries up to {off:.3g}; the robust, adaptive and "
-                             "passivity-based laws take coupled (symmetric positive definite) gains")
+                             f"joint loops), got off-diagonal entries up to {off:.3g}; PD, PDGravity, "
+                             "ComputedTorque and the robust, adaptive and passivity-based laws take coupled "
+                             "(symmetric positive definite) gains")
         value = diag
     return check_gain(value, name, n)
+
+
+def check_joint_gain(value: Any, name: str, n: int | None = None) -> np.ndarray:
+    """Return a joint-space gain: a vector, shape (n,), or a symmetric positive definite matrix, shape (n, n).
+
+    A scalar, a vector or a diagonal matrix is one gain per joint and comes
+    back as the vector (:func:`check_diagonal_gain`); a matrix with
+    off-diagonal entries (beyond round-off) couples the joints and must be
+    symmetric (to ``_OFF_DIAGONAL_TOL`` of its largest entry; it is then
+    symmetrised) and positive definite, as the lecture's K_P and K_D are.
+
+    Parameters
+    ----------
+    value : float, array_like shape (n,), or array_like shape (n, n)
+    name : str
+        The argument's name, for messages.
+    n : int, optional
+        The number of joints, when known.
+
+    Returns
+    -------
+    ndarray, shape (n,) or (n, n)
+    """
+    try:
+        arr = _real_array(value)
+    except (TypeError, ValueError):
+        arr = None
+    if arr is None or arr.ndim != 2 or arr.shape[0] != arr.shape[1] or arr.shape[0] < 2 \
+            or not np.all(np.isfinite(arr)):
+        return check_diagonal_gain(value, name, n)
+    m = arr.shape[0]
+    scale = float(np.abs(arr).max())
+    if np.abs(arr - np.diag(np.diag(arr))).max() <= _OFF_DIAGONAL_TOL * max(scale, np.finfo(float).tiny):
+        return check_diagonal_gain(value, name, n)
+    if n is not None and m != n:
+        raise ValueError(f"{name}: expected a scalar, a vector of {n} gains or an ({n}, {n}) matrix, got shape "
+                         f"{arr.shape}")
+    asym = float(np.abs(arr - arr.T).max())
+    if asym > _OFF_DIAGONAL_TOL * scale:
+        raise ValueError(f"{name}: expected a symmetric positive definite matrix, got one with |K - K'| up to "
+                         f"{asym:.3g}")
+    sym = 0.5 * (arr + arr.T)
+    low = float(np.linalg.eigvalsh(sym)[0])
+    if not low > 0.0:
+        raise ValueError(f"{name}: expected a symmetric positive definite matrix, got smallest eigenvalue {low:.3g}")
+    return np.ascontiguousarray(sym)
+
+
+def gain_matrix(gain: np.ndarray, n: int) -> np.ndarray:
+    """The (n, n) matrix of a gain from :func:`check_joint_gain` (a vector or a scalar-length one: diagonal)."""
+    gain = np.asarray(gain, dtype=float)
+    if gain.ndim == 2:
+        return gain
+    return np.diag(np.broadcast_to(gain, (n,)).astype(float))
 
 
 class UnknownArgumentError(ValueError, TypeError):

@@ -23,7 +23,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._validation import check_diagonal_gain, check_int, check_vector, strict_kwargs
+from .._validation import check_int, check_joint_gain, check_vector, gain_matrix, strict_kwargs
 from ..robot import check_robot
 
 __all__ = ["PDEquilibrium", "pd_equilibrium"]
@@ -111,8 +111,9 @@ def pd_equilibrium(model, kp, q_des, *, compensation=None, q_guess=None, max_ite
     ----------
     model : Robot
         The robot whose gravity acts (the plant, to compare with a run).
-    kp : float or array_like, shape (n,)
-        Diagonal PD position gain [N m/rad], > 0.
+    kp : float, array_like shape (n,), or array_like shape (n, n)
+        PD position gain [N m/rad]: one per joint, > 0, or a symmetric
+        positive definite matrix (the rest point solves ``Kp e = -g(q)``).
     q_des : array_like, shape (n,)
         The setpoint [rad].
     compensation : Robot, optional
@@ -132,7 +133,7 @@ def pd_equilibrium(model, kp, q_des, *, compensation=None, q_guess=None, max_ite
     """
     _check_robot(model, "model")
     n = model.n
-    kp = check_diagonal_gain(kp, "kp", n)
+    kp = gain_matrix(check_joint_gain(kp, "kp", n), n)  # one gain per joint: diagonal; or SPD, coupled
     q_des = check_vector(q_des, "q_des", n)
     if compensation is not None:
         _check_robot(compensation, "compensation", n)
@@ -142,18 +143,18 @@ def pd_equilibrium(model, kp, q_des, *, compensation=None, q_guess=None, max_ite
     comp = None if compensation is None else compensation.kernel()
 
     def residual(x: np.ndarray) -> np.ndarray:
-        r = kp * (x - q_des) + kernel.gravity(x)
+        r = kp @ (x - q_des) + kernel.gravity(x)
         if compensation is not None:
             r -= comp.gravity(x)
         return r
 
     def stiffness(x: np.ndarray) -> np.ndarray:
-        K = np.diag(kp) + _gravity_jacobian(kernel, x)
+        K = kp + _gravity_jacobian(kernel, x)
         if comp is not None:
             K -= _gravity_jacobian(comp, x)
         return K
 
-    scale = max(float(np.abs(kernel.gravity(q)).max()), float(kp.max()) * 1e-3, 1.0)
+    scale = max(float(np.abs(kernel.gravity(q)).max()), float(np.abs(kp).max()) * 1e-3, 1.0)
     F = residual(q)
     iterations, converged = 0, bool(np.abs(F).max() <= _RESIDUAL_TOL * scale)
     while not converged and iterations < max_iter:

@@ -40,7 +40,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg import solve_continuous_lyapunov
 
-from .._validation import check_diagonal_gain, check_matrix, strict_kwargs
+from .._validation import check_joint_gain, check_matrix, gain_matrix, strict_kwargs
 from ._equilibrium import _check_robot, pd_equilibrium
 
 __all__ = ["LyapunovTrace", "allowance", "computed_torque_lyapunov", "lyapunov", "pd_lyapunov"]
@@ -229,8 +229,9 @@ def pd_lyapunov(result, robot, kp, *, compensation=None) -> LyapunovTrace:
         A run at a constant setpoint.
     robot : Robot
         The plant of the run (its M and potential energy).
-    kp : float or array_like, shape (n,)
-        The law's position gain [N m/rad], > 0.
+    kp : float, array_like shape (n,), or array_like shape (n, n)
+        The law's position gain [N m/rad]: one per joint, > 0, or a symmetric positive definite
+        matrix.
     compensation : Robot, optional
         The model whose gravity the law adds (``PDGravity.model``); None for
         plain PD.
@@ -249,7 +250,8 @@ def pd_lyapunov(result, robot, kp, *, compensation=None) -> LyapunovTrace:
     _check_result(result)
     _check_robot(robot, "robot", result.q.shape[1])
     n = robot.n
-    kp = check_diagonal_gain(kp, "kp", n)
+    kp = check_joint_gain(kp, "kp", n)
+    K = gain_matrix(kp, n)
     if compensation is not None:
         _check_robot(compensation, "compensation", n)
     spread = np.abs(result.q_des - result.q_des[0]).max() if result.q_des.size else 0.0
@@ -263,7 +265,7 @@ def pd_lyapunov(result, robot, kp, *, compensation=None) -> LyapunovTrace:
 
     def potential(q):  # of the closed loop: spring, gravity, less what the law compensates
         e = q - q_des
-        return 0.5 * e @ (kp * e) + plant.potential(q) - (comp.potential(q) if comp else 0.0)
+        return 0.5 * e @ K @ e + plant.potential(q) - (comp.potential(q) if comp else 0.0)
 
     # centred at the rest point the law settles to (q_des with exact compensation,
     # q_des plus the gravity offset for plain PD), so V >= 0 near it and V -> 0
@@ -283,19 +285,20 @@ def error_system_matrix(kp: np.ndarray, kd: np.ndarray) -> np.ndarray:
 
     Parameters
     ----------
-    kp, kd : ndarray, shape (n,)
-        K0 [1/s^2] and K1 [1/s].
+    kp, kd : ndarray, shape (n,) or (n, n)
+        K0 [1/s^2] and K1 [1/s]: one gain per joint, or matrices.
 
     Returns
     -------
     ndarray, shape (2n, 2n)
-        ``[[0, I], [-diag(K0), -diag(K1)]]``.
+        ``[[0, I], [-K0, -K1]]`` (``diag`` of a vector).
     """
+    kp, kd = np.asarray(kp, dtype=float), np.asarray(kd, dtype=float)
     n = kp.shape[0]
     A = np.zeros((2 * n, 2 * n))
     A[:n, n:] = np.eye(n)
-    A[n:, :n] = -np.diag(kp)
-    A[n:, n:] = -np.diag(kd)
+    A[n:, :n] = -gain_matrix(kp, n)
+    A[n:, n:] = -gain_matrix(kd, n)
     return A
 
 
@@ -307,8 +310,9 @@ def computed_torque_lyapunov(result, kp, kd, *, Q=None, plant=None) -> LyapunovT
     ----------
     result : Result
         A computed-torque run (any reference).
-    kp, kd : float or array_like, shape (n,)
-        K0 and K1 of the law (``ComputedTorque.kp``, ``.kd``), > 0.
+    kp, kd : float, array_like shape (n,), or array_like shape (n, n)
+        K0 and K1 of the law (``ComputedTorque.kp``, ``.kd``): one per joint,
+        > 0, or symmetric positive definite matrices.
     Q : array_like, shape (2n, 2n), optional
         Symmetric positive definite; default the identity.
     plant : Robot, optional
@@ -325,8 +329,8 @@ def computed_torque_lyapunov(result, kp, kd, *, Q=None, plant=None) -> LyapunovT
     """
     _check_result(result)
     n = result.q.shape[1]
-    kp = check_diagonal_gain(kp, "kp", n)
-    kd = check_diagonal_gain(kd, "kd", n)
+    kp = check_joint_gain(kp, "kp", n)
+    kd = check_joint_gain(kd, "kd", n)
     Q = np.eye(2 * n) if Q is None else check_matrix(Q, "Q", (2 * n, 2 * n))
     Q = 0.5 * (Q + Q.T)
     q_eig = np.linalg.eigvalsh(Q)

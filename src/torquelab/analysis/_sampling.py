@@ -218,6 +218,11 @@ def sampling_stability(controller, control_period: float, *, plant=None, q=None)
     declared = getattr(controller, "joint_loop", None)
     n_guess = getattr(controller, "n", None) or (check_robot(plant, "plant").n if plant is not None else None)
     loop = declared(n_guess or 1) if callable(declared) else None
+    coupled = any(np.ndim(getattr(getattr(controller, "torque_controller", controller), g, None)) == 2
+                  for g in ("kp", "kd"))
+    if loop is None and coupled:
+        raise ValueError(f"controller: {type(controller).__name__} with coupled (matrix) gains closes no per-joint "
+                         "loop; this analysis is for one gain per joint")
     if loop is None:
         raise ValueError("controller: expected a law with a PD-type joint loop (one that declares joint_loop: PD, "
                          f"PDGravity, PID, ComputedTorque, VoltageDrive over one), got {type(controller).__name__}")

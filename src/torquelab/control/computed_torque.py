@@ -11,7 +11,9 @@ closed loop is ``qdd = a_q``. Outer loop, with ``e = q - q_des``:
     a_q = qdd_des - K0 e - K1 edot
 
 so that ``e'' + K1 e' + K0 e = 0``: n decoupled second-order systems, stable
-for any diagonal K0, K1 > 0.
+for any diagonal K0, K1 > 0; and for symmetric positive definite matrices
+K0, K1 that couple the joints (``V = 1/2 e'^T e' + 1/2 e^T K0 e`` has
+``Vdot = -e'^T K1 e' <= 0``, and LaSalle's principle gives e -> 0).
 """
 
 from __future__ import annotations
@@ -19,22 +21,21 @@ from __future__ import annotations
 import numpy as np
 
 from .._jit import jit
-from .._validation import check_diagonal_gain, check_gain, strict_kwargs
+from .._validation import check_gain, check_joint_gain, strict_kwargs
 from ..robot import check_robot
 from ..robot.compiled import inverse
 from ._compiled import CompiledLaw
-from .pd import _gains
+from .pd import _gains, _per_joint, pd_into
 
 __all__ = ["ComputedTorque", "computed_torque_step"]
 
 
 @jit
 def computed_torque_step(t, q, qd, ref, z, p, K, u, z_out):
-    """u = inverse dynamics of the law's model at a_q = qdd_des - K0 e - K1 edot; p = (kp, kd)."""
+    """u = inverse dynamics of the law's model at a_q = qdd_des - K0 e - K1 edot; p = (K0, K1), shape (n, n) each."""
     kp, kd = p
     a_q = K[5][0]
-    for j in range(q.shape[0]):
-        a_q[j] = ref[2, j] - kp[j] * (q[j] - ref[0, j]) - kd[j] * (qd[j] - ref[1, j])
+    pd_into(q, qd, ref, kp, kd, ref[2], a_q)
     inverse(K, q, qd, a_q, u)
 
 
@@ -51,12 +52,12 @@ class ComputedTorque(CompiledLaw):
         The controller's model of the robot (may differ from the plant: model
         mismatch). Its number of joints fixes ``n``; the simulator refuses a
         plant with another number of joints before the run starts.
-    kp : float, array_like shape (n,), or diagonal array_like shape (n, n)
-        K0, diagonal position gain [1/s^2], > 0 (a diagonal matrix is taken
-        as its diagonal; a coupled one is refused: the compiled step takes one
-        gain per joint).
-    kd : float, array_like shape (n,), or diagonal array_like shape (n, n)
-        K1, diagonal velocity gain [1/s], > 0.
+    kp : float, array_like shape (n,), or array_like shape (n, n)
+        K0, position gain [1/s^2]: one per joint, > 0 (a diagonal matrix is
+        taken as its diagonal), or a symmetric positive definite matrix.
+    kd : float, array_like shape (n,), or array_like shape (n, n)
+        K1, velocity gain [1/s]: one per joint, > 0, or a symmetric positive
+        definite matrix.
 
     Notes
     -----
@@ -72,8 +73,8 @@ class ComputedTorque(CompiledLaw):
         self.model = model
         self.n = n
         self.n_states = 0
-        self.kp = check_diagonal_gain(kp, "kp", n)
-        self.kd = check_diagonal_gain(kd, "kd", n)
+        self.kp = check_joint_gain(kp, "kp", n)
+        self.kd = check_joint_gain(kd, "kd", n)
         self.kp.setflags(write=False)
         self.kd.setflags(write=False)
 
@@ -114,20 +115,23 @@ class ComputedTorque(CompiledLaw):
         return cls(model, kp, kd)
 
     @property
-    def omega(self) -> np.ndarray:
-        """Natural frequency sqrt(K0) of each joint's error [rad/s], shape (n,)."""
-        return np.sqrt(self.kp)
+    def omega(self) -> np.ndarray | None:
+        """Natural frequency sqrt(K0) of each joint's error [rad/s], shape (n,) (None for coupled gains)."""
+        return None if self.kp.ndim == 2 or self.kd.ndim == 2 else np.sqrt(self.kp)
 
     @property
-    def zeta(self) -> np.ndarray:
-        """Damping ratio K1 / (2 sqrt(K0)) of each joint's error, shape (n,)."""
-        return self.kd / (2.0 * np.sqrt(self.kp))
+    def zeta(self) -> np.ndarray | None:
+        """Damping ratio K1 / (2 sqrt(K0)) of each joint's error, shape (n,) (None for coupled gains)."""
+        return None if self.kp.ndim == 2 or self.kd.ndim == 2 else self.kd / (2.0 * np.sqrt(self.kp))
 
     step = computed_torque_step
 
-    def joint_loop(self, n: int) -> dict:
-        """The per-joint loop this law closes, for ``torquelab.analysis.sampling_stability``."""
-        kp, kd = _gains(n, kp=self.kp, kd=self.kd)
+    def joint_loop(self, n: int) -> dict | None:
+        """The per-joint loop this law closes, for ``torquelab.analysis.sampling_stability`` (None: coupled gains)."""
+        gains = _per_joint(n, kp=self.kp, kd=self.kd)
+        if gains is None:
+            return None
+        kp, kd = gains
         return {"kp": kp, "kd": kd,
                 "ki": None, "acceleration": True, "model": self.model}
 
@@ -148,8 +152,8 @@ class ComputedTorque(CompiledLaw):
             return None
 
     def parameters(self, n: int) -> tuple:
-        """``(kp, kd)``, shape (n,) each."""
-        return (self.kp, self.kd)
+        """``(K0, K1)``, shape (n, n) each (one gain per joint: diagonal)."""
+        return _gains(n, kp=self.kp, kd=self.kd)
 
     def __repr__(self) -> str:
         return f"ComputedTorque(model={self.model.name!r}, kp={self.kp.tolist()}, kd={self.kd.tolist()})"

@@ -34,7 +34,7 @@ import numpy as np
 from .._jit import jit
 from .._validation import check_diagonal_gain, check_gain, check_int, strict_kwargs
 from ._compiled import CompiledLaw
-from .pd import _gains
+from .pd import _per_joint
 
 __all__ = ["PID", "pid_step", "pid_limited_step"]
 
@@ -203,7 +203,7 @@ class PID(CompiledLaw):
 
     def joint_loop(self, n: int) -> dict:
         """The per-joint loop this law closes, for ``torquelab.analysis.sampling_stability``."""
-        kp, kd, ki = _gains(n, kp=self.kp, kd=self.kd, ki=self.ki)
+        kp, kd, ki = _per_joint(n, kp=self.kp, kd=self.kd, ki=self.ki)  # one gain per joint (PID's are)
         return {"kp": kp, "kd": kd,
                 "ki": ki, "acceleration": False, "model": None}
 
