@@ -16,16 +16,9 @@ _STILL = 1e-9  # rad: a joint whose target is closer than this to its start has 
 def settling_time(result, *, tolerance: float = 0.02) -> np.ndarray:
     """Time after which each joint's error stays within its settling band around its final value.
 
-    The band of joint i is ``max(tolerance * max_t |e_i(t) - e_i(end)|, 1e-9)``:
-    a fraction of the largest distance of the error from where it ends. For
-    a step that is the classic "2 % of the move" (the distance is largest at
-    the start); for a joint given no move of its own, pushed about by the
-    others, it is 2 % of how far it was pushed (a band relative to its own
-    move of ~0 would be round-off, and the joint would "settle" only at the
-    end of the run). A joint whose error never leaves the band (it never
-    moves) settles at 0 s. One still ringing at the end settles only in its
-    last samples (the band is about its last value); ``nan`` only where the
-    error is not finite.
+    :meth:`torquelab.Result.settling_time` (the one definition: the band is
+    2 % of the error's largest distance from its final value; 0 s for a joint
+    that never leaves it, ``nan`` for one still outside at the end).
 
     Parameters
     ----------

@@ -76,9 +76,9 @@ def run(args) -> int:
     from .._io import atomic_write
     from ..experiment import build, load
     from ..experiment._compare import compared, copy_sources, run_folder, write_comparison
-    from ..experiment._run import EXPERIMENT_FILE, METRIC_COLUMNS, _dump_yaml, write_run
+    from ..experiment._run import EXPERIMENT_FILE, _dump_yaml, write_run
     from ..experiment._wrappers import StopRequest
-    from .cmd_run import (EXIT_FAILED, EXIT_INTERRUPTED, EXIT_OK, format_table, interruptible, output_folder, progress_bar,
+    from .cmd_run import (EXIT_FAILED, EXIT_INTERRUPTED, EXIT_OK, interruptible, output_folder, progress_bar,
                           simulate_or_explain, stopping_notice)
 
     ex, data = load(args.experiment, args.overrides)
@@ -120,12 +120,8 @@ def run(args) -> int:
         from .._outputs import record
 
         record(out, set(os.listdir(out)) - before)  # the comparison's files and run folders: --overwrite's to remove
-    columns = ["controller", "status"] + [f"{c} [{u}]" for c, u in METRIC_COLUMNS[1:]]
-    rows = [[s["controller"], s["status"]] + [s[c] for c, _ in METRIC_COLUMNS[1:]] for s in summary]
-    print(f"{name}: {len(results)} controllers on {builts[0].plant.name} (worst joint of each metric)")
-    print(format_table(columns, rows))
-    for label, text in failures.items():
-        print(f"{label}: {text}")
+    print_comparison(f"{name}: {len(results)} controllers on {builts[0].plant.name} (worst joint of each metric)",
+                     summary, failures)
     print(f"results, plots and report.html written to {os.path.abspath(out)}/")
     if stop.requested:
         return EXIT_INTERRUPTED
@@ -134,3 +130,16 @@ def run(args) -> int:
 
 def _notice(text: str) -> None:
     print(text, file=sys.stderr, flush=True)
+
+
+def print_comparison(title: str, summary: list[dict], failures: dict[str, str]) -> None:
+    """The comparison's table (worst joint of each metric) under ``title``, then each failed run's reason."""
+    from ..experiment._run import METRIC_COLUMNS
+    from .cmd_run import format_table
+
+    columns = ["controller", "status"] + [f"{c} [{u}]" for c, u in METRIC_COLUMNS[1:]]
+    rows = [[s["controller"], s["status"]] + [s[c] for c, _ in METRIC_COLUMNS[1:]] for s in summary]
+    print(title)
+    print(format_table(columns, rows))
+    for label, text in failures.items():
+        print(f"{label}: {text}")

@@ -98,9 +98,8 @@ def _saved_run(folder: str, file: str):
 def _show_comparison(args, folder: str) -> int:
     """A comparison's folder: each run's result read back, the table, overlaid plots and report written again."""
     from ..experiment._compare import read_comparison, write_comparison
-    from ..experiment._run import EXPERIMENT_FILE, METRIC_COLUMNS, RESULT_FILE, failure_text
+    from ..experiment._run import EXPERIMENT_FILE, RESULT_FILE, failure_text
     from .cmd_demo import _output_folder
-    from .cmd_run import format_table
 
     if args.animate:
         raise ValueError("--animate: a comparison has no one arm to animate; show one of its run folders")
@@ -131,12 +130,9 @@ def _show_comparison(args, folder: str) -> int:
     summary = write_comparison(out, info["name"], description, results, folders if out == folder else
                                {k: os.path.relpath(os.path.join(folder, v), out) for k, v in folders.items()},
                                failures, experiment_yaml=text, plots=not args.no_plots)
-    columns = ["controller", "status"] + [f"{c} [{u}]" for c, u in METRIC_COLUMNS[1:]]
-    rows = [[s["controller"], s["status"]] + [s[c] for c, _ in METRIC_COLUMNS[1:]] for s in summary]
-    print(f"{info['name']}: {len(results)} controllers (worst joint of each metric)")
-    print(format_table(columns, rows))
-    for label, why in failures.items():
-        print(f"{label}: {why}")
+    from .cmd_compare import print_comparison
+
+    print_comparison(f"{info['name']}: {len(results)} controllers (worst joint of each metric)", summary, failures)
     record(out, set(os.listdir(out)) - before)
     print(f"plots and report.html written to {os.path.abspath(out)}/")
     return 0

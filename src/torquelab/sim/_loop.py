@@ -239,13 +239,7 @@ class ControlPeriod:
                 rows[:] = np.nan
                 return
             for name, shape in fields:
-                value = getattr(ref, name, None)
-                if getattr(value, "shape", None) != shape:
-                    raise ValueError(
-                        f"reference: at t = {t:g} s its .{name} is "
-                        + ("missing" if value is None else f"of shape {np.shape(value)}")
-                        + f"; a {kind!r} reference gives .{name} of shape {shape} at every time"
-                    )
+                check_field(ref, name, shape, kind, t)
             reference_rows(ref, kind, n, rows)
             current[0] = ref
 
@@ -278,14 +272,7 @@ class ControlPeriod:
             uc_log[k] = u_cmd
             u_log[k] = u
             for name, log, shape in ref_logs:
-                value = getattr(ref, name, None)
-                if getattr(value, "shape", None) != shape:
-                    raise ValueError(
-                        f"reference: at t = {t:g} s its .{name} is "
-                        + ("missing" if value is None else f"of shape {np.shape(value)}")
-                        + f"; a {kind!r} reference gives .{name} of shape {shape} at every time"
-                    )
-                log[k] = value
+                log[k] = check_field(ref, name, shape, kind, t)
 
         return record
 
@@ -371,3 +358,16 @@ def state_names(controller: Any, n_z: int) -> tuple[str, ...]:
             or len(set(names)) != n_z:
         raise ValueError(f"controller.state_names: expected {n_z} distinct str (one per state), got {names!r:.80}")
     return tuple(names)
+
+
+def check_field(ref: Any, name: str, shape: tuple, kind: str, t: float):
+    """``ref.name``, which must have ``shape`` at every sample (a field of the wrong shape is an error, never
+    broadcast); ValueError naming the field and the time otherwise."""
+    value = getattr(ref, name, None)
+    if getattr(value, "shape", None) != shape:
+        raise ValueError(
+            f"reference: at t = {t:g} s its .{name} is "
+            + ("missing" if value is None else f"of shape {np.shape(value)}")
+            + f"; a {kind!r} reference gives .{name} of shape {shape} at every time"
+        )
+    return value
