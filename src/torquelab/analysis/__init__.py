@@ -7,7 +7,7 @@ steady-state offsets and tracking metrics. Computing only; plotting lives in
 - :func:`pd_equilibrium`: where PD settles under gravity, ``Kp e = -g(q)``.
 - :func:`lyapunov`: V(t) along a Result for whichever law ran (the law's own function);
   :func:`pd_lyapunov`, :func:`computed_torque_lyapunov`: V(t) along a Result;
-  :func:`slotine_li_lyapunov`, :func:`adaptive_inverse_dynamics_lyapunov`,
+  :func:`slotine_li_lyapunov`, :func:`adaptive_inverse_dynamics_lyapunov` (:func:`adaptive_filter_lag`),
   :func:`robust_inverse_dynamics_lyapunov`, :func:`passivity_robust_lyapunov`
   for the laws of uncertain models.
 - :func:`identify`: least squares on the base regressor from a run.
@@ -19,7 +19,7 @@ steady-state offsets and tracking metrics. Computing only; plotting lives in
 from ._equilibrium import PDEquilibrium, pd_equilibrium
 from ._identify import IdentificationResult, identify
 from ._lyapunov import LyapunovTrace, computed_torque_lyapunov, error_system_matrix, lyapunov, pd_lyapunov
-from ._lyapunov_adaptive import (adaptive_inverse_dynamics_lyapunov, passivity_robust_lyapunov,
+from ._lyapunov_adaptive import (adaptive_filter_lag, adaptive_inverse_dynamics_lyapunov, passivity_robust_lyapunov,
                                  robust_inverse_dynamics_lyapunov, slotine_li_lyapunov)
 from ._metrics import TrackingMetrics, settling_time, tracking_metrics
 from ._properties import PropertiesReport, PropertyCheck, check_properties
@@ -34,6 +34,7 @@ __all__ = [
     "SamplingStability",
     "TrackingMetrics",
     "adaptive_inverse_dynamics_lyapunov",
+    "adaptive_filter_lag",
     "check_properties",
     "computed_torque_lyapunov",
     "error_system_matrix",

@@ -14,8 +14,8 @@ from .._validation import strict_kwargs
 from ..robot import check_robot
 from ._lyapunov import LyapunovTrace, _check_result, allowance, hold_terms
 
-__all__ = ["slotine_li_lyapunov", "adaptive_inverse_dynamics_lyapunov", "robust_inverse_dynamics_lyapunov",
-           "passivity_robust_lyapunov"]
+__all__ = ["slotine_li_lyapunov", "adaptive_inverse_dynamics_lyapunov", "adaptive_filter_lag",
+           "robust_inverse_dynamics_lyapunov", "passivity_robust_lyapunov"]
 
 
 def _law(law, cls_name: str, attrs):
@@ -144,8 +144,29 @@ def robust_inverse_dynamics_lyapunov(result, law, *, plant=None) -> LyapunovTrac
 def adaptive_inverse_dynamics_lyapunov(result, law, plant) -> LyapunovTrace:
     """``V = x'P x + theta_tilde' Gamma theta_tilde`` along an AdaptiveInverseDynamics run.
 
-    ``Vdot = -x'Qx`` with the true acceleration; with the filtered one, up to
-    the filter's lag.
+    ``Vdot = -x'Qx`` with the true acceleration. With the filtered one,
+    ``Vdot = -x'Qx + 2 s' M_tilde (qdd - qdd_f)``, s = M_hat^-1 B'P x,
+    ``M_tilde = M(q; theta_hat) - M(q)`` (``Y(qdd) theta_tilde - Y(qdd_f)
+    theta_tilde = M(q; theta_tilde)(qdd - qdd_f)``): the filter's lag
+    (:func:`adaptive_filter_lag` evaluates it along a run). It is the law's
+    own and is not allowed for: a V that rises by more than the allowance
+    says the filter is too slow for the gain. On a sampled run the
+    allowance (:func:`torquelab.analysis.allowance`, the zero-order hold of
+    the torque) adds, per period, what an explicit update at the samples
+    adds to the continuous law's V (margin 2 each, as there):
+
+    - the estimate's own step: ``theta_tilde' Gamma theta_tilde`` rises by
+      ``2 theta_tilde_k' Gamma d + d' Gamma d`` with d = theta_hat_k+1 -
+      theta_hat_k. The first term is the continuous law's; the second,
+      ``d' Gamma d``, the explicit step's. The projection
+      (``projection=True``) moves the estimate towards the (physical)
+      truth in the metric of Gamma when Gamma is a multiple of
+      :func:`torquelab.control.physical_metric`, so only lowers V then;
+    - the hold of the update: it uses s_k over the period where the
+      continuous law's s moves, ``|T (s_k+1 - s_k)' Y(q_k, qd_k, abar_k)
+      theta_tilde_k|`` with ``abar_k = (qd_k+1 - qd_k) / T`` the plant's mean
+      acceleration over the period (``Y(abar) theta_tilde = M_hat (abar - a)``
+      averaged: the term the update cancels).
 
     Parameters
     ----------
@@ -170,5 +191,72 @@ def adaptive_inverse_dynamics_lyapunov(result, law, plant) -> LyapunovTrace:
     n = result.q.shape[1]
     g, w, how = hold_terms(result, 2.0 * (x @ np.asarray(law.P))[:, n:], plant)
     allowed, note = allowance(result, V, g, w)
+    if len(result.t) > 1 and result.mode == "sampled":
+        allowed = allowed + 2.0 * _adaptive_sampling_terms(result, law, plant, x, n)
+        note += " + the estimate's explicit step and the hold of its update"
     return LyapunovTrace(t=result.t.copy(), V=V, name="adaptive inverse dynamics: x'P x + theta~'Gamma theta~",
                          P=np.array(law.P), allowance=allowed, allowance_note=note + how)
+
+
+def _adaptive_sampling_terms(result, law, plant, x, n) -> np.ndarray:
+    """Per period of a sampled AdaptiveInverseDynamics run, shape (K - 1,): the estimate's explicit step
+    d' Gamma d and the hold of its update |T (s_k+1 - s_k)' Y(q_k, qd_k, abar_k) theta_tilde_k| (see
+    :func:`adaptive_inverse_dynamics_lyapunov`)."""
+    T = float(result.control_period)
+    m = law.gamma.shape[0]
+    theta_hat = result.theta_hat[:, :m]
+    err = theta_hat - plant.parameters
+    BP = np.asarray(law.P)[n:]
+    s = np.array([np.linalg.solve(law.estimated_mass_matrix(q, th), BP @ xk)
+                  for q, th, xk in zip(result.q, theta_hat, x)])
+    d = np.diff(theta_hat, axis=0)
+    step = np.einsum("ki,ij,kj->k", d, law.gamma, d)
+    kernel = plant.kernel()
+    abar = np.diff(result.qd, axis=0) / T  # the plant's mean acceleration over each period
+    Yt = np.array([kernel.regressor(result.q[k], result.qd[k], abar[k]) @ err[k] for k in range(len(abar))])
+    hold = np.abs(T * np.einsum("ki,ki->k", np.diff(s, axis=0), Yt))
+    return step + hold
+
+
+@strict_kwargs
+def adaptive_filter_lag(result, law, plant) -> np.ndarray:
+    """The filter's term of Vdot along an AdaptiveInverseDynamics run, ``2 s' M_tilde (qdd - qdd_f)``, shape (K,).
+
+    s = M_hat^-1 B'P x, M_tilde = M(q; theta_hat) - M(q), qdd the plant's
+    acceleration under the logged torque (forward dynamics), qdd_f the law's
+    filtered one (from its logged filter state). Zero with a perfect
+    acceleration measurement; :func:`adaptive_inverse_dynamics_lyapunov`'s V
+    rises where it is positive and larger than x'Qx.
+
+    Parameters
+    ----------
+    result : Result
+        A run of ``law``.
+    law : AdaptiveInverseDynamics
+        The law that ran.
+    plant : Robot
+        The true robot: M(q), its forward dynamics.
+
+    Returns
+    -------
+    ndarray, shape (K,)
+        Units of V per second.
+    """
+    _check_result(result)
+    law = _law(law, "AdaptiveInverseDynamics", ("P", "gamma"))
+    plant = check_robot(plant, "plant")
+    n = result.q.shape[1]
+    m = law.gamma.shape[0]
+    x = np.hstack([result.q - result.q_des, result.qd - result.qd_des])
+    theta_hat = result.theta_hat[:, :m]
+    w = np.asarray(result.z)[:, m:m + n]  # the filter state, after theta_hat (the law's state layout)
+    qddf = result.qdd_des + (x[:, n:] - w) / law.filter_time_constant()
+    kernel = plant.kernel()
+    BP = np.asarray(law.P)[n:]
+    out = np.empty(len(result.t))
+    for k in range(len(result.t)):
+        Mh = law.estimated_mass_matrix(result.q[k], theta_hat[k])
+        s = np.linalg.solve(Mh, BP @ x[k])
+        qdd = kernel.forward(result.q[k], result.qd[k], result.u[k])
+        out[k] = 2.0 * s @ (Mh - kernel.mass(result.q[k])) @ (qdd - qddf[k])
+    return out

@@ -11,7 +11,7 @@ from ._base import Controller, ControllerCheckError, check_controller, check_pro
 from ._compiled import CompiledLaw, check_compiled, compiled_pair, law_signature, ref_width, reference_rows
 from .combinators import Disturbance, Disturbed, Measured
 from ._find import ENTRY_POINT_GROUP, find_law, installed_laws
-from .adaptive import AdaptiveInverseDynamics, SlotineLi
+from .adaptive import AdaptiveInverseDynamics, SlotineLi, physical_metric
 from .computed_torque import ComputedTorque
 from .open_loop import ConstantTorque
 from .pd import PD, PDGravity
@@ -40,6 +40,7 @@ __all__ = [
     "SlotineLi",
     "TaskSpaceInverseDynamics",
     "VoltageDrive",
+    "physical_metric",
     "available",
     "check_compiled",
     "check_controller",

@@ -40,11 +40,24 @@ so with x = [e; edot], ``A' P + P A = -Q``:
 ``theta_hat' = -Gamma^-1 Y(q, qd, qdd)' M_hat^-1 B' P x`` makes
 ``V = x'Px + theta_tilde' Gamma theta_tilde`` decrease, ``Vdot = -x'Qx``. Unlike
 the other laws it needs the **joint acceleration** qdd and the inverse of
-the *estimated* inertia matrix. torquelab gives it a filtered derivative of
-the measured velocity, part of the law's state: ``w' = (qd - w) / tau``,
-``qdd_f = (qd - w) / tau`` (a first-order filter of bandwidth 1 / tau on qdd);
-the theory's Vdot = -x'Qx then holds up to the filter's lag. A singular
-``M_hat`` stops the run (the estimate left the physical set).
+the *estimated* inertia matrix. The reference's acceleration is known; only
+the error's is measured, by a filtered derivative of the velocity error in
+the law's state: ``w' = (edot - w) / tau``, ``qdd_f = qdd_des + (edot - w) /
+tau`` (a first-order filter of bandwidth 1 / tau on the error's
+acceleration), w(0) = 0, which is edot(0) on a run started on the
+reference. With it ``Vdot = -x'Qx + 2 s' M_tilde (qdd - qdd_f)``, s = M_hat^-1
+B'P x, ``M_tilde = M(q; theta_tilde)`` (since ``[Y(qdd) - Y(qdd_f)] theta_tilde
+= M(q; theta_tilde)(qdd - qdd_f)``): the filter's lag, which
+:func:`torquelab.analysis.adaptive_filter_lag` evaluates along a run. Filtering
+the whole measured velocity instead (from w(0) = 0) puts the reference's
+jerk into the lag (tau qddd_des, a term linear in the error, not quadratic)
+and a fake acceleration qd(0) / tau into the first update: at Gamma = 0.05 on
+the two-link arm it raised V by 20 % (tau = 5 ms), the estimate left the set
+where M_hat is positive definite and the run stopped (issue 21). A singular
+``M_hat`` stops the run (the estimate left the physical set); with
+``projection=True`` the estimate stays physical at every sample, as
+Slotine-Li's, and the filter is discretised exactly (``w_next = w + (1 -
+exp(-T / tau)) (edot - w)``, ``qdd_f = qdd_des + (w_next - w) / T``).
 """
 
 from __future__ import annotations
@@ -66,7 +79,7 @@ from ._gains import error_system_P, spd_gain
 from .robust import passivity_errors
 
 __all__ = ["AdaptiveInverseDynamics", "SlotineLi", "slotine_li_step", "adaptive_step", "gamma_apply",
-           "gamma_rows"]
+           "gamma_rows", "physical_metric"]
 
 
 def gamma_rows(gamma_inverse: np.ndarray) -> tuple[bool, np.ndarray]:
@@ -127,8 +140,10 @@ def adaptive_step(t, q, qd, ref, z, p, K, u, z_out):
     """Adaptive inverse dynamics (see the module docstring); z = [theta_hat (13 n); w (n)].
 
     u = Y(q, qd, qd, a) theta_hat; s = M_hat^-1 B'P x with M_hat = M(q; theta_hat) (CRBA on the estimate);
-    theta_hat' = -Gamma^-1 Y(q, qd, qd, qdd_f)' s, w' = qdd_f = (qd - w) / tau.
-    p = (Kp (n, n), Kd (n, n), B'P (n, 2 n), (tau,), diagonal Gamma^-1?, Gamma^-1 rows).
+    theta_hat' = -Gamma^-1 Y(q, qd, qd, qdd_f)' s, qdd_f = qdd_des + (edot - w) / tau, w' = (edot - w) / tau.
+    With projection (a discrete update at period T) tau is the effective T / (1 - exp(-T / tau)) and the next
+    state is [Pi(theta_hat + T theta_hat'); w + T w'] (w + (1 - exp(-T / tau)) (edot - w): exact under the hold).
+    p = (Kp (n, n), Kd (n, n), B'P (n, 2 n), (tau, projection, T), diagonal Gamma^-1?, Gamma^-1 rows).
     """
     kp, kd, BP, tau_row, diagonal, G = p
     n = q.shape[0]
@@ -144,9 +159,9 @@ def adaptive_step(t, q, qd, ref, z, p, K, u, z_out):
     model, ws = K[0], K[1]
     passivity_kinematics(model, ws, q, qd, qd, a, a)
     passivity_torque(model, ws, z, qd, qd, a, u)
-    tau = tau_row[0]
-    for j in range(n):
-        qddf[j] = (qd[j] - z[m + j]) / tau
+    tau = tau_row[0]  # with projection, the effective T / (1 - exp(-T / tau_filter))
+    for j in range(n):  # qdd_f = qdd_des + the filtered derivative of edot (w the filter state, w(0) = 0 = edot(0))
+        qddf[j] = ref[2, j] + (ed[j] - z[m + j]) / tau
     # M_hat: the composite-rigid-body algorithm on the estimate's inertias and armature
     frame = model[2]
     est = np.empty((n, 21))
@@ -167,11 +182,56 @@ def adaptive_step(t, q, qd, ref, z, p, K, u, z_out):
     passivity_transpose(model, ws, qd, qd, qddf, sol, w)
     gamma_apply(diagonal, G, w, z_out[:m])
     for j in range(n):
-        z_out[m + j] = qddf[j]
+        z_out[m + j] = (ed[j] - z[m + j]) / tau
+    if tau_row[1] != 0.0:
+        T = tau_row[2]
+        finite = True
+        for j in range(m + n):
+            z_out[j] = z[j] + T * z_out[j]
+            finite = finite and math.isfinite(z_out[j])
+        if finite:  # else the run stops and names the entry
+            project_physical_into(z_out[:m], n, z_out[:m])
 
 
 def _gamma_inverse(gamma: np.ndarray) -> np.ndarray:
     return np.linalg.inv(gamma)
+
+
+def physical_metric(n: int) -> np.ndarray:
+    """W, shape (13 n, 13 n): the metric in which the physical projection is the nearest point, ``|J(theta)|_F^2 =
+    theta' W theta`` per link (J the pseudo-inertia, see the module docstring), the identity on armature, damping
+    and Coulomb.
+
+    With ``gamma = c * physical_metric(n)`` (c > 0) the projection is
+    non-expansive in the Lyapunov function's ``theta_tilde' Gamma
+    theta_tilde``, so the projected laws keep the unprojected law's
+    guarantee exactly; with another Gamma only approximately. Per link, in
+    ``m, m c (3), Ixx, Ixy, Iyy, Ixz, Iyz, Izz``: ``m`` enters J once (weight
+    1); each ``m c_i`` and each product of inertia twice (weight 2); the
+    diagonal block ``tr(I_o)/2 1 - I_o`` maps ``(Ixx, Iyy, Izz)`` by
+    ``S = [[-1, 1, 1], [1, -1, 1], [1, 1, -1]] / 2``, weight ``S'S``.
+
+    Parameters
+    ----------
+    n : int
+        Number of joints (links).
+
+    Returns
+    -------
+    ndarray, shape (13 n, 13 n)
+        Symmetric positive definite (eigenvalues 1/4 to 2).
+    """
+    link = np.zeros((10, 10))
+    link[0, 0] = 1.0
+    for j in (1, 2, 3, 5, 7, 8):  # m c_x, m c_y, m c_z, Ixy, Ixz, Iyz: twice in J
+        link[j, j] = 2.0
+    S = 0.5 * (np.ones((3, 3)) - 2.0 * np.eye(3))
+    diag = [4, 6, 9]  # Ixx, Iyy, Izz
+    link[np.ix_(diag, diag)] = S.T @ S
+    W = np.eye(13 * int(n))
+    for i in range(int(n)):
+        W[10 * i:10 * i + 10, 10 * i:10 * i + 10] = link
+    return W
 
 
 def project_physical(theta: np.ndarray, n: int) -> np.ndarray:
@@ -274,8 +334,9 @@ class AdaptiveInverseDynamics(CompiledLaw):
 
     ``theta_hat' = -Gamma^-1 Y(q, qd, qdd_f)' M_hat^-1 B' P x`` with x = [e; edot],
     ``A'P + PA = -Q`` and qdd_f the filtered acceleration (see the module
-    docstring: this law needs the acceleration; torquelab filters the measured
-    velocity). State: theta_hat (13 n), then the filter state w (n).
+    docstring: this law needs the acceleration; torquelab takes the
+    reference's and filters the error's, ``qdd_f = qdd_des + (edot - w) /
+    tau``). State: theta_hat (13 n), then the filter state w (n), w(0) = 0.
 
     Parameters
     ----------
@@ -289,12 +350,38 @@ class AdaptiveInverseDynamics(CompiledLaw):
         Time constant of the acceleration filter [s], > 0.
     Q : array_like, shape (2n, 2n), optional
         Symmetric positive definite; default the identity.
+    projection : bool
+        Keep the estimate physically consistent, as :class:`SlotineLi`'s
+        projection (the module docstring), so that ``M_hat`` stays positive
+        (semi-)definite whatever the gain; the state is then updated at the
+        samples (``state_update = "discrete"``) and the filter is the exact
+        discretisation of ``w' = (edot - w) / tau`` under the hold, stable for
+        any tau (the plain law's Euler step is unstable for tau < T / 2).
+        Needs ``control_period``. Give ``gamma`` as a multiple of
+        :func:`physical_metric` for the Lyapunov guarantee to hold exactly.
+        Default False.
+    control_period : float, optional
+        T [s] of the run, required with ``projection``; the simulator refuses
+        a run at another period.
     """
 
     @strict_kwargs
-    def __init__(self, model, *, kp, kd, gamma, tau=0.005, Q=None) -> None:
+    def __init__(self, model, *, kp, kd, gamma, tau=0.005, Q=None, projection=False, control_period=None) -> None:
         model = check_robot(model, "model")
         n = model.n
+        if not isinstance(projection, (bool, np.bool_)):
+            raise ValueError(f"projection: expected True or False, got {projection!r}")
+        self.projection = bool(projection)
+        if self.projection:
+            if control_period is None:
+                raise ValueError("control_period: the projected law updates its estimate and filter at each "
+                                 "sample; give the run's control period")
+            self.control_period = check_finite_scalar(control_period, "control_period", positive=True)
+            self.state_update = "discrete"
+        elif control_period is not None:
+            raise ValueError("control_period: only with projection=True (the plain law is continuous)")
+        else:
+            self.control_period = None
         self.model = model
         self._kernel = model.kernel()
         self.n = n
@@ -308,7 +395,7 @@ class AdaptiveInverseDynamics(CompiledLaw):
         self._gamma_inv = _gamma_inverse(self.gamma)
         self.n_states = 14 * n
         self.state_names = tuple(f"theta_hat[{x}]" for x in model.parameter_names) + tuple(
-            f"qd_filtered[{j}]" for j in model.joint_names)
+            f"edot_filtered[{j}]" for j in model.joint_names)
         self._eye = np.eye(n)
         for arr in (self.kp, self.kd, self.gamma, self.P, self._gamma_inv):
             arr.setflags(write=False)
@@ -319,8 +406,9 @@ class AdaptiveInverseDynamics(CompiledLaw):
         return self._gamma_inv
 
     def initial_state(self) -> np.ndarray:
-        """[theta_hat(0) = model.parameters; w(0) = 0], shape (14 n,)."""
-        return np.concatenate([self.model.parameters, np.zeros(self.n)])
+        """[theta_hat(0) = model.parameters (projected with ``projection``); w(0) = 0], shape (14 n,)."""
+        theta = self.model.parameters
+        return np.concatenate([project_physical(theta, self.n) if self.projection else theta, np.zeros(self.n)])
 
     def estimated_mass_matrix(self, q: np.ndarray, theta_hat: np.ndarray) -> np.ndarray:
         """M_hat(q) = M(q; theta_hat), shape (n, n): column j is ``[Y(q, 0, 0, e_j) - Y(q, 0, 0, 0)] theta_hat``.
@@ -336,13 +424,25 @@ class AdaptiveInverseDynamics(CompiledLaw):
         base = k.regressor(q, zero, zero) @ theta_hat
         return np.column_stack([k.regressor(q, zero, self._eye[j]) @ theta_hat - base for j in range(self.n)])
 
+    def filter_time_constant(self) -> float:
+        """The filter's time constant as the step uses it [s]: ``tau``, or with projection the discretised
+        filter's ``T / (1 - exp(-T / tau))`` (>= T; ``qdd_f = qdd_des + (edot - w) / that``)."""
+        return float(self._filter_row()[0])
+
     step = adaptive_step
 
     def parameters(self, n: int) -> tuple:
-        """``(Kp, Kd, B'P, (tau,), diagonal Gamma^-1?, Gamma^-1 rows)``."""
+        """``(Kp, Kd, B'P, (tau, projection, T), diagonal Gamma^-1?, Gamma^-1 rows)``: with projection, tau is the
+        effective ``T / (1 - exp(-T / tau))`` of the discretised filter."""
         diagonal, G = gamma_rows(self._gamma_inv)
         return (np.ascontiguousarray(self.kp), np.ascontiguousarray(self.kd), np.ascontiguousarray(self._BP),
-                np.array([self.tau]), diagonal, G)
+                self._filter_row(), diagonal, G)
+
+    def _filter_row(self) -> np.ndarray:
+        if not self.projection:
+            return np.array([self.tau, 0.0, 0.0])
+        T = self.control_period
+        return np.array([T / -math.expm1(-T / self.tau), 1.0, T])
 
     def __repr__(self) -> str:
         return f"AdaptiveInverseDynamics(model={self.model.name!r}, n={self.n}, tau={self.tau:g})"
