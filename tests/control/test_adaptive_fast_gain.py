@@ -144,7 +144,7 @@ def test_projected_variant_keeps_the_estimate_physical_and_v_exact(setup):
     law = C.AdaptiveInverseDynamics(model, kp=100, kd=20, gamma=GAMMA * C.physical_metric(2), tau=0.002,
                                     projection=True, control_period=T)
     res = _run(plant, law, ref, 3.0, T)
-    assert res.success, res.message
+    assert res.success and res.path == "fast", (res.message, res.path)  # the compiled loop runs the variant
     V = A.adaptive_inverse_dynamics_lyapunov(res, law, plant)
     assert V.is_nonincreasing(), (V.max_excess() / V.V[0], V.allowance_note)
     th = res.theta_hat
