@@ -75,3 +75,26 @@ def test_compare_replaces_its_run_folders(work):
     assert _cli("compare", "c.yaml", "-o", "cmp", "--no-plots", "--overwrite", cwd=work).returncode == 0
     folders = {p.name for p in (work / "cmp").iterdir() if p.is_dir()}
     assert folders == {"PD", "ComputedTorque"}  # the earlier PDGravity run is gone, not left beside
+
+
+def test_two_runs_in_the_same_second_get_their_own_default_folders(work, monkeypatch):
+    """Without -o each run gets a new runs/<name>-<timestamp> folder, -2 when the second is taken."""
+    import argparse
+    import datetime
+    import types
+
+    from torquelab.cli import cmd_run
+
+    stamp = "20261217-000000"
+    (work / "runs" / f"e-{stamp}").mkdir(parents=True)
+    (work / "runs" / f"e-{stamp}" / "result.npz").write_bytes(b"x")
+
+    class Frozen(datetime.datetime):
+        @classmethod
+        def now(cls, tz=None):
+            return cls(2026, 12, 17, 0, 0, 0)
+
+    monkeypatch.setattr(cmd_run, "_dt", types.SimpleNamespace(datetime=Frozen))
+    monkeypatch.chdir(work)
+    out, before = cmd_run.output_folder(argparse.Namespace(output=None, overwrite=False), "e")
+    assert out == os.path.join("runs", f"e-{stamp}-2") and before == set()

@@ -67,7 +67,13 @@ def output_folder(args, name: str) -> tuple[str, set[str]]:
     from .cmd_demo import _output_folder
 
     safe = re.sub(r"[^A-Za-z0-9_.-]+", "_", name) or "experiment"
-    out = args.output or os.path.join("runs", f"{safe}-{_dt.datetime.now():%Y%m%d-%H%M%S}")
+    out = args.output
+    if out is None:  # a new folder per run: a second run in the same second gets -2, -3, ...
+        stem = os.path.join("runs", f"{safe}-{_dt.datetime.now():%Y%m%d-%H%M%S}")
+        out, k = stem, 1
+        while os.path.exists(out):
+            k += 1
+            out = f"{stem}-{k}"
     _output_folder(out)
     return out, claim(out, bool(getattr(args, "overwrite", False)))
 
