@@ -404,8 +404,10 @@ def _reference(block, robot, q0: np.ndarray, source: str):
         raise _fail(source, "reference", exc) from None
 
 
-def _law(block: S.ControllerBlock, model, q0: np.ndarray, where: str, source: str, folder: str | None = None):
-    """(law, gains as used) for a controller block."""
+def _law(block: S.ControllerBlock, model, q0: np.ndarray, where: str, source: str, folder: str | None = None,
+         control_period: float | None = None):
+    """(law, gains as used) for a controller block; a law with a projected (discrete) update
+    (``projection: true``) gets the experiment's ``control_period`` unless its block gives one."""
     from ..control import find_law
 
     try:
@@ -419,7 +421,8 @@ def _law(block: S.ControllerBlock, model, q0: np.ndarray, where: str, source: st
                                                                  damping_ratio=block.damping_ratio)
         if inner_block.name == "VoltageDrive":
             raise ExperimentError(f"{source}: {where}.torque_controller: expected a torque law, got VoltageDrive")
-        inner, inner_gains = _law(inner_block, model, q0, f"{where}.torque_controller", source, folder)
+        inner, inner_gains = _law(inner_block, model, q0, f"{where}.torque_controller", source, folder,
+                                  control_period)
         if model.actuators is None:
             raise ExperimentError(f"{source}: {where}: VoltageDrive needs actuators, and {model.name!r} has none "
                                   "(robot.actuators, or a robot option such as actuators: true)")
@@ -440,8 +443,12 @@ def _law(block: S.ControllerBlock, model, q0: np.ndarray, where: str, source: st
     kwargs = dict(args)
     import inspect
 
-    if "model" in inspect.signature(cls.__init__).parameters:
+    accepted = inspect.signature(cls.__init__).parameters
+    if "model" in accepted:
         kwargs["model"] = model
+    if "control_period" in accepted and "control_period" not in given and kwargs.get("projection") is True \
+            and control_period is not None:
+        kwargs["control_period"] = args["control_period"] = control_period  # the run's: written back as used
     try:
         law = cls(**kwargs)
     except (ValueError, TypeError) as exc:
@@ -519,7 +526,7 @@ def build(experiment: S.Experiment, *, source: str = "experiment", source_dir: s
     q0 = _joints(ex.initial.q, plant, "initial.q", source)
     qd0 = _joints(ex.initial.qd, plant, "initial.qd", source)
     reference = _reference(ex.reference, plant, q0, source)
-    law, gains = _law(block, model, q0, "controller", source, source_dir)
+    law, gains = _law(block, model, q0, "controller", source, source_dir, ex.control_period)
     n_states, output, kind, update = check_protocol(law)
     ref_kind = getattr(reference, "kind", "joint")
     if kind != ref_kind:
