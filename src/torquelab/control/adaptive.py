@@ -253,6 +253,24 @@ def project_physical(theta: np.ndarray, n: int) -> np.ndarray:
     return out
 
 
+def _projection_options(law, projection, control_period, what: str) -> None:
+    """Set ``law.projection``, ``law.control_period`` (and the discrete ``state_update`` of a projected law, which
+    updates ``what`` at each sample), checked."""
+    if not isinstance(projection, (bool, np.bool_)):
+        raise ValueError(f"projection: expected True or False, got {projection!r}")
+    law.projection = bool(projection)
+    if law.projection:
+        if control_period is None:
+            raise ValueError(f"control_period: the projected law updates {what} at each sample; give the run's "
+                             "control period")
+        law.control_period = check_finite_scalar(control_period, "control_period", positive=True)
+        law.state_update = "discrete"
+    elif control_period is not None:
+        raise ValueError("control_period: only with projection=True (the plain law is continuous)")
+    else:
+        law.control_period = None
+
+
 class SlotineLi(CompiledLaw):
     """Slotine and Li's adaptive law: ``u = Y(q, qd, v, vdot) theta_hat - K r``, ``theta_hat' = -Gamma^-1 Y' r``.
 
@@ -283,19 +301,7 @@ class SlotineLi(CompiledLaw):
     def __init__(self, model, *, lam, kd, gamma, projection=False, control_period=None) -> None:
         model = check_robot(model, "model")
         n = model.n
-        if not isinstance(projection, (bool, np.bool_)):
-            raise ValueError(f"projection: expected True or False, got {projection!r}")
-        self.projection = bool(projection)
-        if self.projection:
-            if control_period is None:
-                raise ValueError("control_period: the projected law updates its estimate at each sample; "
-                                 "give the run's control period")
-            self.control_period = check_finite_scalar(control_period, "control_period", positive=True)
-            self.state_update = "discrete"
-        elif control_period is not None:
-            raise ValueError("control_period: only with projection=True (the plain law is continuous)")
-        else:
-            self.control_period = None
+        _projection_options(self, projection, control_period, "its estimate")
         self.model = model
         self.n = n
         self.lam = spd_gain(lam, "lam", n)
@@ -369,19 +375,7 @@ class AdaptiveInverseDynamics(CompiledLaw):
     def __init__(self, model, *, kp, kd, gamma, tau=0.005, Q=None, projection=False, control_period=None) -> None:
         model = check_robot(model, "model")
         n = model.n
-        if not isinstance(projection, (bool, np.bool_)):
-            raise ValueError(f"projection: expected True or False, got {projection!r}")
-        self.projection = bool(projection)
-        if self.projection:
-            if control_period is None:
-                raise ValueError("control_period: the projected law updates its estimate and filter at each "
-                                 "sample; give the run's control period")
-            self.control_period = check_finite_scalar(control_period, "control_period", positive=True)
-            self.state_update = "discrete"
-        elif control_period is not None:
-            raise ValueError("control_period: only with projection=True (the plain law is continuous)")
-        else:
-            self.control_period = None
+        _projection_options(self, projection, control_period, "its estimate and filter")
         self.model = model
         self._kernel = model.kernel()
         self.n = n
