@@ -28,7 +28,7 @@ import numpy as np
 
 from .._validation import check_finite_scalar, check_int, strict_kwargs
 from ..robot import Robot
-from ._fast import _PIECE_STEPS, MAX_SUBSTEPS, _numba_available, plan as fast_plan
+from ._fast import MAX_SUBSTEPS, _numba_available, in_pieces, piece_samples, plan as fast_plan
 from ._loop import Setup
 from ._messages import blow_up_message, law_failure_message, law_raised_message, limit_notes, reached_message
 from ._batch_result import BatchResult, Rollout
@@ -383,20 +383,7 @@ class _Plan:
 
         vel_limits = {id(s): np.ascontiguousarray(s.plant.velocity_limits, dtype=float) for s in self.setups}
         raised: dict[int, BaseException] = {}
-        chunk = max(1, _PIECE_STEPS // int(substeps))
-
-        def pieces(loop, step, fixed, state, logs_i, outs_i, at):
-            """One rollout in pieces of at most _PIECE_STEPS plant steps (Ctrl-C lands between them; a run in
-            pieces is the run in one)."""
-            k, steps = 0, 0
-            while True:
-                b = min(K, k + chunk)
-                st, la, sp = loop(step, *fixed, *state, *logs_i, *outs_i, k, b, False, at)
-                steps += sp
-                if st != 0 or b == K:
-                    return st, la, steps
-                state = (outs_i[0].copy(), outs_i[1].copy(), outs_i[2].copy())
-                k = b
+        most = piece_samples(substeps)
 
         def group(a: int, b: int) -> None:
             """Rollouts a .. b - 1, with their own scratch logs (groups may run at once on threads)."""
@@ -416,7 +403,9 @@ class _Plan:
                 logs_i = (t_log, ql, qdl, ul, ucl, zl, rql, rqdl, rqddl)
                 outs_i = (q_end[i], v_end[i], z_end[i], law_u[i], law_z[i])
                 try:
-                    st, la, sp = pieces(loop, step, fixed, (q0s[i].copy(), qd0s[i].copy(), z0), logs_i, outs_i, at)
+                    st, la, sp = in_pieces(
+                        lambda k0, k1, state: loop(step, *fixed, *state, *logs_i, *outs_i, k0, k1, False, at),
+                        (q0s[i].copy(), qd0s[i].copy(), z0), K, most, outs_i[:3])
                 except Exception as exc:  # the law raised: this rollout stops at that sample, the others go on
                     la = int(at[0])
                     st, sp = 6, la

@@ -85,6 +85,26 @@ def _said_if_slow(announce, said: list):
         timer.cancel()
 
 
+def piece_samples(substeps: int) -> int:
+    """The most samples a piece of a run may hold: ``_PIECE_STEPS`` plant steps at ``substeps`` a sample."""
+    return max(1, _PIECE_STEPS // int(substeps))
+
+
+def in_pieces(piece, state, K: int, most: int, out):
+    """Samples 0 .. K - 1 in pieces of at most ``most`` samples, so Ctrl-C lands between them (a run in pieces is
+    the run in one): ``piece(k0, k1, state) -> (status, last, steps)`` runs k0 .. k1 - 1 from ``state`` and
+    leaves the final state in the arrays ``out``. Returns ``(status, last, steps)`` of the whole run."""
+    k, steps = 0, 0
+    while True:
+        b = min(K, k + most)
+        status, last, done = piece(k, b, state)
+        steps += done
+        if status != 0 or b == K:
+            return status, last, steps
+        state = tuple(a.copy() for a in out)
+        k = b
+
+
 class SampledRun:
     """A sampled run: the one control period (``_compiled_loop._sampled_loop``) over K samples, in pieces when
     watched, with its failures worded by ``_messages``. :class:`FastRun` runs it compiled, :class:`GeneralRun` as
@@ -108,20 +128,7 @@ class SampledRun:
     def _task_log(self, period, K: int) -> None:
         """Log the tool's pose and sigma_min for the first K samples (left to TaskRun.log here)."""
 
-    def _pieces(self, piece, state, K: int, out):
-        """The run in pieces of at most ``_PIECE_STEPS`` plant steps: Ctrl-C lands between them (a run in pieces
-        is the run in one)."""
-        k, steps = 0, 0
-        while True:
-            b = min(K, k + self._chunk)
-            status, last, done = piece(k, b, state)
-            steps += done
-            if status != 0 or b == K:
-                return status, last, steps
-            state = tuple(a.copy() for a in out)
-            k = b
-
-    def _watched(self, piece, state, K: int, T: float, out):
+    def _watched(self, piece, state, K: int, T: float, out, most: int):
         """The run in pieces: at most 1/200 of the run each, cut at the watcher's report times.
 
         Before each piece, a stop request ends the run with a NaN output at the
@@ -132,7 +139,7 @@ class SampledRun:
         ends the run at the next. A run in pieces is the run in one.
         """
         watcher = self.watcher
-        chunk = min(max(1, math.ceil(K / _PIECES)), self._chunk)
+        chunk = min(max(1, math.ceil(K / _PIECES)), most)
         k, steps = 0, 0
 
         def stop_at(k: int, state, steps: int):
@@ -208,12 +215,12 @@ class SampledRun:
                 q_out[:], v_out[:], z_out[:] = period.q[k], period.qd[k], period.z[k]
                 return 6, k, k - k0
 
-        self._chunk = max(1, _PIECE_STEPS // int(substeps))
+        most = piece_samples(substeps)
         with np.errstate(invalid="ignore", over="ignore"):  # a law's overflow to inf is the run's to report
             if self.watcher is None:
-                status, last, steps = self._pieces(piece, state, K, (q_out, v_out, z_out))
+                status, last, steps = in_pieces(piece, state, K, most, (q_out, v_out, z_out))
             else:
-                status, last, steps = self._watched(piece, state, K, T, (q_out, v_out, z_out))
+                status, last, steps = self._watched(piece, state, K, T, (q_out, v_out, z_out), most)
         if s.kind == "task":
             self._task_log(period, last + 1)
         success, message = True, reached_message(K, T)
