@@ -55,15 +55,14 @@ def read(folder: str) -> list[str] | None:
                          "nothing was deleted") from None
 
 
-def record(folder: str, entries, *, keep_listed: bool = True) -> None:
-    """Write the manifest of ``folder``: ``entries`` (names inside it) and, with ``keep_listed``, what an
-    earlier manifest there listed that still exists (a run rewritten in place keeps owning its older files)."""
+def record(folder: str, entries) -> None:
+    """Write the manifest of ``folder``: ``entries`` (names inside it) and what an earlier manifest there listed
+    that still exists (a run rewritten in place keeps owning its older files)."""
     names = {check_plain_name(e, "entry") for e in entries}
-    if keep_listed:
-        try:
-            names |= {e for e in (read(folder) or []) if os.path.lexists(os.path.join(folder, e))}
-        except ValueError:
-            pass
+    try:
+        names |= {e for e in (read(folder) or []) if os.path.lexists(os.path.join(folder, e))}
+    except ValueError:
+        pass
     names.discard(MANIFEST)
     blob = json.dumps({"format": 1, "entries": sorted(names)}, indent=1).encode()
     atomic_write(os.path.join(folder, MANIFEST), lambda fh: fh.write(blob))

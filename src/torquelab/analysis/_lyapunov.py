@@ -88,10 +88,7 @@ class LyapunovTrace:
         return float(max(np.diff(self.V).max(), 0.0))
 
     def _allowed(self) -> np.ndarray:
-        if self.allowance is not None:
-            return self.allowance
-        scale = np.abs(self.V[np.isfinite(self.V)]).max(initial=0.0)
-        return np.full(max(self.V.shape[0] - 1, 0), _ROUND_OFF * scale)
+        return self.allowance if self.allowance is not None else _round_off(self.V)
 
     def max_excess(self) -> float:
         """The largest rise of V beyond its :attr:`allowance` between samples (0 when none; nan for a
@@ -127,6 +124,12 @@ class LyapunovTrace:
 
 # the round-off of evaluating V: a few hundred operations on float64 numbers of the size of max |V|
 _ROUND_OFF = 1e3 * np.finfo(np.float64).eps
+
+
+def _round_off(V: np.ndarray) -> np.ndarray:
+    """The round-off allowance of each step of V, shape (K - 1,): ``_ROUND_OFF max |V|`` over its finite values."""
+    scale = np.abs(V[np.isfinite(V)]).max(initial=0.0)
+    return np.full(max(V.shape[0] - 1, 0), _ROUND_OFF * scale)
 
 
 def allowance(result, V: np.ndarray, gradient: np.ndarray, signal: np.ndarray) -> tuple[np.ndarray, str]:
@@ -170,9 +173,7 @@ def allowance(result, V: np.ndarray, gradient: np.ndarray, signal: np.ndarray) -
         What it is made of.
     """
     K = V.shape[0]
-    with np.errstate(invalid="ignore"):
-        scale = np.abs(V[np.isfinite(V)]).max(initial=0.0)
-    out = np.full(max(K - 1, 0), _ROUND_OFF * scale)
+    out = _round_off(V)
     if K < 2:
         return out, "round-off"
     if result.mode == "continuous":

@@ -15,6 +15,7 @@ calling the same compiled log, check and state step.
 
 from __future__ import annotations
 
+import functools
 import math
 import types as pytypes
 
@@ -203,6 +204,7 @@ def _no_kernel(_):
     return None
 
 
+@functools.cache
 def general_loop():
     """The general loop: :func:`_sampled_loop` itself, run by Python, with Pinocchio's plant step.
 
@@ -212,14 +214,8 @@ def general_loop():
     ``p``, ``law_model``, ``rdata`` are not read. The log, the command's check
     and the state's step are the compiled functions the compiled loop calls.
     """
-    global _GENERAL
-    if _GENERAL is None:
-        space = dict(globals(), rk4_hold=_pinocchio_step, workspace=_no_kernel, make_kernel=_no_kernel)
-        _GENERAL = pytypes.FunctionType(_sampled_loop.__code__, space, "_sampled_loop")
-    return _GENERAL
-
-
-_GENERAL = None
+    space = dict(globals(), rk4_hold=_pinocchio_step, workspace=_no_kernel, make_kernel=_no_kernel)
+    return pytypes.FunctionType(_sampled_loop.__code__, space, "_sampled_loop")
 
 
 _LOOPS: dict = {}  # signature -> the loop compiled for it (numba's own registry, keyed by what it was given)

@@ -54,6 +54,13 @@ class LawRaised(Exception):
         self.by_reference = by_reference
 
 
+def reference_raised(t: float, exc: Exception, controller: Any) -> LawRaised:
+    """The run's reference raised ``exc`` at ``t``: noted on it (when, whose run), as a :class:`LawRaised`."""
+    exc.add_note(f"(raised at t = {t:g} s in the run of {type(controller).__name__} by torquelab.simulate, "
+                 "by its reference)")
+    return LawRaised(t, exc, by_reference=True)
+
+
 class Setup:
     """A run's checked ingredients: plant, law, reference and what they declare."""
 
@@ -196,9 +203,7 @@ class ControlPeriod:
             try:
                 ref = reference(t)
             except Exception as exc:
-                exc.add_note(f"(raised at t = {t:g} s in the run of {type(controller).__name__} by torquelab.simulate, "
-                             "by its reference)")
-                raise LawRaised(t, exc, by_reference=True) from exc
+                raise reference_raised(t, exc, controller) from exc
             u_cmd, z_out = call(t, q, v, ref, z)
             # x @ 0 is 0 exactly when x is finite (inf * 0 and nan * 0 are nan), with no overflow
             if not (u_cmd @ zero_u == 0.0 and (not n_z or z_out @ (z_out * 0.0) == 0.0)):
@@ -233,9 +238,7 @@ class ControlPeriod:
             try:
                 ref = reference(t)
             except Exception as exc:
-                exc.add_note(f"(raised at t = {t:g} s in the run of {type(controller).__name__} by torquelab.simulate, "
-                             "by its reference)")
-                current[0], current[1] = None, LawRaised(t, exc, by_reference=True)
+                current[0], current[1] = None, reference_raised(t, exc, controller)
                 rows[:] = np.nan
                 return
             for name, shape in fields:
