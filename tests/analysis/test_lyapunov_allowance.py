@@ -72,3 +72,11 @@ def test_the_law_declared_function_carries_the_allowance(planar2):
     res = tl.simulate(planar2, ct, ref, t_final=1.0, q0=[0.3, 0.3], control_period=5e-3)
     trace, _units = tl.analysis.lyapunov(res, law=ct, plant=planar2)
     assert trace.is_nonincreasing() and "estimated" not in trace.allowance_note
+
+
+@pytest.mark.parametrize("bad, message", [("x", "expected a real number"), (np.nan, "expected a finite number"),
+                                          (-1.0, "expected a number >= 0"), ([1.0], "expected a real number")])
+def test_a_bad_tolerance_is_named(planar2, bad, message):
+    res = tl.simulate(planar2, PD(30.0, 5.0), tl.trajectory.Setpoint([0.6, -0.4]), t_final=0.05, q0=[0.0, 0.0])
+    with pytest.raises(ValueError, match=f"tolerance: {message}"):
+        pd_lyapunov(res, planar2, 30.0).is_nonincreasing(bad)

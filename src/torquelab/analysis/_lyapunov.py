@@ -40,7 +40,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg import solve_continuous_lyapunov
 
-from .._validation import check_joint_gain, check_matrix, gain_matrix, strict_kwargs
+from .._validation import check_finite_scalar, check_joint_gain, check_matrix, gain_matrix, strict_kwargs
 from ._equilibrium import _check_robot, pd_equilibrium
 
 __all__ = ["LyapunovTrace", "allowance", "computed_torque_lyapunov", "lyapunov", "pd_lyapunov"]
@@ -113,7 +113,7 @@ class LyapunovTrace:
         """
         if tolerance is None:
             return self.max_excess() == 0.0
-        return self.max_increase() <= tolerance
+        return self.max_increase() <= check_finite_scalar(tolerance, "tolerance", nonnegative=True)
 
     def bound(self) -> np.ndarray | None:
         """``V(0) exp(-decay_rate t)``, shape (T,), or None when there is no rate."""
