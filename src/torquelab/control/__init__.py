@@ -17,6 +17,7 @@ from .open_loop import ConstantTorque
 from .pd import PD, PDGravity
 from .pid import PID
 from .robust import PassivityBasedRobust, RobustInverseDynamics
+from ._robust_design import RobustDesign, design_passivity_robust, design_robust_inverse_dynamics
 from .task_space import OperationalSpace, TaskSpaceInverseDynamics
 from .voltage import VoltageDrive
 
@@ -36,6 +37,7 @@ __all__ = [
     "OperationalSpace",
     "PID",
     "PassivityBasedRobust",
+    "RobustDesign",
     "RobustInverseDynamics",
     "SlotineLi",
     "TaskSpaceInverseDynamics",
@@ -47,6 +49,8 @@ __all__ = [
     "compiled_pair",
     "law_signature",
     "check_protocol",
+    "design_passivity_robust",
+    "design_robust_inverse_dynamics",
     "find_law",
     "installed_laws",
     "output_problems",

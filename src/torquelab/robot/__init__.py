@@ -21,10 +21,11 @@ from ._rotations import (
     rotation_to_euler,
 )
 from ._robot import Robot, check_robot
+from ._uncertainty_set import UncertaintySet
 from ._urdf import from_urdf
 
 __all__ = [
     "Actuator", "DHLink", "EULER_CONVENTIONS", "IKSolution", "Kernel", "Robot", "as_dh_links", "check_pose",
-    "check_robot", "check_rotation", "euler_motion", "euler_rate_matrix", "euler_to_rotation", "from_dh", "from_urdf",
+    "UncertaintySet", "check_robot", "check_rotation", "euler_motion", "euler_rate_matrix", "euler_to_rotation", "from_dh", "from_urdf",
     "inverse_kinematics", "rotation_angle", "rotation_exp", "rotation_log", "rotation_to_euler",
 ]
