@@ -374,8 +374,12 @@ def design_passivity_robust(model, uncertainty, reference, *, lam, kd, error_bou
         The reference is sampled on [0, t_final] [s].
     initial_error : float
         |[e(0); edot(0)]|, >= 0.
-    samples, tube_points, seed
-        As :func:`design_robust_inverse_dynamics`.
+    samples : int
+        Reference times sampled, 2 .. 100,000.
+    tube_points : int
+        States on the tube's sphere around each sample, 0 .. 1000.
+    seed : int
+        For the tube's random directions, >= 0.
     margin : float
         Factor >= 1 on rho (default 1: rho is exact over the set).
 

@@ -179,8 +179,12 @@ class UncertaintySet:
         ----------
         mass : float or (float, float)
             The mass [kg], or its range ``(m_lo, m_hi)``, ``0 <= m_lo <= m_hi``.
-        com, inertia, frame
-            As :meth:`Robot.with_payload`.
+        com : array_like, shape (3,)
+            Its centre of mass in ``frame`` [m], as :meth:`Robot.with_payload`.
+        inertia : array_like, shape (3, 3) or (3,), optional
+            Its inertia about its centre of mass [kg m^2], as :meth:`Robot.with_payload`.
+        frame : str, optional
+            Where it is fixed; default the tool frame.
 
         Returns
         -------
