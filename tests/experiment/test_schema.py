@@ -44,7 +44,7 @@ def test_a_good_file_validates_and_fills_the_defaults(write):
     (lambda d: d["reference"].pop("kind"), "reference: missing `kind`"),
     (lambda d: d["controller"].update(name="PDD"), "controller.name: no control law 'PDD'; expected one of"),
     (lambda d: d["controller"].update(kq=1.0), "controller.kq: neither a field of the controller block (name, label, "
-     "bandwidth, damping_ratio, torque_controller) nor a parameter of PDGravity (kp, kd)"),
+     "bandwidth, damping_ratio, torque_controller, robust_design) nor a parameter of PDGravity (kp, kd)"),
     (lambda d: d["controller"].update(kp=[1.0, 2.0, 3.0]), "controller.kp: expected"),
     (lambda d: d["controller"].update(kp=[-1.0, 2.0]), "controller.kp: expected every entry > 0"),
     (lambda d: d["controller"].update(kp="big"), "controller.kp:"),
@@ -80,7 +80,7 @@ def test_bad_input_names_the_field(write, change, expected):
 # issue 19.7: every unknown name gets its close match (difflib), whatever kind of name it is
 @pytest.mark.parametrize("change, expected", [
     (lambda d: d["controller"].update(bandwith=20.0), "controller.bandwith: neither a field of the controller block "
-     "(name, label, bandwidth, damping_ratio, torque_controller) nor a parameter of PDGravity (kp, kd); "
+     "(name, label, bandwidth, damping_ratio, torque_controller, robust_design) nor a parameter of PDGravity (kp, kd); "
      "did you mean 'bandwidth'?"),
     (lambda d: d.update(durration=2.0), "; did you mean 'duration'?"),
     (lambda d: d["robot"].update(nmae="planar2"), "robot.nmae: unknown field (expected one of: name, urdf, options"),

@@ -91,6 +91,8 @@ def run(args) -> int:
     for block, label in zip(blocks, labels):
         block = block.model_copy(update={"label": label})
         builts.append(build(ex, source=args.experiment, source_dir=source_dir, controller=block))
+        if builts[-1].design is not None:
+            print(builts[-1].design.text(), flush=True)
     out, before = output_folder(args, f"{name}-compare")
     stop = StopRequest()
     results, failures, folders, summary = {}, {}, {}, []

@@ -184,6 +184,8 @@ def run(args) -> int:
     out, _ = output_folder(args, name)
     print(f"{name}: running {built.label} on {built.plant.name} for {ex.duration:g} s (Ctrl-C stops and keeps "
           "what was simulated)", flush=True)
+    if built.design is not None:
+        print(built.design.text(), flush=True)
     stop = StopRequest()
     try:
         with interruptible(stop, stopping_notice("run", out)):

@@ -118,7 +118,10 @@ class RobustDesign:
         str
         """
         lines = [f"{type(self.law).__name__}: rho = {self.rho:.4g}, epsilon = {self.epsilon:.4g}",
-                 f"  promised: |e| <= {self.error_bound:.4g} rad from an initial error in the bound"]
+                 (f"  promised: |e| <= {self.error_bound:.4g} rad at all times (the start is inside the bound)"
+                  if self.tube <= self.error_bound else
+                  f"  promised: |e| <= {self.error_bound:.4g} rad ultimately, and within {self.tube:.3g} on the way "
+                  "(the start is outside the bound)")]
         if np.isfinite(self.alpha):
             lines.append(f"  model inertia error alpha = {self.alpha:.3g} (< 1 needed), rho set at t = "
                          f"{self.worst_time:.4g} s")

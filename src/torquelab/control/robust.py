@@ -187,6 +187,34 @@ class RobustInverseDynamics(CompiledLaw):
 
     step = robust_step
 
+    #: The arguments :meth:`design` chooses (an experiment's ``robust_design`` block leaves them out).
+    designs = ("rho", "epsilon")
+
+    @classmethod
+    def design(cls, model, uncertainty, reference, *, error_bound, t_final, **options):
+        """rho and epsilon from an uncertainty set: :func:`torquelab.control.design_robust_inverse_dynamics`.
+
+        Parameters
+        ----------
+        model : Robot
+        uncertainty : UncertaintySet
+        reference : callable
+        error_bound : float
+            [rad]
+        t_final : float
+            [s]
+        **options
+            ``kp``, ``kd``, ``Q`` and the design's options.
+
+        Returns
+        -------
+        RobustDesign
+        """
+        from ._robust_design import design_robust_inverse_dynamics
+
+        return design_robust_inverse_dynamics(model, uncertainty, reference, error_bound=error_bound,
+                                              t_final=t_final, **options)
+
     def parameters(self, n: int) -> tuple:
         """``(Kp (n, n), Kd (n, n), B'P (n, 2 n), (rho, epsilon))``."""
         return (np.ascontiguousarray(self.kp), np.ascontiguousarray(self.kd), np.ascontiguousarray(self._BP),
@@ -233,6 +261,34 @@ class PassivityBasedRobust(CompiledLaw):
             arr.setflags(write=False)
 
     step = passivity_robust_step
+
+    #: The arguments :meth:`design` chooses (an experiment's ``robust_design`` block leaves them out).
+    designs = ("rho", "epsilon")
+
+    @classmethod
+    def design(cls, model, uncertainty, reference, *, error_bound, t_final, **options):
+        """rho and epsilon from an uncertainty set: :func:`torquelab.control.design_passivity_robust`.
+
+        Parameters
+        ----------
+        model : Robot
+        uncertainty : UncertaintySet
+        reference : callable
+        error_bound : float
+            [rad]
+        t_final : float
+            [s]
+        **options
+            ``lam``, ``kd`` and the design's options.
+
+        Returns
+        -------
+        RobustDesign
+        """
+        from ._robust_design import design_passivity_robust
+
+        return design_passivity_robust(model, uncertainty, reference, error_bound=error_bound, t_final=t_final,
+                                       **options)
 
     def parameters(self, n: int) -> tuple:
         """``(Lambda (n, n), K (n, n), theta_0 (13 n,), (rho, epsilon))``."""

@@ -246,7 +246,9 @@ class Built:
     source_dir : str
         The folder relative paths (URDF) are taken from.
     gains : dict
-        The law's constructor arguments as used (defaults filled in).
+        The law's constructor arguments as used (defaults filled in; designed ones too).
+    design : RobustDesign or None
+        What the controller block's ``robust_design`` designed.
     """
 
     experiment: S.Experiment
@@ -260,6 +262,7 @@ class Built:
     disturbance: Disturbance | None
     source_dir: str
     gains: dict[str, Any] = field(default_factory=dict)
+    design: Any = None
 
 
 def _fail(source: str, where: str, exc: Exception) -> ExperimentError:
@@ -404,9 +407,30 @@ def _reference(block, robot, q0: np.ndarray, source: str):
         raise _fail(source, "reference", exc) from None
 
 
+def _design(cls, block: S.ControllerBlock, model, kwargs: dict, reference, t_final: float, x0: float, where: str,
+            source: str):
+    """The law designed from the block's robust_design (its ``designs`` arguments chosen by ``cls.design``)."""
+    from ..robot import UncertaintySet
+
+    rd = block.robust_design
+    try:
+        uset = UncertaintySet.relative(model, rd.relative, per=rd.per, which=rd.which)
+        if rd.payload_mass is not None:
+            uset = uset.with_payload(rd.payload_mass, com=rd.payload_com)
+    except ValueError as exc:
+        raise _fail(source, f"{where}.robust_design", exc) from None
+    options = {k: v for k, v in kwargs.items() if k not in cls.designs and k != "model"}
+    try:
+        return cls.design(model, uset, reference, error_bound=rd.error_bound, t_final=t_final, samples=rd.samples,
+                          initial_error=x0, **options)
+    except (ValueError, TypeError) as exc:
+        raise _fail(source, f"{where}.robust_design", exc) from None
+
+
 def _law(block: S.ControllerBlock, model, q0: np.ndarray, where: str, source: str, folder: str | None = None,
-         control_period: float | None = None):
-    """(law, gains as used) for a controller block; a law with a projected (discrete) update
+         control_period: float | None = None, reference=None, t_final: float | None = None,
+         initial_error: float = 0.0):
+    """(law, gains as used, design or None) for a controller block; a law with a projected (discrete) update
     (``projection: true``) gets the experiment's ``control_period`` unless its block gives one."""
     from ..control import find_law
 
@@ -421,8 +445,8 @@ def _law(block: S.ControllerBlock, model, q0: np.ndarray, where: str, source: st
                                                                  damping_ratio=block.damping_ratio)
         if inner_block.name == "VoltageDrive":
             raise ExperimentError(f"{source}: {where}.torque_controller: expected a torque law, got VoltageDrive")
-        inner, inner_gains = _law(inner_block, model, q0, f"{where}.torque_controller", source, folder,
-                                  control_period)
+        inner, inner_gains, design = _law(inner_block, model, q0, f"{where}.torque_controller", source, folder,
+                                          control_period, reference, t_final, initial_error)
         if model.actuators is None:
             raise ExperimentError(f"{source}: {where}: VoltageDrive needs actuators, and {model.name!r} has none "
                                   "(robot.actuators, or a robot option such as actuators: true)")
@@ -430,8 +454,9 @@ def _law(block: S.ControllerBlock, model, q0: np.ndarray, where: str, source: st
             law = cls(inner, list(model.actuators))
         except ValueError as exc:
             raise _fail(source, where, exc) from None
-        return law, {"torque_controller": {"name": inner_block.name, **inner_gains}}
-    missing = [p for p in params if p not in given]
+        return law, {"torque_controller": {"name": inner_block.name, **inner_gains}}, design
+    designed = getattr(cls, "designs", ()) if block.robust_design is not None else ()
+    missing = [p for p in params if p not in given and p not in designed]
     defaults: dict[str, Any] = {}
     if missing:  # what the law declares (its default_gains), where it has any
         try:
@@ -449,10 +474,15 @@ def _law(block: S.ControllerBlock, model, q0: np.ndarray, where: str, source: st
     if "control_period" in accepted and "control_period" not in given and kwargs.get("projection") is True \
             and control_period is not None:
         kwargs["control_period"] = args["control_period"] = control_period  # the run's: written back as used
-    try:
-        law = cls(**kwargs)
-    except (ValueError, TypeError) as exc:
-        raise _fail(source, where, exc) from None
+    design = None
+    if designed:
+        design = _design(cls, block, model, kwargs, reference, t_final, initial_error, where, source)
+        law = design.law
+    else:
+        try:
+            law = cls(**kwargs)
+        except (ValueError, TypeError) as exc:
+            raise _fail(source, where, exc) from None
     from ..control import sized
 
     from .._spec import jsonable
@@ -465,12 +495,12 @@ def _law(block: S.ControllerBlock, model, q0: np.ndarray, where: str, source: st
     own = available().get(block.name) is cls
     for p in params:
         value = getattr(law, p, args.get(p)) if own else args.get(p)
-        if p in args or value is not None:
+        if p in args or value is not None or p in designed:
             try:
                 used[p] = jsonable(value)
             except TypeError:
                 used[p] = args.get(p)
-    return law, used
+    return law, used, design
 
 
 def _disturbance(blocks, robot, source: str) -> Disturbance | None:
@@ -526,7 +556,12 @@ def build(experiment: S.Experiment, *, source: str = "experiment", source_dir: s
     q0 = _joints(ex.initial.q, plant, "initial.q", source)
     qd0 = _joints(ex.initial.qd, plant, "initial.qd", source)
     reference = _reference(ex.reference, plant, q0, source)
-    law, gains = _law(block, model, q0, "controller", source, source_dir, ex.control_period)
+    initial_error = 0.0
+    if block.robust_design is not None and getattr(reference, "kind", "joint") == "joint":
+        r0 = reference(0.0)  # the design's tube must hold the start: |[q0 - q_d(0); qd0 - qd_d(0)]|
+        initial_error = float(np.linalg.norm(np.concatenate([q0 - r0.q, qd0 - r0.qd])))
+    law, gains, design = _law(block, model, q0, "controller", source, source_dir, ex.control_period, reference,
+                              ex.duration, initial_error)
     n_states, output, kind, update = check_protocol(law)
     ref_kind = getattr(reference, "kind", "joint")
     if kind != ref_kind:
@@ -569,7 +604,8 @@ def build(experiment: S.Experiment, *, source: str = "experiment", source_dir: s
         options["substeps"] = ex.integrator.substeps
     label = block.label or block.name
     return Built(experiment=ex, label=label, plant=plant, model=model, law=law, controller=run,
-                 reference=reference, options=options, disturbance=disturbance, source_dir=source_dir, gains=gains)
+                 reference=reference, options=options, disturbance=disturbance, source_dir=source_dir, gains=gains,
+                 design=design)
 
 
 def resolved(built: Built, *, urdf: str | None = None) -> dict[str, Any]:
@@ -591,8 +627,9 @@ def resolved(built: Built, *, urdf: str | None = None) -> dict[str, Any]:
     data = ex.model_dump(mode="json", exclude={"compare"})
     block = data["controller"]
     inner = built.gains.get("torque_controller")
+    designed = getattr(type(built.law), "designs", ()) if block.get("robust_design") else ()
     for key, value in built.gains.items():
-        if key != "torque_controller":
+        if key != "torque_controller" and key not in designed:  # a design is redone, bit for bit
             block[key] = value
     if inner is not None:
         base = block.get("torque_controller") or {"name": inner["name"]}

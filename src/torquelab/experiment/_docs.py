@@ -94,6 +94,7 @@ def _default(field) -> str:
 
 _TYPES = {"reference": "block, by `kind`", "disturbances": "list of blocks, by `kind`",
           "compare": "list of controller blocks or null", "torque_controller": "controller block or null",
+          "robust_design": "block or null",
           "sweep": "sweep block or null"}
 
 
@@ -135,6 +136,7 @@ def schema_markdown() -> str:
     for name, cls in (("robot", S.RobotBlock), ("robot.actuators[i]", S.ActuatorBlock),
                       ("robot.payload", S.PayloadBlock), ("model", S.ModelBlock),
                       ("initial", S.InitialBlock), ("controller (and each entry of compare)", S.ControllerBlock),
+                      ("controller.robust_design", S.RobustDesignBlock),
                       ("integrator", S.IntegratorBlock), ("measurement", S.MeasurementBlock)):
         out += _section(f"`{name}`" if " " not in name else f"`{name.split(' ')[0]}` {name.split(' ', 1)[1]}", cls)
     out += ["### Controller parameters", "",

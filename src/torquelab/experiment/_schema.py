@@ -23,6 +23,7 @@ from ._sweep import SweepBlock
 
 __all__ = [
     "Experiment", "RobotBlock", "ActuatorBlock", "PayloadBlock", "ModelBlock", "InitialBlock", "ControllerBlock",
+    "RobustDesignBlock",
     "IntegratorBlock", "MeasurementBlock", "REFERENCE_BLOCKS", "DISTURBANCE_BLOCKS", "METHODS",
 ]
 
@@ -138,6 +139,32 @@ class InitialBlock(_Block):
     qd: JointValue = Field(0.0, description="initial joint velocities [rad/s or m/s]")
 
 
+class RobustDesignBlock(_Block):
+    """rho and epsilon of a robust law designed from an uncertainty set around the controller's model.
+
+    ``torquelab.control.design_robust_inverse_dynamics`` / ``design_passivity_robust``
+    on the set ``UncertaintySet.relative(model, relative, per=, which=)``, with an
+    unknown payload range added when ``payload_mass`` is given; the designed
+    rho and epsilon are printed and the run's experiment.yaml keeps this block
+    (the design is deterministic, so a rerun designs the same law).
+    """
+
+    relative: float = Field(0.0, ge=0, lt=1, description="each parameter (or each link, per: link) within "
+                            "1 +- relative of the model's [-]")
+    per: Literal["parameter", "link"] = Field("link", description="one error per parameter, or one scale per "
+                                              "link's mass distribution (always physical) [-]")
+    which: Literal["inertial", "all"] = Field("inertial", description="the rigid bodies, or friction and rotor "
+                                              "inertia too [-]")
+    payload_mass: list[float] | None = Field(None, min_length=2, max_length=2, description="an unknown "
+                                             "payload's mass range [m_lo, m_hi] at the tool frame; null for none "
+                                             "[kg]")
+    payload_com: list[float] = Field([0.0, 0.0, 0.0], min_length=3, max_length=3, description="that payload's "
+                                     "centre of mass in the tool frame [m]")
+    error_bound: float = Field(gt=0, description="the bound wanted on |e| (robust inverse dynamics: on "
+                               "|[e; edot]|) from a start on the reference [rad]")
+    samples: int = Field(400, ge=2, le=100_000, description="reference times the design samples [-]")
+
+
 class ControllerBlock(BaseModel):
     """A control law by name, with its constructor's arguments as further fields (gains).
 
@@ -157,6 +184,9 @@ class ControllerBlock(BaseModel):
     damping_ratio: float = Field(1.0, gt=0, description="damping ratio the default gains aim at [-]")
     torque_controller: "ControllerBlock | None" = Field(None, description="VoltageDrive only: the torque law "
                                                         "it turns into voltages; default PDGravity [-]")
+    robust_design: RobustDesignBlock | None = Field(None, description="design the law's robust gains (rho, "
+                                                    "epsilon) from an uncertainty set instead of giving them: "
+                                                    "RobustInverseDynamics and PassivityBasedRobust [-]")
 
     @model_validator(mode="after")
     def _parameters(self, info: ValidationInfo):
@@ -168,7 +198,20 @@ class ControllerBlock(BaseModel):
             check_plain_name(self.label, "label")
         # the experiment's folder (validate's context): module:Class finds module.py there
         folder = (info.context or {}).get("folder") if isinstance(info.context, dict) else None
-        allowed = _law_parameters(find_law(self.name, folder=folder))
+        cls = find_law(self.name, folder=folder)
+        allowed = _law_parameters(cls)
+        if self.robust_design is not None:
+            designed = getattr(cls, "designs", ())
+            if not designed:
+                from ..control import available
+
+                able = [k for k, c in available().items() if getattr(c, "designs", ())]
+                raise ValueError(f"robust_design: {self.name} has no design from an uncertainty set (laws that do: "
+                                 f"{', '.join(able)})")
+            clash = [k for k in designed if k in (self.model_extra or {})]
+            if clash:
+                raise ValueError(f"{clash[0]}: give it or robust_design, not both (robust_design designs "
+                                 f"{', '.join(designed)})")
         for key, value in (self.model_extra or {}).items():
             if key not in allowed:
                 expected = ", ".join(allowed) or "none"
