@@ -20,5 +20,5 @@ compare:
     kd: 20.0
     robust_design: {relative: 0.05, per: link, error_bound: 0.02, samples: 150}
 reference: {kind: sinusoid, amplitude: [0.5, 0.4], frequency: [0.16, 0.2]}   # rad, Hz
-control_period: 1.0e-4                                    # s: the switching ripple rho T stays below the bound
+control_period: 2.0e-4                                    # s: the switching ripple rho T stays below the bound
 duration: 3.0

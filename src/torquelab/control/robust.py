@@ -133,6 +133,39 @@ def passivity_robust_step(t, q, qd, ref, z, p, K, u, z_out):
         u[j] = u[j] - tmp[j]
 
 
+def _designed_by(function: str):
+    """The ``design`` classmethod of a robust law: ``torquelab.control.<function>`` (rho, epsilon from a set)."""
+
+    def design(cls, model, uncertainty, reference, *, error_bound, t_final, **options):
+        """rho and epsilon from an uncertainty set (``design_robust_inverse_dynamics`` / ``design_passivity_robust``).
+
+        Parameters
+        ----------
+        model : Robot
+            The controller's model.
+        uncertainty : UncertaintySet
+            Where the plant's parameters are.
+        reference : callable
+            The joint reference.
+        error_bound : float
+            The bound wanted on the error [rad].
+        t_final : float
+            The reference is sampled on [0, t_final] [s].
+        **options
+            The law's gains and the design's options.
+
+        Returns
+        -------
+        RobustDesign
+        """
+        from . import _robust_design
+
+        return getattr(_robust_design, function)(model, uncertainty, reference, error_bound=error_bound,
+                                                 t_final=t_final, **options)
+
+    return classmethod(design)
+
+
 class RobustInverseDynamics(CompiledLaw):
     """Spong's robust inverse dynamics: ``u = model.inverse_dynamics(q, qd, qdd_des - Kp e - Kd edot + delta_a)``.
 
@@ -189,31 +222,7 @@ class RobustInverseDynamics(CompiledLaw):
 
     #: The arguments :meth:`design` chooses (an experiment's ``robust_design`` block leaves them out).
     designs = ("rho", "epsilon")
-
-    @classmethod
-    def design(cls, model, uncertainty, reference, *, error_bound, t_final, **options):
-        """rho and epsilon from an uncertainty set: :func:`torquelab.control.design_robust_inverse_dynamics`.
-
-        Parameters
-        ----------
-        model : Robot
-        uncertainty : UncertaintySet
-        reference : callable
-        error_bound : float
-            [rad]
-        t_final : float
-            [s]
-        **options
-            ``kp``, ``kd``, ``Q`` and the design's options.
-
-        Returns
-        -------
-        RobustDesign
-        """
-        from ._robust_design import design_robust_inverse_dynamics
-
-        return design_robust_inverse_dynamics(model, uncertainty, reference, error_bound=error_bound,
-                                              t_final=t_final, **options)
+    design = _designed_by("design_robust_inverse_dynamics")
 
     def parameters(self, n: int) -> tuple:
         """``(Kp (n, n), Kd (n, n), B'P (n, 2 n), (rho, epsilon))``."""
@@ -264,31 +273,7 @@ class PassivityBasedRobust(CompiledLaw):
 
     #: The arguments :meth:`design` chooses (an experiment's ``robust_design`` block leaves them out).
     designs = ("rho", "epsilon")
-
-    @classmethod
-    def design(cls, model, uncertainty, reference, *, error_bound, t_final, **options):
-        """rho and epsilon from an uncertainty set: :func:`torquelab.control.design_passivity_robust`.
-
-        Parameters
-        ----------
-        model : Robot
-        uncertainty : UncertaintySet
-        reference : callable
-        error_bound : float
-            [rad]
-        t_final : float
-            [s]
-        **options
-            ``lam``, ``kd`` and the design's options.
-
-        Returns
-        -------
-        RobustDesign
-        """
-        from ._robust_design import design_passivity_robust
-
-        return design_passivity_robust(model, uncertainty, reference, error_bound=error_bound, t_final=t_final,
-                                       **options)
+    design = _designed_by("design_passivity_robust")
 
     def parameters(self, n: int) -> tuple:
         """``(Lambda (n, n), K (n, n), theta_0 (13 n,), (rho, epsilon))``."""
