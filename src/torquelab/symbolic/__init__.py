@@ -12,14 +12,13 @@ measured before SymPy expands it (``MAX_EXPRESSION_LENGTH``,
 """
 
 from . import examples
+from ._input_state import InputStateLinearizability, input_state_linearizability
 from ._lagrange import LagrangeModel, lagrange
 from ._lie import (
-    InputStateLinearizability,
     RelativeDegree,
     SingularSet,
     ad,
     analyze_relative_degree,
-    input_state_linearizability,
     lie_bracket,
     lie_derivative,
     relative_degree,

@@ -1,4 +1,4 @@
-"""Lie derivatives and brackets, relative degree, input-state linearizability.
+"""Lie derivatives and brackets, relative degree (input-state linearizability: :mod:`._input_state`).
 
 Conventions: ``L_f h = dh/dx f``; ``[f, g] = dg/dx f - df/dx g`` and
 ``ad_f^k g = [f, ad_f^(k-1) g]`` (Isidori; Khalil). The relative degree of
@@ -15,7 +15,6 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from itertools import combinations
 from typing import Any
 
 import numpy as np
@@ -36,8 +35,6 @@ __all__ = [
     "RelativeDegree",
     "analyze_relative_degree",
     "SingularSet",
-    "InputStateLinearizability",
-    "input_state_linearizability",
 ]
 
 
@@ -397,57 +394,6 @@ def vector_relative_degree(system: ControlAffineSystem, *, at: Any = None) -> tu
     return info.degrees
 
 
-@dataclass(frozen=True)
-class InputStateLinearizability:
-    """The input-state (full state) linearizability test, single input.
-
-    Attributes
-    ----------
-    distribution : tuple of sympy.Matrix
-        ``g, ad_f g, ..., ad_f^(n-1) g``.
-    rank : int
-        Generic rank of the controllability matrix ``[g, ad_f g, ..., ad_f^(n-1) g]``.
-    rank_condition : sympy.Expr
-        Its determinant; the rank drops where it vanishes.
-    involutive : bool
-        Whether ``span{g, ..., ad_f^(n-2) g}`` is involutive (generically).
-    linearizable : bool
-        ``rank == n`` and ``involutive``.
-    output : sympy.Expr or None
-        A function ``lambda(x)`` with relative degree n, when found among the
-        candidates (the states, the given output); ``None`` otherwise.
-    reason : str
-    """
-
-    distribution: tuple
-    rank: int
-    rank_condition: sp.Expr
-    involutive: bool
-    linearizable: bool
-    output: sp.Expr | None
-    reason: str
-
-    @property
-    def text(self) -> str:
-        """The test as text."""
-        lines = ["input-state linearizability (single input):"]
-        for k, v in enumerate(self.distribution):
-            lines.append(f"  ad_f^{k} g = {sp.sstr(list(v))}")
-        lines.append(f"  rank of [g, ad_f g, ...] = {self.rank} (det = {sp.sstr(self.rank_condition)})")
-        lines.append(f"  span{{g, ..., ad_f^(n-2) g}} involutive: {self.involutive}")
-        lines.append(f"  verdict: {self.reason}")
-        if self.output is not None:
-            lines.append(f"  an output of relative degree n: lambda(x) = {sp.sstr(self.output)}")
-        return "\n".join(lines)
-
-
-def _in_span(vectors: list, w: sp.Matrix) -> bool:
-    """Whether ``w`` lies (generically) in the span of ``vectors``."""
-    base = sp.Matrix.hstack(*vectors)
-    rank = _generic_rank(base)
-    return _generic_rank(sp.Matrix.hstack(base, w)) == rank
-
-
 def _generic_rank(A: sp.Matrix) -> int:
     """Rank at a random point (generic rank), exact in rationals."""
     rng = np.random.default_rng(7)
@@ -456,72 +402,3 @@ def _generic_rank(A: sp.Matrix) -> int:
         subs = {s: sp.Rational(int(rng.integers(3, 97)), int(rng.integers(5, 53))) for s in A.free_symbols}
         best = max(best, A.subs(subs).rank(simplify=True))
     return best
-
-
-@strict_kwargs
-def input_state_linearizability(
-    system: ControlAffineSystem, *, time_budget: float | None = TIME_BUDGET
-) -> InputStateLinearizability:
-    """Test whether a single-input system is input-state linearizable.
-
-    The test (Isidori, Thm 4.2.3; Spong, Hutchinson & Vidyasagar, Thm 12.2):
-    ``[g, ad_f g, ..., ad_f^(n-1) g]`` has rank n and ``span{g, ...,
-    ad_f^(n-2) g}`` is involutive. Then an output ``lambda(x)`` with
-    ``L_(ad_f^k g) lambda = 0`` for k < n-1 has relative degree n; the states
-    and the system's own output are tried as candidates.
-
-    Parameters
-    ----------
-    system : ControlAffineSystem
-        With one input.
-    time_budget : float or None
-        Seconds allowed (checked between steps; ``None``: no limit).
-        Default ``TIME_BUDGET``.
-
-    Returns
-    -------
-    InputStateLinearizability
-    """
-    if _check_system(system).m != 1:
-        raise ValueError(f"system: expected one input for the input-state test, got {system.m}")
-    return _input_state(system, Budget(time_budget, "input_state_linearizability"))
-
-
-def _input_state(system: ControlAffineSystem, budget: Budget) -> InputStateLinearizability:
-    n, xs = system.n, system.states
-    g = sp.Matrix(system.G[:, 0])
-    f = sp.Matrix(system.f)
-    dist = [g]
-    for k in range(n - 1):
-        budget.check(f"ad_f^{k + 1} g")
-        dist.append(_bracket(f, dist[-1], xs))
-    budget.check("the rank of [g, ad_f g, ...]")
-    C = sp.Matrix.hstack(*dist)
-    det = simplify(C.det())
-    rank = _generic_rank(C)
-    lower = dist[: n - 1]
-    involutive = True
-    for a, b in combinations(range(len(lower)), 2):
-        budget.check("the involutivity test")
-        if not _in_span(lower, _bracket(lower[a], lower[b], xs)):
-            involutive = False
-            break
-    linearizable = rank == n and involutive
-    output = None
-    if linearizable:
-        candidates = [*xs, *system.h]
-        for lam in candidates:
-            grad = sp.Matrix([lam]).jacobian(sp.Matrix(xs))
-            if all(is_zero((grad * v)[0]) for v in lower) and not is_zero((grad * dist[-1])[0]):
-                output = lam
-                break
-    if rank < n:
-        reason = f"not input-state linearizable: the controllability distribution has rank {rank} < n = {n}"
-    elif not involutive:
-        reason = "not input-state linearizable: span{g, ..., ad_f^(n-2) g} is not involutive"
-    else:
-        where = "" if det.free_symbols.isdisjoint(xs) else f" where {sp.sstr(det)} != 0"
-        reason = f"input-state linearizable{where} (rank n and involutive)"
-        if output is None:
-            reason += "; no output of relative degree n among the states or h (solve the PDE by hand)"
-    return InputStateLinearizability(tuple(dist), rank, det, involutive, linearizable, output, reason)

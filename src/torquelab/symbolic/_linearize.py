@@ -24,7 +24,8 @@ import numpy as np
 import sympy as sp
 
 from .._validation import strict_kwargs
-from ._lie import RelativeDegree, SingularSet, _analyze, input_state_linearizability
+from ._input_state import input_state_linearizability
+from ._lie import RelativeDegree, SingularSet, _analyze
 from ._limits import TIME_BUDGET, Budget
 from ._simplify import is_zero, simplify
 from ._system import ControlAffineSystem
