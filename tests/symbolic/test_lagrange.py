@@ -4,7 +4,7 @@ import numpy as np
 import sympy as sp
 import pytest
 
-from torquelab.robot import DHLink, from_dh
+from torquelab.robot import DHLink, from_dh, library
 from torquelab.symbolic import lagrange
 
 # Both paths are exact up to float64 round-off in sums of O(10) terms of size O(10).
@@ -89,10 +89,79 @@ def test_lagrange_validation():
     with pytest.raises(ValueError, match="dh_table"):
         lagrange([])
     with pytest.raises(ValueError, match="dh_table"):
-        lagrange([DHLink()] * 4)
+        lagrange([DHLink()] * 13)
+    with pytest.raises(ValueError, match="method='exact'"):
+        lagrange([DHLink()] * 4, method="exact")
+    with pytest.raises(ValueError, match="method"):
+        lagrange([DHLink()], method="fast")
+    with pytest.raises(ValueError, match="as_system"):
+        lagrange([DHLink(mass=1.0, a=0.5)] * 4).as_system()
     with pytest.raises(ValueError, match="convention"):
         lagrange([DHLink()], convention="craig")
     with pytest.raises(ValueError, match="gravity"):
         lagrange([DHLink()], gravity=(0, 0))
     with pytest.raises(ValueError, match="colour"):
         lagrange([DHLink()], colour=1)
+
+
+# Larger arms: the Jacobian path against Pinocchio, relative to the size of each matrix (the entries
+# of a 6-joint M span 1e-4 .. 10; round-off in sums of O(100) products stays near 1e-14 relative).
+REL_TOL = 1e-10
+# Central differences with step 1e-5 of entries of size O(10): truncation ~h^2 * 10, round-off ~1e-15 / h
+FD_TOL = 1e-6
+
+
+def rel_err(got, want):
+    return np.abs(np.asarray(got) - want).max() / max(np.abs(want).max(), 1.0)
+
+
+@pytest.mark.parametrize("joints, convention, seed", [
+    (("revolute",) * 4, "standard", 7),
+    (("revolute", "prismatic", "revolute", "revolute"), "modified", 8),
+])
+def test_four_joint_arms_equal_pinocchio(joints, convention, seed):
+    rng = np.random.default_rng(seed)
+    links = [random_link(rng, j) for j in joints]
+    gravity = rng.uniform(-1, 1, 3) + np.array([0, 0, -9.81])
+    model = lagrange(links, convention=convention, gravity=gravity)
+    assert not model.simplified and model.definitions
+    fast = model.lambdify()
+    robot = from_dh(links, convention=convention, gravity=gravity)
+    for _ in range(4):
+        q, qd = rng.uniform(-2, 2, 4), rng.uniform(-2, 2, 4)
+        assert rel_err(fast.mass_matrix(q), robot.mass_matrix(q)) < REL_TOL
+        assert rel_err(fast.coriolis_matrix(q, qd), robot.coriolis_matrix(q, qd)) < REL_TOL
+        assert rel_err(fast.gravity_torque(q), robot.gravity_torque(q)) < REL_TOL
+    # Ddot - 2C skew-symmetric, with Ddot from central differences of D along qd
+    h = 1e-5
+    q, qd = rng.uniform(-2, 2, 4), rng.uniform(-2, 2, 4)
+    Ddot = (fast.mass_matrix(q + h * qd) - fast.mass_matrix(q - h * qd)) / (2 * h)
+    S = Ddot - 2 * fast.coriolis_matrix(q, qd)
+    assert np.abs(S + S.T).max() < FD_TOL
+
+
+def test_both_paths_agree_on_a_three_joint_arm():
+    rng = np.random.default_rng(12)
+    links = [random_link(rng, j) for j in ("revolute", "prismatic", "revolute")]
+    exact, tree = lagrange(links, method="exact").lambdify(), lagrange(links, method="jacobian").lambdify()
+    for _ in range(3):
+        q, qd = rng.uniform(-2, 2, 3), rng.uniform(-2, 2, 3)
+        assert rel_err(tree.mass_matrix(q), exact.mass_matrix(q)) < REL_TOL
+        assert rel_err(tree.coriolis_matrix(q, qd), exact.coriolis_matrix(q, qd)) < REL_TOL
+        assert rel_err(tree.gravity_torque(q), exact.gravity_torque(q)) < REL_TOL
+        q2 = rng.uniform(-2, 2, 3)
+        assert tree.potential_energy(q) - tree.potential_energy(q2) == pytest.approx(
+            exact.potential_energy(q) - exact.potential_energy(q2), abs=MATCH_TOL)
+
+
+def test_puma_560_six_joints_equal_pinocchio():
+    # ~10 s on a loaded 2-core machine (benchmarks/symbolic_lagrange.py times it)
+    robot = library.puma560(actuators=False)  # the bare arm: M is D, without reflected rotor inertia
+    model = lagrange(robot.spec()["source"]["dh"])
+    fast = model.lambdify()
+    rng = np.random.default_rng(560)
+    for _ in range(3):
+        q, qd = rng.uniform(-np.pi, np.pi, 6), rng.uniform(-2, 2, 6)
+        assert rel_err(fast.mass_matrix(q), robot.mass_matrix(q)) < REL_TOL
+        assert rel_err(fast.coriolis_matrix(q, qd), robot.coriolis_matrix(q, qd)) < REL_TOL
+        assert rel_err(fast.gravity_torque(q), robot.gravity_torque(q)) < REL_TOL

@@ -28,13 +28,18 @@ import sympy as sp
 
 from .._validation import check_vector, strict_kwargs
 from ..robot import as_dh_links
+from ._lagrange_jacobian import Tape, jacobian_terms
 from ._parse import as_expression
 from ._simplify import simplify as _bounded_simplify
 from ._system import ControlAffineSystem
 
 __all__ = ["LagrangeModel", "NumericLagrange", "lagrange"]
 
-_MAX_JOINTS = 3  # symbolic expressions grow fast; beyond 3 joints use the Pinocchio path
+_MAX_EXACT_JOINTS = 3  # canonical polynomials grow fast: 4 joints take minutes, so beyond 3 the Jacobian path
+# the Jacobian path's trees grow ~n^4 (the n^3 Christoffel symbols, each a sum over the links): 6 joints take
+# ~10 s here; 12 is far beyond any serial arm and still bounded
+_MAX_JOINTS = 12
+_METHODS = ("auto", "exact", "jacobian")
 _PI_FRACTION_TOL = 1e-12  # an angle within this of k*pi/12 is that exact angle (float round-off)
 
 
@@ -102,6 +107,15 @@ class LagrangeModel:
     g : sympy.Matrix, shape (n, 1)
     P : sympy.Expr
     gravity : tuple of sympy.Expr
+    simplified : bool
+        True: entries are canonical polynomials in sines and cosines of q
+        (the exact path); False: the Jacobian path (more than three joints),
+        whose entries are short expressions in q and the intermediate
+        symbols of ``definitions``.
+    definitions : tuple of (sympy.Symbol, sympy.Expr)
+        ``(w_k, expression)`` in order, each expression in q and earlier
+        ``w``; substituted from the last to the first they give every entry
+        in q alone (large for six joints). Empty for the exact path.
     """
 
     q: tuple
@@ -112,15 +126,18 @@ class LagrangeModel:
     g: sp.Matrix
     P: sp.Expr
     gravity: tuple
+    simplified: bool = True
+    definitions: tuple = ()
 
     @property
     def n(self) -> int:
         return len(self.q)
 
     def kinetic_energy(self) -> sp.Expr:
-        """``qd^T D qd / 2``."""
+        """``qd^T D qd / 2`` (expanded when the model is simplified)."""
         qd = sp.Matrix(self.qd)
-        return sp.expand((qd.T * self.D * qd)[0] / 2)
+        energy = (qd.T * self.D * qd)[0] / 2
+        return sp.expand(energy) if self.simplified else energy
 
     def torque(self, qdd: Sequence[sp.Expr] | None = None) -> sp.Matrix:
         """``D qdd + C qd + g``.
@@ -140,13 +157,25 @@ class LagrangeModel:
     def lambdify(self) -> NumericLagrange:
         """Numeric functions ``mass_matrix(q)``, ``coriolis_matrix(q, qd)``, ``gravity_torque(q)``, ``potential_energy(q)``."""
         q, qd = list(self.q), list(self.qd)
+        cse = self._program if self.definitions else False
         return NumericLagrange(
             self.n,
-            sp.lambdify([q], self.D.tolist(), modules="numpy"),
-            sp.lambdify([q, qd], self.C.tolist(), modules="numpy"),
-            sp.lambdify([q], list(self.g), modules="numpy"),
-            sp.lambdify([q], self.P, modules="numpy"),
+            sp.lambdify([q], self.D.tolist(), modules="numpy", cse=cse),
+            sp.lambdify([q, qd], self.C.tolist(), modules="numpy", cse=cse),
+            sp.lambdify([q], list(self.g), modules="numpy", cse=cse),
+            sp.lambdify([q], self.P, modules="numpy", cse=cse),
         )
+
+    def _program(self, exprs: Any) -> tuple:
+        """The definitions these expressions need, in order (lambdify's ``cse`` hook), and the expressions."""
+        flat = list(sp.flatten(exprs)) if isinstance(exprs, (list, tuple)) else [exprs]
+        needed = set().union(*(sp.sympify(e).free_symbols for e in flat))
+        keep = []
+        for w, e in reversed(self.definitions):
+            if w in needed:
+                keep.append((w, e))
+                needed |= e.free_symbols
+        return keep[::-1], exprs
 
     def as_system(self, *, name: str = "manipulator") -> ControlAffineSystem:
         """The arm as ``xdot = f + G u`` with x = (q, qd), y = q (computed torque is its linearization).
@@ -154,7 +183,16 @@ class LagrangeModel:
         Parameters
         ----------
         name : str
+
+        Raises
+        ------
+        ValueError
+            For a model that is not simplified (more than three joints):
+            ``D^-1`` of unexpanded trees is out of reach symbolically.
         """
+        if not self.simplified:
+            raise ValueError(f"as_system: the {self.n}-joint model is not simplified (the Jacobian path), so D^-1 "
+                             "cannot be formed symbolically; use lambdify() or the Robot for numbers")
         Dinv = self.D.inv().applyfunc(_bounded_simplify)
         qd = sp.Matrix(self.qd)
         acc = (-Dinv * (self.C * qd + self.g)).applyfunc(_bounded_simplify)
@@ -230,33 +268,58 @@ def lagrange(
     *,
     convention: str = "standard",
     gravity: Any = (0.0, 0.0, -9.81),
+    method: str = "auto",
 ) -> LagrangeModel:
-    """Euler-Lagrange equations of motion of a 1-3 joint arm from its DH table.
+    """Euler-Lagrange equations of motion of a DH arm (1 to 12 joints).
 
-    Entries are simplified exactly: polynomials in the sines and cosines of
-    the joint angles (and of constant twists) with ``sin^2 = 1 - cos^2``
-    applied until every sine appears at most to the first power.
+    Two paths give the same values (both agree with Pinocchio to round-off):
+
+    * ``"exact"`` (1-3 joints): every entry a canonical polynomial in the
+      sines and cosines of the joint angles (and of constant twists), with
+      ``sin^2 = 1 - cos^2`` applied until every sine appears at most to the
+      first power; readable and exact, but four joints take minutes;
+    * ``"jacobian"``: ``D`` from the link Jacobians and ``dD/dq`` from the
+      derivatives of the geometry, kept as unexpanded trees that share
+      their common subexpressions (``simplified`` is False); a 6-joint arm
+      takes seconds, and :meth:`LagrangeModel.lambdify` evaluates it with
+      common subexpression elimination.
 
     Parameters
     ----------
-    dh_table : sequence of DHLink (or mappings of its fields), length 1-3
+    dh_table : sequence of DHLink (or mappings of its fields), length 1-12
+        At most 3 rows for ``method="exact"``.
     convention : {"standard", "modified"}
     gravity : array_like, shape (3,)
         Gravity acceleration in the base frame [m/s^2].
+    method : {"auto", "exact", "jacobian"}
+        ``"auto"``: exact up to 3 joints, the Jacobian path beyond.
 
     Returns
     -------
     LagrangeModel
+
+    Raises
+    ------
+    ValueError
+        For a bad table, convention, gravity or method, more than 12 rows,
+        or more than 3 rows with ``method="exact"``.
     """
     if convention not in ("standard", "modified"):
         raise ValueError(f"convention: expected 'standard' or 'modified', got {convention!r}")
+    if not isinstance(method, str) or method not in _METHODS:
+        raise ValueError(f"method: expected one of {_METHODS}, got {method!r}")
     if isinstance(dh_table, (str, bytes)) or not isinstance(dh_table, Sequence) or not 1 <= len(dh_table) <= _MAX_JOINTS:
         raise ValueError(f"dh_table: expected 1 to {_MAX_JOINTS} DH rows, got {dh_table!r}")
+    if method == "exact" and len(dh_table) > _MAX_EXACT_JOINTS:
+        raise ValueError(f"dh_table: method='exact' takes 1 to {_MAX_EXACT_JOINTS} DH rows (its canonical polynomials "
+                         f"take minutes beyond), got {len(dh_table)}; use method='jacobian' or 'auto'")
     rows = as_dh_links(dh_table, "dh_table")
     g0 = [_exact(v) for v in check_vector(gravity, "gravity", 3)]
     n = len(rows)
     q = sp.symbols(f"q1:{n + 1}", real=True)
     qd = sp.symbols(f"qd1:{n + 1}", real=True)
+    if method == "jacobian" or (method == "auto" and n > _MAX_EXACT_JOINTS):
+        return _from_jacobians(rows, q, qd, convention, g0)
     angles, prismatic = [], []
     for i, row in enumerate(rows):
         revolute = row.joint == "revolute"
@@ -334,3 +397,14 @@ def lagrange(
     Df = sp.Matrix(n, n, lambda i, j: alg.finish(D[i][j]))
     C = sp.Matrix(n, n, lambda i, j: sum(c[i][j][k] * qd[k] for k in range(n)))
     return LagrangeModel(q, qd, Df, sp.Array(c), C, sp.Matrix([alg.finish(e) for e in gvec]), alg.finish(P), tuple(g0))
+
+
+def _from_jacobians(rows: list, q: tuple, qd: tuple, convention: str, g0: list) -> LagrangeModel:
+    n = len(rows)
+    tape = Tape()
+    D, dD, gvec, P = jacobian_terms(rows, q, convention, _exact, g0, tape)
+    half = sp.Rational(1, 2)
+    c = [[[(dD[i][j][k] + dD[i][k][j] - dD[j][k][i]) * half for k in range(n)] for j in range(n)] for i in range(n)]
+    C = sp.Matrix(n, n, lambda i, j: sum((c[i][j][k] * qd[k] for k in range(n)), sp.Integer(0)))
+    return LagrangeModel(q, qd, sp.Matrix(D), sp.Array(c), C, sp.Matrix(gvec), P, tuple(g0), False,
+                         tuple(tape.definitions))

@@ -71,7 +71,7 @@ def flexible_joint(*, I: float = 1.0, J: float = 0.5, k: float = 2.0, MgL: float
 def manipulator(
     dh_table: Sequence[Any], *, convention: str = "standard", gravity: Any = (0.0, 0.0, -9.81), name: str = "manipulator"
 ) -> ControlAffineSystem:
-    """A rigid arm ``D qdd + C qd + g = u`` (1-3 joints) as a control-affine system with output q."""
+    """A rigid arm ``D qdd + C qd + g = u`` (1-3 joints: the exact path) as a control-affine system with output q."""
     return lagrange(dh_table, convention=convention, gravity=gravity).as_system(name=name)
 
 
