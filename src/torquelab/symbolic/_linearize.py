@@ -24,6 +24,7 @@ import numpy as np
 import sympy as sp
 
 from .._validation import strict_kwargs
+from ._byrnes_isidori import byrnes_isidori
 from ._input_state import input_state_linearizability
 from ._lie import RelativeDegree, SingularSet, _analyze
 from ._limits import TIME_BUDGET, Budget
@@ -181,7 +182,8 @@ class NormalForm:
     xi_functions : tuple of sympy.Expr
         ``xi_j`` as functions of the state (``h, L_f h, ...``).
     eta : tuple of sympy.Symbol
-        The internal coordinates: a subset of the original states.
+        The internal coordinates: original states, or new symbols
+        ``eta1, ...`` for Byrnes-Isidori functions that are not states.
     jacobian_det : sympy.Expr
         ``det d(xi, eta)/dx``; a constant means a global change of coordinates.
     inverse : dict or None
@@ -191,6 +193,14 @@ class NormalForm:
         the full chain is a change of coordinates only away from a singular
         set (e.g. ``(x1, x1 x2)`` fails at ``x1 = 0``); the remaining chain
         functions are then functions of ``(xi, eta)``.
+    eta_functions : tuple of sympy.Expr
+        ``eta_j`` as functions of the state (the state itself for a state).
+    byrnes_isidori : bool
+        True when ``L_G eta = 0`` for every input (checked symbolically):
+        then ``eta' = L_f eta`` does not depend on the input.
+    note : str
+        How the internal coordinates were found (or why Byrnes-Isidori
+        coordinates were not).
     """
 
     xi: tuple
@@ -199,17 +209,51 @@ class NormalForm:
     jacobian_det: sp.Expr
     inverse: dict | None
     partial: bool
+    eta_functions: tuple = ()
+    byrnes_isidori: bool = False
+    note: str = ""
 
     @property
     def text(self) -> str:
         """The coordinates as text."""
         lines = [f"  {x} = {sp.sstr(e)}" for x, e in zip(self.xi, self.xi_functions)]
-        lines += [f"  {e} (internal, an original state)" for e in self.eta]
+        funcs = self.eta_functions or self.eta
+        bi = ", L_g = 0" if self.byrnes_isidori else ""
+        lines += [f"  {e} (internal, an original state{bi})" if e == phi else
+                  f"  {e} = {sp.sstr(phi)} (internal{bi})" for e, phi in zip(self.eta, funcs)]
         lines.append(f"  det d(xi, eta)/dx = {sp.sstr(self.jacobian_det)}")
+        if self.note:
+            lines.append(f"  ({self.note})")
         if self.partial:
             lines.append("  (partial: the full output chain is a change of coordinates only where the relative "
                          "degree is defined, so the internal states above are the ones it does not fix globally)")
         return "\n".join(lines)
+
+
+def _internal_coordinates(system: ControlAffineSystem, chain: list, budget: Budget) -> tuple | None:
+    """``(k, eta functions, det, byrnes_isidori, note)``: Byrnes-Isidori coordinates when found, else states."""
+    xs, rho = system.states, len(chain)
+    picked = _choose_coordinates(chain, xs, system.p == 1, budget)
+    state_pick = None
+    if picked is not None:
+        k, S, det = picked
+        eta = tuple(xs[j] for j in S)
+        bi = all(is_zero(e) for j in S for e in system.G[j, :])
+        state_pick = (k, eta, det, bi, "")
+        if bi or not eta:
+            return state_pick  # the states are Byrnes-Isidori coordinates already (or there are none)
+    if system.m != 1:
+        return state_pick
+    found = byrnes_isidori(sp.Matrix(system.G[:, 0]), chain, xs, budget)
+    if found is None:
+        note = "no Byrnes-Isidori coordinates found (L_g eta = 0 not solved); eta are original states"
+        return None if state_pick is None else (*state_pick[:4], note)
+    eta, det = found
+    never_zero = sp.numer(sp.together(det)).free_symbols.isdisjoint(xs)  # e.g. exp(-x2): a global diffeomorphism
+    if not never_zero and state_pick is not None and state_pick[2].free_symbols.isdisjoint(xs):
+        return (*state_pick[:4], "Byrnes-Isidori coordinates found only with a state-dependent Jacobian "
+                f"det = {sp.sstr(det)}; the original states above give a global change of coordinates")
+    return rho, eta, det, True, "Byrnes-Isidori coordinates: L_g eta = 0, solved by the characteristics of g"
 
 
 def _choose_coordinates(chain: list, states: tuple, siso: bool, budget: Budget) -> tuple[int, tuple, sp.Expr] | None:
@@ -488,23 +532,26 @@ def io_linearize(
     closed = (system.f + system.G * feedback).applyfunc(simplify)
 
     chain = [c for ch in info.chain for c in ch]
-    chosen = _choose_coordinates(chain, system.states, system.p == 1, budget)
+    chosen = _internal_coordinates(system, chain, budget)
     nf, internal, zero, in_singular = None, None, None, False
     if chosen is not None:
-        k, S, det = chosen
+        k, funcs, det, bi, note = chosen
         xi = _new_symbols("xi", k, taken | {str(s) for s in v}) if k > 1 else (sp.Symbol("xi1", real=True),)
-        eta = tuple(system.states[j] for j in S)
+        fresh = iter(_new_symbols("eta", len(funcs), taken | {str(s) for s in (*v, *xi)}))
+        eta = tuple(phi if phi in system.states else next(fresh) for phi in funcs)
         others = [x for x in system.states if x not in eta]
         inverse = None
         budget.check("solving for the normal-form coordinates")
         try:
-            sols = sp.solve([c - z for c, z in zip(chain[:k], xi)], others, dict=True)
+            eqs = [c - z for c, z in zip(chain[:k], xi)] + [phi - e for phi, e in zip(funcs, eta) if phi != e]
+            sols = sp.solve(eqs, others, dict=True)
             if len(sols) == 1 and set(sols[0]) == set(others):
                 inverse = {x: simplify(e) for x, e in sols[0].items()}
         except (NotImplementedError, ValueError, TypeError):
             inverse = None
-        nf = NormalForm(xi, tuple(chain[:k]), eta, det, inverse, k < len(chain))
-        rhs = sp.Matrix([closed[system.states.index(e)] for e in eta])
+        nf = NormalForm(xi, tuple(chain[:k]), eta, det, inverse, k < len(chain), tuple(funcs), bi, note)
+        X = sp.Matrix(system.states)
+        rhs = sp.Matrix([simplify((sp.Matrix([phi]).jacobian(X) * closed)[0]) for phi in funcs])
         notes: list[str] = []
         if inverse is not None:
             rhs_xi = rhs.subs(inverse).applyfunc(simplify)
