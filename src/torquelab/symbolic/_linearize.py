@@ -242,8 +242,8 @@ def _internal_coordinates(system: ControlAffineSystem, chain: list, budget: Budg
         state_pick = (k, eta, det, bi, "")
         if bi or not eta:
             return state_pick  # the states are Byrnes-Isidori coordinates already (or there are none)
-    if system.m != 1:
-        return state_pick
+    if system.m != 1 or rho >= system.n:
+        return state_pick  # several inputs, or r = n: the chain alone (or its partial pick) is the coordinates
     found = byrnes_isidori(sp.Matrix(system.G[:, 0]), chain, xs, budget)
     if found is None:
         note = "no Byrnes-Isidori coordinates found (L_g eta = 0 not solved); eta are original states"
