@@ -1,7 +1,6 @@
 """Byrnes-Isidori coordinates: L_g eta = 0 checked independently, (xi, eta) a change of coordinates."""
 
 import numpy as np
-import pytest
 import sympy as sp
 
 from torquelab.symbolic import ControlAffineSystem, examples, io_linearize, lie_derivative

@@ -133,15 +133,6 @@ class InputStateLinearizability:
         return "\n".join(lines)
 
 
-def _basis(vectors: list) -> list:
-    """The vectors, in order, that raise the generic rank (a local basis of their span)."""
-    chosen: list = []
-    for v in vectors:
-        if _generic_rank(sp.Matrix.hstack(*chosen, v)) > len(chosen):
-            chosen.append(v)
-    return chosen
-
-
 def _involutive(basis: list, xs: tuple, budget: Budget, label: str) -> bool:
     if len(basis) <= 1 or len(basis) == len(xs):
         return True  # a line field, or all of R^n
@@ -207,7 +198,7 @@ def _candidates(system: ControlAffineSystem, basis: list, budget: Budget) -> lis
     return out
 
 
-def _outputs(system, dist: list, indices: tuple, dims_basis: list, budget: Budget):
+def _outputs(system: ControlAffineSystem, indices: tuple, dims_basis: list, budget: Budget) -> tuple:
     """Linearizing outputs for the indices, or (None, None); a decoupling matrix that is never singular is preferred."""
     m, xs = system.m, system.states
     X = sp.Matrix(xs)
@@ -325,7 +316,7 @@ def _input_state(system: ControlAffineSystem, point: dict | None, budget: Budget
     linearizable = rank == n and involutive and constant
     outputs, A = (None, None)
     if linearizable:
-        outputs, A = _outputs(system, dist, indices, bases, budget)
+        outputs, A = _outputs(system, indices, bases, budget)
     if rank < n:
         reason = f"not input-state linearizable: G_(n-1) has dimension {rank} < n = {n}"
         if not involutive:
