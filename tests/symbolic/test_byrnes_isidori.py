@@ -89,3 +89,25 @@ def test_text_names_the_functions():
                                          g=["0", "1", "1"], h=["x2"])
     text = io_linearize(s).normal_form.text
     assert "eta1 = -x2 + x3 (internal, L_g = 0)" in text or "eta = -x2 + x3 (internal, L_g = 0)" in text
+
+
+def test_results_pickle():
+    import pickle
+
+    s = ControlAffineSystem.from_strings(states=["x1", "x2", "x3"], inputs=["u"], f=["-x1 + x3", "x3", "-x2"],
+                                         g=["0", "1", "1"], h=["x2"])
+    nf = io_linearize(s).normal_form
+    assert pickle.loads(pickle.dumps(nf)) == nf
+
+
+def test_running_out_of_time_falls_back_to_states(monkeypatch):
+    from torquelab.symbolic import _coordinates, _limits
+
+    def slow(g, chain, xs, budget):
+        raise ValueError(_limits.Budget(1e-9, "Byrnes-Isidori coordinates").what + ": gave up after 1 s")
+
+    monkeypatch.setattr(_coordinates, "byrnes_isidori", slow)
+    s = ControlAffineSystem.from_strings(states=["x1", "x2", "x3"], inputs=["u"], f=["-x1 + x3", "x3", "-x2"],
+                                         g=["0", "1", "1"], h=["x2"])
+    nf = io_linearize(s).normal_form
+    assert not nf.byrnes_isidori and "within" in nf.note and set(nf.eta) <= set(s.states)

@@ -120,6 +120,16 @@ def test_single_input_results_keep_their_meaning():
     assert len(test.distribution) == 4 and "single input" in test.text
 
 
+def test_a_repeated_input_adds_nothing():
+    # the flexible joint driven twice through the same motor: indices (4, 0), one linearizing output
+    fj = examples.flexible_joint()
+    g = list(fj.G[:, 0])
+    s = ControlAffineSystem(fj.states, ("u1", "u2"), fj.f, [[e, e] for e in g], fj.h, params=fj.params)
+    test = input_state_linearizability(s)
+    assert test.linearizable and test.indices == (4, 0)
+    assert test.outputs == (fj.states[0],) and test.decoupling.shape == (1, 2)
+
+
 def test_bad_input_is_named():
     with pytest.raises(ValueError, match="system"):
         input_state_linearizability("x1' = u")
@@ -131,3 +141,11 @@ def test_bad_input_is_named():
         input_state_linearizability(unicycle(), time_budget=-1.0)
     with pytest.raises(TypeError):
         input_state_linearizability(unicycle(), [0, 0, 0])
+
+
+def test_result_pickles():
+    import pickle
+
+    test = input_state_linearizability(bent_brunovsky())
+    back = pickle.loads(pickle.dumps(test))
+    assert back.outputs == test.outputs and back.indices == test.indices

@@ -20,7 +20,11 @@ from ._limits import Budget
 from ._simplify import is_zero, simplify
 from ._system import ControlAffineSystem
 
-__all__ = ["NormalForm", "normal_form", "new_symbols"]
+__all__ = ["NormalForm", "normal_form", "new_symbols", "BYRNES_ISIDORI_SHARE"]
+
+#: Fraction of the caller's time budget the search for Byrnes-Isidori coordinates may use (SymPy's
+#: integrate and dsolve are the slow steps; the lecture's cases take well under a second).
+BYRNES_ISIDORI_SHARE = 0.25
 
 
 @dataclass(frozen=True)
@@ -125,9 +129,16 @@ def _candidates(system: ControlAffineSystem, chain: list, budget: Budget) -> lis
             return [state_pick]  # the states are Byrnes-Isidori coordinates already (or there are none)
     if system.m != 1 or rho >= system.n:
         return [state_pick] if state_pick else []  # several inputs, or r = n: the chain (or its partial pick)
-    found = byrnes_isidori(sp.Matrix(system.G[:, 0]), chain, xs, budget)
+    note = "no Byrnes-Isidori coordinates found (L_g eta = 0 not solved); eta are original states"
+    share = BYRNES_ISIDORI_SHARE * budget.seconds if budget.seconds is not None else None
+    try:  # a share of the caller's budget: running out here falls back to the states, not to an error
+        found = byrnes_isidori(sp.Matrix(system.G[:, 0]), chain, xs, Budget(share, "Byrnes-Isidori coordinates"))
+    except ValueError as exc:
+        if "gave up" not in str(exc):
+            raise
+        found, note = None, f"no Byrnes-Isidori coordinates within {share:g} s of the time budget; eta are original states"
+    budget.check("the normal-form coordinates")
     if found is None:
-        note = "no Byrnes-Isidori coordinates found (L_g eta = 0 not solved); eta are original states"
         return [] if state_pick is None else [(*state_pick[:4], note)]
     eta, det = found
     never_zero = sp.numer(sp.together(det)).free_symbols.isdisjoint(xs)  # e.g. exp(-x2): a global diffeomorphism

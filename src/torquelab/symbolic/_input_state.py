@@ -83,10 +83,12 @@ class InputStateLinearizability:
         Controllability (Kronecker) indices ``kappa_1 >= ... >= kappa_m``
         (they sum to ``rank``; an index 0 is an input that adds nothing).
     outputs : tuple of sympy.Expr or None
-        Linearizing outputs ``h_1 ... h_m`` (``h_j`` has relative degree
-        ``indices[j]``), when found; ``None`` otherwise.
-    decoupling : sympy.Matrix or None, shape (m, m)
-        ``A_jl = L_(g_l) L_f^(kappa_j - 1) h_j`` for the found outputs.
+        Linearizing outputs ``h_j`` (``h_j`` has relative degree
+        ``indices[j]``), one per non-zero index, when found; ``None`` otherwise.
+    decoupling : sympy.Matrix or None, shape (p, m)
+        ``A_jl = L_(g_l) L_f^(kappa_j - 1) h_j`` for the found outputs, of
+        full row rank; p is the number of non-zero indices (m unless an
+        input adds nothing to the others).
     dimensions_at : tuple of int or None
         ``dim G_i`` at the state ``at`` when given.
     """
@@ -224,8 +226,8 @@ def _outputs(system: ControlAffineSystem, indices: tuple, dims_basis: list, budg
                 rows.append((sp.Matrix([term]).jacobian(X) * system.G).applyfunc(simplify))
                 hs.append(h)
         A = sp.Matrix.vstack(*rows)
-        if _generic_rank(A) == m:
-            if simplify(A.det()).free_symbols.isdisjoint(xs):
+        if _generic_rank(A) == len(hs):  # one row per input that counts (an index 0 adds no output)
+            if A.shape[0] == A.shape[1] and simplify(A.det()).free_symbols.isdisjoint(xs):
                 return tuple(hs), A  # nonsingular everywhere: no better choice
             first = first or (tuple(hs), A)
     return first or (None, None)
