@@ -149,3 +149,13 @@ def test_result_pickles():
     test = input_state_linearizability(bent_brunovsky())
     back = pickle.loads(pickle.dumps(test))
     assert back.outputs == test.outputs and back.indices == test.indices
+
+
+def test_single_input_output_beyond_the_states():
+    # z1 = x1 + x2^2, z2 = x2 turns z1'' = u into x1' = x2 - 2 x2 u, x2' = u: lambda = x1 + x2^2, no state works
+    s = ControlAffineSystem.from_strings(states=["x1", "x2"], inputs=["u"], f=["x2", "0"], g=["-2*x2", "1"],
+                                         h=["x2"])
+    test = input_state_linearizability(s)
+    x1, x2 = s.states
+    assert test.linearizable and sp.expand(test.output - (x1 + x2**2)) == 0
+    check_chain(s, test.outputs, test.indices)

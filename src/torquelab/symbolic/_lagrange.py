@@ -1,4 +1,4 @@
-"""Euler-Lagrange equations of motion from a DH table, symbolically.
+"""Euler-Lagrange equations of motion from a DH table, symbolically (more than 3 joints: :mod:`._lagrange_jacobian`).
 
 ``D(q) qdd + C(q, qd) qd + g(q) = u`` with
 
@@ -95,7 +95,12 @@ class NumericLagrange:
 
 @dataclass(frozen=True)
 class LagrangeModel:
-    """Symbolic equations of motion of a small arm.
+    """Symbolic equations of motion of a DH arm.
+
+    For the Jacobian path (``simplified`` False) the entries, and what
+    :meth:`kinetic_energy` and :meth:`torque` return, are expressions in q,
+    qd and the intermediate symbols of ``definitions``; :meth:`lambdify`
+    evaluates them.
 
     Attributes
     ----------
