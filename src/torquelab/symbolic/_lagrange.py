@@ -1,4 +1,4 @@
-"""Euler-Lagrange equations of motion from a DH table, symbolically (more than 3 joints: :mod:`._lagrange_jacobian`).
+"""Euler-Lagrange equations of motion from a DH table, symbolically.
 
 ``D(q) qdd + C(q, qd) qd + g(q) = u`` with
 
@@ -14,7 +14,9 @@ Frames follow :func:`torquelab.robot.from_dh` exactly: standard
 at the far end); modified ``Rx(alpha_(i-1)) Tx(a_(i-1)) Rz(theta_i) Tz(d_i)``
 (joint i about z_i). Numbers in the table are made exact (angles that are
 multiples of pi/12 become exact multiples of pi; other numbers the rational
-of their decimal form) so that simplification is exact.
+of their decimal form) so that simplification is exact. Beyond three joints
+the same quantities come from the link Jacobians, unexpanded
+(:mod:`._lagrange_jacobian`).
 """
 
 from __future__ import annotations
