@@ -16,7 +16,6 @@ from functools import cached_property
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from itertools import combinations
 from math import comb
 from typing import Any
 
@@ -24,7 +23,9 @@ import numpy as np
 import sympy as sp
 
 from .._validation import strict_kwargs
-from ._lie import RelativeDegree, SingularSet, _analyze, input_state_linearizability
+from ._coordinates import NormalForm, new_symbols, normal_form
+from ._input_state import input_state_linearizability
+from ._lie import RelativeDegree, SingularSet, _analyze
 from ._limits import TIME_BUDGET, Budget
 from ._simplify import is_zero, simplify
 from ._system import ControlAffineSystem
@@ -170,67 +171,6 @@ def _check_gains(gains: Any, r: int, name: str) -> tuple:
 
 
 @dataclass(frozen=True)
-class NormalForm:
-    """Coordinates ``(xi, eta)``: the output chain and internal states.
-
-    Attributes
-    ----------
-    xi : tuple of sympy.Symbol
-        Names of the output-chain coordinates kept.
-    xi_functions : tuple of sympy.Expr
-        ``xi_j`` as functions of the state (``h, L_f h, ...``).
-    eta : tuple of sympy.Symbol
-        The internal coordinates: a subset of the original states.
-    jacobian_det : sympy.Expr
-        ``det d(xi, eta)/dx``; a constant means a global change of coordinates.
-    inverse : dict or None
-        The other states as functions of ``(xi, eta)``, when solvable.
-    partial : bool
-        True when only the first ``len(xi)`` chain functions are kept because
-        the full chain is a change of coordinates only away from a singular
-        set (e.g. ``(x1, x1 x2)`` fails at ``x1 = 0``); the remaining chain
-        functions are then functions of ``(xi, eta)``.
-    """
-
-    xi: tuple
-    xi_functions: tuple
-    eta: tuple
-    jacobian_det: sp.Expr
-    inverse: dict | None
-    partial: bool
-
-    @property
-    def text(self) -> str:
-        """The coordinates as text."""
-        lines = [f"  {x} = {sp.sstr(e)}" for x, e in zip(self.xi, self.xi_functions)]
-        lines += [f"  {e} (internal, an original state)" for e in self.eta]
-        lines.append(f"  det d(xi, eta)/dx = {sp.sstr(self.jacobian_det)}")
-        if self.partial:
-            lines.append("  (partial: the full output chain is a change of coordinates only where the relative "
-                         "degree is defined, so the internal states above are the ones it does not fix globally)")
-        return "\n".join(lines)
-
-
-def _choose_coordinates(chain: list, states: tuple, siso: bool, budget: Budget) -> tuple[int, tuple, sp.Expr] | None:
-    n, rho = len(states), len(chain)
-    X = sp.Matrix(states)
-    ks = [rho] + (list(range(rho - 1, 0, -1)) if siso else [])
-    generic = None
-    for k in ks:
-        for S in combinations(range(n), n - k):
-            budget.check("choosing normal-form coordinates")
-            J = sp.Matrix([*chain[:k], *(states[j] for j in S)]).jacobian(X)
-            det = simplify(J.det())
-            if is_zero(det):
-                continue
-            if det.free_symbols.isdisjoint(states):
-                return k, S, det
-            if k == rho and generic is None:
-                generic = (k, S, det)
-    return generic
-
-
-@dataclass(frozen=True)
 class IOLinearization:
     """Result of :func:`io_linearize`.
 
@@ -367,14 +307,6 @@ class IOLinearization:
         return "\n".join(lines)
 
 
-def _new_symbols(base: str, count: int, taken: set) -> tuple:
-    names = [base] if count == 1 else [f"{base}{i + 1}" for i in range(count)]
-    while any(n in taken for n in names):
-        base += "_"
-        names = [base] if count == 1 else [f"{base}{i + 1}" for i in range(count)]
-    return tuple(sp.Symbol(n, real=True) for n in names)
-
-
 def _verdict(zero: Dynamics, in_singular: bool) -> tuple[bool | None, str]:
     where = "; y = 0 forces the state into the singular set" if in_singular else ""
     if zero.dimension == 0:
@@ -460,7 +392,7 @@ def io_linearize(
         beta = A.inv().applyfunc(simplify)
     alpha = (-beta * b).applyfunc(simplify)
     taken = {str(s) for s in (*system.states, *system.inputs, *system.params)}
-    v = _new_symbols("v", system.p, taken)
+    v = new_symbols("v", system.p, taken)
 
     degrees = info.degrees
     per = gains if gains is not None else poles
@@ -487,23 +419,11 @@ def io_linearize(
     closed = (system.f + system.G * feedback).applyfunc(simplify)
 
     chain = [c for ch in info.chain for c in ch]
-    chosen = _choose_coordinates(chain, system.states, system.p == 1, budget)
     nf, internal, zero, in_singular = None, None, None, False
-    if chosen is not None:
-        k, S, det = chosen
-        xi = _new_symbols("xi", k, taken | {str(s) for s in v}) if k > 1 else (sp.Symbol("xi1", real=True),)
-        eta = tuple(system.states[j] for j in S)
-        others = [x for x in system.states if x not in eta]
-        inverse = None
-        budget.check("solving for the normal-form coordinates")
-        try:
-            sols = sp.solve([c - z for c, z in zip(chain[:k], xi)], others, dict=True)
-            if len(sols) == 1 and set(sols[0]) == set(others):
-                inverse = {x: simplify(e) for x, e in sols[0].items()}
-        except (NotImplementedError, ValueError, TypeError):
-            inverse = None
-        nf = NormalForm(xi, tuple(chain[:k]), eta, det, inverse, k < len(chain))
-        rhs = sp.Matrix([closed[system.states.index(e)] for e in eta])
+    found = normal_form(system, chain, closed, taken | {str(s) for s in v}, budget)
+    if found is not None:
+        nf, rhs, others = found
+        k, xi, eta, inverse = len(nf.xi), nf.xi, nf.eta, nf.inverse
         notes: list[str] = []
         if inverse is not None:
             rhs_xi = rhs.subs(inverse).applyfunc(simplify)
