@@ -16,17 +16,19 @@ For each sample the dynamics are linear in the base parameters,
 
 from __future__ import annotations
 
+import os
 from collections.abc import Mapping
 from dataclasses import dataclass
 
 import numpy as np
 
-from .._validation import check_int, strict_kwargs
+from .._validation import check_finite_scalar, check_int, check_vector, strict_kwargs
 from ..robot import check_robot
 
 __all__ = ["IdentificationResult", "identify"]
 
 _FLOOR = 1e-3  # relative weight of a parameter that is zero in the model (it may still have to move)
+_MARGIN_MAX = 1e3  # kg m^2: a margin beyond this is no robot link's second moment
 
 
 @dataclass(frozen=True, eq=False)
@@ -36,27 +38,56 @@ class IdentificationResult:
     Attributes
     ----------
     robot : Robot or None
-        The model with the estimated base parameters: the smallest change
-        of the model's theta that gives ``P theta = theta_b`` (absolute, or
-        else relative to each parameter's size), the unidentifiable
-        directions kept from the prior model; None when neither is a
-        physical robot (``message`` says which check failed).
+        The identified robot. With ``physical=True`` (the default) the
+        physically consistent fit: every link's pseudo-inertia positive
+        semi-definite, armature, damping and Coulomb >= 0, never None. With
+        ``physical=False`` the smallest change of the model's theta that
+        gives ``P theta = theta_b`` (absolute, or else relative to each
+        parameter's size), or None when that is not a physical robot
+        (``message`` says which check failed).
     base_parameters : ndarray, shape (p,)
-        theta_b, the least-squares estimate.
+        theta_b of :attr:`robot` (``P theta``): the constrained estimate with
+        ``physical=True``, else the least-squares one.
     base_names : tuple of str
         Their names (combinations of the standard parameters).
     standard_errors : ndarray, shape (p,)
-        ``sigma sqrt(diag((W'W)^-1))``, sigma the residual's standard deviation.
+        Of the (weighted) least-squares estimate: ``sqrt(diag(covariance))``.
     condition_number : float
-        cond(W) of the column-normalised stacked regressor (scale free): large
-        means a poorly exciting trajectory.
+        cond(W) of the column-normalised stacked (weighted) regressor (scale
+        free): large means a poorly exciting trajectory.
     residual_rms : ndarray, shape (n,)
-        RMS of ``u - W theta_b`` per joint [N m].
+        RMS of ``u - W theta_b`` per joint [N m], for :attr:`base_parameters`.
     relative_residual : float
-        ``|U - W theta_b| / |U|``.
+        ``|U - W theta_b| / |U|`` for :attr:`base_parameters`.
     n_samples : int
         Samples used.
     message : str
+    unconstrained_base_parameters : ndarray, shape (p,)
+        The (weighted) least-squares estimate, physics ignored.
+    covariance : ndarray, shape (p, p)
+        Of the least-squares estimate: ``s^2 (W' L^2 W)^-1``, L = diag(1 /
+        torque_noise) per joint, s^2 the weighted residual's variance per
+        degree of freedom (1 when ``torque_noise`` was given as numbers).
+    unconstrained_relative_residual : float
+        ``|U - W theta_b| / |U|`` of the least-squares estimate.
+    unconstrained_physical : bool
+        True when a physical robot has the least-squares base parameters
+        exactly (the smallest change of the prior with them passes the
+        physical checks); False when only a nearby one does.
+    physical_distance : float
+        How far the least-squares estimate is from the constrained one, in
+        the data's metric: ``sqrt((x_u - x_c)' C^-1 (x_u - x_c))`` with C
+        :attr:`covariance`, in standard errors (the square root of the rise of
+        the weighted residual's sum of squares over s^2). 0 when
+        ``physical=False``.
+    largest_shift : float
+        ``max_i |x_u,i - x_c,i| / standard_error_i``.
+    torque_noise : ndarray, shape (n,)
+        The per-joint torque standard deviations the weights came from [N m]
+        (all ones for ordinary least squares).
+    solver_status : str
+        Clarabel's status for the SDP (``"optimal"``), or ``"none"`` for
+        ``physical=False``.
     """
 
     robot: object
@@ -68,6 +99,14 @@ class IdentificationResult:
     relative_residual: float
     n_samples: int
     message: str
+    unconstrained_base_parameters: np.ndarray
+    covariance: np.ndarray
+    unconstrained_relative_residual: float
+    unconstrained_physical: bool
+    physical_distance: float
+    largest_shift: float
+    torque_noise: np.ndarray
+    solver_status: str
 
 
 def _arrays(data, n: int):
@@ -126,41 +165,8 @@ def _check_scale(W: np.ndarray, q, qd, qdd, u, n: int) -> None:
                          f"(the least squares square them), got up to {np.abs(u).max():.3g}")
 
 
-@strict_kwargs
-def identify(model, data, *, smoothing=None, seed=0) -> IdentificationResult:
-    """Estimate the base parameters of ``model``'s kinematics from a run by least squares.
-
-    Parameters
-    ----------
-    model : Robot
-        The kinematics (and the prior for the unidentifiable directions).
-    data : Result or mapping
-        A Result of a run on the real (or simulated) robot, or a mapping with
-        ``"t"`` (T,) [s], ``"q"``, ``"qd"``, ``"u"`` (T, n) and optionally
-        ``"qdd"`` (T, n) (then used as it is).
-    smoothing : int, optional
-        Savitzky-Golay window (odd, >= 5 samples) for qd and qdd from noisy
-        data on a uniform time grid; default none (see the module docstring).
-    seed : int
-        For :meth:`Robot.base_parameters`, >= 0.
-
-    Returns
-    -------
-    IdentificationResult
-
-    Raises
-    ------
-    ValueError
-        For data of another robot (q not (T, n)), too few usable samples,
-        or data whose regressor or torques exceed ``MAX_DATA_MAGNITUDE``
-        (1e150: the least squares square them) or whose solution leaves
-        float64, naming the field.
-    """
-    model = check_robot(model, "model")
-    n = model.n
-    t, q, qd, u, qdd, sampled = _arrays(data, n)
-    if t.shape[0] < 3:
-        raise ValueError(f"data: expected at least 3 samples, got {t.shape[0]}")
+def _accelerations(t, q, qd, u, qdd, sampled, smoothing):
+    """q, qd, qdd, u at the samples the fit uses (see the module docstring)."""
     if smoothing is not None:
         from scipy.signal import savgol_filter
 
@@ -178,52 +184,192 @@ def identify(model, data, *, smoothing=None, seed=0) -> IdentificationResult:
     elif qdd is None:
         qdd = np.gradient(qd, t, axis=0, edge_order=2)
     finite = np.isfinite(q).all(1) & np.isfinite(qd).all(1) & np.isfinite(qdd).all(1) & np.isfinite(u).all(1)
-    q, qd, qdd, u = q[finite], qd[finite], qdd[finite], u[finite]
+    return q[finite], qd[finite], qdd[finite], u[finite]
+
+
+def _noise(torque_noise, n: int):
+    """None (ordinary least squares), "estimate", or the given per-joint sigmas (checked)."""
+    if torque_noise is None or (isinstance(torque_noise, str) and torque_noise == "estimate"):
+        return torque_noise
+    if isinstance(torque_noise, str):
+        raise ValueError(f"torque_noise: expected None, 'estimate' or {n} standard deviations [N m], "
+                         f"got {torque_noise!r}")
+    sigma = check_vector(torque_noise, "torque_noise", n)
+    if np.any(sigma <= 0):
+        raise ValueError(f"torque_noise: expected standard deviations > 0 [N m], got {sigma.tolist()}")
+    return sigma
+
+
+def _least_squares(W, U, sigma, K: int, n: int, p: int):
+    """Weighted least squares: (theta_b, covariance up to s^2, chi^2, cond, weighted W, weighted U)."""
+    Lw = np.tile(1.0 / sigma, K)
+    Ww, Uw = W * Lw[:, None], U * Lw
+    norms = np.linalg.norm(Ww, axis=0)
+    norms = np.where(norms > 0, norms, 1.0)
+    Wn = Ww / norms
+    sv = np.linalg.svd(Wn, compute_uv=False)
+    cond = float(sv[0] / sv[-1]) if sv[-1] > 0 else float("inf")
+    theta_b = np.linalg.lstsq(Wn, Uw, rcond=None)[0] / norms
+    resid = Uw - Ww @ theta_b
+    cov = np.linalg.pinv(Wn.T @ Wn) / np.outer(norms, norms)
+    return theta_b, cov, float(resid @ resid), cond, Ww, Uw
+
+
+def _projection(model, base, theta_b):
+    """The smallest change of the model's theta with ``P theta = theta_b``, or None and why not."""
+    theta0 = model.parameters
+    problems = []
+    # first in absolute terms, then relative to the model's own values (each parameter moves in
+    # proportion to its size, zeros stay zero)
+    for weight in (np.ones(theta0.size), theta0**2 + (_FLOOR * np.abs(theta0).max()) ** 2):
+        PD = base.P * weight
+        try:
+            theta = theta0 + PD.T @ np.linalg.solve(PD @ base.P.T, theta_b - base.P @ theta0)
+            return model.with_parameters(theta), ""
+        except (ValueError, np.linalg.LinAlgError) as exc:
+            problems.append(str(exc))
+    return None, problems[-1]
+
+
+@strict_kwargs
+def identify(model, data, *, smoothing=None, seed=0, physical=True, torque_noise=None,
+             margin=0.0) -> IdentificationResult:
+    """Estimate ``model``'s parameters from a run: least squares on the base parameters, physically consistent.
+
+    With ``physical=True`` the estimate is the robot that fits the data best
+    among the physical ones (each link's pseudo-inertia positive
+    semi-definite, armature, damping and Coulomb >= 0): a semidefinite
+    program solved by Clarabel, see ``docs/uncertain_models.md``. Among the
+    robots that fit as well, the one nearest the prior ``model`` is
+    returned (the directions the data cannot see stay at the prior where
+    physics allows).
+
+    Parameters
+    ----------
+    model : Robot
+        The kinematics (and the prior for the unidentifiable directions).
+    data : Result, mapping, str or path-like
+        A Result of a run on the real (or simulated) robot; a mapping with
+        ``"t"`` (T,) [s], ``"q"``, ``"qd"``, ``"u"`` (T, n) and optionally
+        ``"qdd"`` (T, n) (then used as it is); or the path of a CSV or
+        Parquet log read by :func:`load_log` (columns named by the model's
+        joints).
+    smoothing : int, optional
+        Savitzky-Golay window (odd, >= 5 samples) for qd and qdd from noisy
+        data on a uniform time grid; default none (see the module docstring).
+    seed : int
+        For :meth:`Robot.base_parameters`, >= 0.
+    physical : bool
+        True (default): the physically consistent fit; False: plain least
+        squares and the smallest change of the prior with those base
+        parameters, ``robot=None`` when that is not physical.
+    torque_noise : None, "estimate" or array_like, shape (n,)
+        Weights per joint, 1 / sigma_j: None for ordinary least squares;
+        ``"estimate"`` for sigma_j the RMS residual of joint j after an
+        ordinary fit; or the standard deviations sigma_j [N m] themselves
+        (then the covariance is taken as absolute).
+    margin : float
+        Lower bound on every link's second moments about its centre of mass
+        (the principal ``s_i``, which also bounds ``I_i + I_j - I_k``)
+        [kg m^2], >= 0; default 0 (the boundary of the physical set allowed).
+
+    Returns
+    -------
+    IdentificationResult
+
+    Raises
+    ------
+    ValueError
+        For data of another robot (q not (T, n)), too few usable samples,
+        data whose regressor or torques exceed ``MAX_DATA_MAGNITUDE``
+        (1e150: the least squares square them) or whose solution leaves
+        float64, a bad log file (see :func:`load_log`), or a bad option,
+        naming it.
+    RuntimeError
+        When the SDP solver fails (the SDP itself is always feasible).
+    OSError
+        For a log file that cannot be read.
+    """
+    model = check_robot(model, "model")
+    n = model.n
+    if not isinstance(physical, bool):
+        raise ValueError(f"physical: expected True or False, got {physical!r}")
+    sigma_given = _noise(torque_noise, n)
+    margin = check_finite_scalar(margin, "margin", nonnegative=True)
+    if margin > _MARGIN_MAX:
+        raise ValueError(f"margin: expected a second moment of at most {_MARGIN_MAX:g} kg m^2, got {margin!r}")
+    if isinstance(data, (str, os.PathLike)):
+        from ._log import load_log
+
+        data = load_log(data, joint_names=model.joint_names)
+    t, q, qd, u, qdd, sampled = _arrays(data, n)
+    if t.shape[0] < 3:
+        raise ValueError(f"data: expected at least 3 samples, got {t.shape[0]}")
+    q, qd, qdd, u = _accelerations(t, q, qd, u, qdd, sampled, smoothing)
     K = q.shape[0]
     base = model.base_parameters(seed=seed)
     p = base.size
     if K * n < p:
         raise ValueError(f"data: {K} usable samples give {K * n} equations for {p} base parameters; expected more")
     kernel = model.kernel()
-    W = np.empty((K * n, p))
+    W_full = np.empty((K * n, 13 * n))
     with np.errstate(all="ignore"):  # an overflow is refused below, naming the data
         for k in range(K):
-            W[k * n : (k + 1) * n] = kernel.regressor(q[k], qd[k], qdd[k])[:, base.independent]
+            W_full[k * n : (k + 1) * n] = kernel.regressor(q[k], qd[k], qdd[k])
+    W = W_full[:, base.independent]
     _check_scale(W, q, qd, qdd, u, n)
     U = u.reshape(-1)
-    norms = np.linalg.norm(W, axis=0)
-    Wn = W / np.where(norms > 0, norms, 1.0)
-    sv = np.linalg.svd(Wn, compute_uv=False)
-    cond = float(sv[0] / sv[-1]) if sv[-1] > 0 else float("inf")
+    dof = max(K * n - p, 1)
     with np.errstate(all="ignore"):  # a result that leaves float64 is refused below
-        sol = np.linalg.lstsq(Wn, U, rcond=None)[0]
-        theta_b = sol / np.where(norms > 0, norms, 1.0)
+        sigma = np.ones(n) if sigma_given is None or isinstance(sigma_given, str) else sigma_given
+        theta_b, cov, chi2, cond, Ww, Uw = _least_squares(W, U, sigma, K, n, p)
+        if isinstance(sigma_given, str):  # "estimate": sigma_j from the ordinary fit's residual
+            rms0 = np.sqrt(np.mean((U - W @ theta_b).reshape(K, n) ** 2, axis=0) * K * n / dof)
+            sigma = np.where(rms0 > 0, rms0, max(float(rms0.max()), np.finfo(float).tiny))
+            theta_b, cov, chi2, cond, Ww, Uw = _least_squares(W, U, sigma, K, n, p)
+        s2 = 1.0 if isinstance(sigma_given, np.ndarray) else chi2 / dof
+        cov = s2 * cov
+        stderr = np.sqrt(np.maximum(np.diag(cov), 0.0))
         resid = U - W @ theta_b
-        dof = max(K * n - p, 1)
-        sigma2 = float(resid @ resid) / dof
-        cov_diag = np.diag(np.linalg.pinv(Wn.T @ Wn)) / np.where(norms > 0, norms, 1.0) ** 2
-        stderr = np.sqrt(sigma2 * cov_diag)
-        rms = np.sqrt(np.mean(resid.reshape(K, n) ** 2, axis=0))
-        rel = float(np.linalg.norm(resid) / max(np.linalg.norm(U), np.finfo(float).tiny))
-    if not (np.isfinite(rel) and np.all(np.isfinite(theta_b)) and np.isfinite(sigma2)):
+        rel_unc = float(np.linalg.norm(resid) / max(np.linalg.norm(U), np.finfo(float).tiny))
+    if not (np.isfinite(rel_unc) and np.all(np.isfinite(theta_b)) and np.isfinite(chi2)):
         raise ValueError(f"data: the least squares do not stay finite in float64 (|u| up to {np.abs(u).max():.3g} N m, "
                          f"|qd| up to {np.abs(qd).max():.3g}, |qdd| up to {np.abs(qdd).max():.3g}); expected data of "
                          "physical size")
-    theta0 = model.parameters
-    message = f"{p} base parameters from {K} samples; cond(W) = {cond:.3g}; relative residual {rel:.3g}"
-    robot, problems = None, []
-    # the smallest change of theta with P theta = theta_b: first in absolute terms, then relative to
-    # the model's own values (each parameter moves in proportion to its size, zeros stay zero)
-    for weight in (np.ones(theta0.size), theta0**2 + (_FLOOR * np.abs(theta0).max()) ** 2):
-        PD = base.P * weight
-        try:
-            theta = theta0 + PD.T @ np.linalg.solve(PD @ base.P.T, theta_b - base.P @ theta0)
-            robot = model.with_parameters(theta)
-            break
-        except (ValueError, np.linalg.LinAlgError) as exc:
-            problems.append(str(exc))
-    if robot is None:
-        message += f"; no physical robot has these base parameters near the model's other values ({problems[-1]})"
-    return IdentificationResult(robot=robot, base_parameters=theta_b, base_names=base.names, standard_errors=stderr,
-                                condition_number=cond, residual_rms=rms, relative_residual=rel, n_samples=K,
-                                message=message)
+    message = f"{p} base parameters from {K} samples; cond(W) = {cond:.3g}"
+    projected, problem = _projection(model, base, theta_b)
+    if not physical:
+        message += f"; relative residual {rel_unc:.3g}"
+        if projected is None:
+            message += f"; no physical robot has these base parameters near the model's other values ({problem})"
+        return IdentificationResult(
+            robot=projected, base_parameters=theta_b, base_names=base.names, standard_errors=stderr,
+            condition_number=cond, residual_rms=np.sqrt(np.mean(resid.reshape(K, n) ** 2, axis=0)),
+            relative_residual=rel_unc, n_samples=K, message=message, unconstrained_base_parameters=theta_b,
+            covariance=cov, unconstrained_relative_residual=rel_unc, unconstrained_physical=projected is not None,
+            physical_distance=0.0, largest_shift=0.0, torque_noise=sigma, solver_status="none")
+    from ._identify_physical import physical_fit
+
+    theta, status = physical_fit(Ww, Uw, base.P, model.parameters, n, margin=margin,
+                                 W_full=W_full * np.tile(1.0 / sigma, K)[:, None])
+    robot = model.with_parameters(theta)
+    theta_c = base.P @ robot.parameters
+    resid_c = U - W @ theta_c
+    rel = float(np.linalg.norm(resid_c) / max(np.linalg.norm(U), np.finfo(float).tiny))
+    shift = theta_b - theta_c
+    with np.errstate(all="ignore"):
+        fisher = np.linalg.pinv(cov)
+        distance = float(np.sqrt(max(shift @ fisher @ shift, 0.0)))
+        largest = float(np.max(np.abs(shift) / np.where(stderr > 0, stderr, np.inf), initial=0.0))
+    message += f"; relative residual {rel:.3g} (least squares {rel_unc:.3g})"
+    if projected is not None:
+        message += "; the least-squares estimate is physical"
+    else:
+        message += (f"; the least-squares estimate is not physical ({problem}): the nearest physical robot is "
+                    f"{distance:.3g} standard errors from it")
+    return IdentificationResult(
+        robot=robot, base_parameters=theta_c, base_names=base.names, standard_errors=stderr, condition_number=cond,
+        residual_rms=np.sqrt(np.mean(resid_c.reshape(K, n) ** 2, axis=0)), relative_residual=rel, n_samples=K,
+        message=message, unconstrained_base_parameters=theta_b, covariance=cov, unconstrained_relative_residual=rel_unc,
+        unconstrained_physical=projected is not None, physical_distance=distance, largest_shift=largest,
+        torque_noise=sigma, solver_status=status)
