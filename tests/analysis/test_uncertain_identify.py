@@ -46,17 +46,20 @@ def test_noisy_identification_is_within_the_stated_error(run):
 
 def test_an_unphysical_estimate_is_reported_not_returned():
     # least squares knows nothing of physics: on a short puma run the fitted base parameters
-    # need an impossible link 4 inertia near the model's values, and identify says so
+    # need an impossible link 4 inertia near the model's values, and identify(physical=False) says so
     plant = tl.robots.load("puma560")
     model = plant.perturbed(0.2, seed=2)
     ref = tl.trajectory.fourier(np.zeros(6), 0.6, qd_max=1.5, qdd_max=4.0, seed=1, base_frequency=0.3, harmonics=4)
     r0 = ref(0.0)
     res = tl.simulate(plant, C.ComputedTorque(model, 100, 20), ref, t_final=2.0, q0=r0.q, qd0=r0.qd,
                       control_period=1e-3)
-    fit = A.identify(model, res)
+    fit = A.identify(model, res, physical=False)
     truth = plant.base_parameters().values(plant.parameters)
     assert np.abs(fit.base_parameters - truth).max() <= 1e-3 * np.abs(truth).max()
     assert fit.robot is None and "no physical robot" in fit.message and "joint4" in fit.message
+    # the physically consistent fit (the default, issue 21) returns the nearest physical robot and says so
+    phys = A.identify(model, res)
+    assert phys.robot is not None and not phys.unconstrained_physical and "not physical" in phys.message
 
 
 @pytest.mark.parametrize("data, needle", [
@@ -65,7 +68,7 @@ def test_an_unphysical_estimate_is_reported_not_returned():
     ({"t": np.arange(5.0)[::-1], "q": np.zeros((5, 2)), "qd": np.zeros((5, 2)), "u": np.zeros((5, 2))}, "increasing"),
     ({"t": np.arange(5.0), "q": [["a"] * 2] * 5, "qd": np.zeros((5, 2)), "u": np.zeros((5, 2))}, r"data\['q'\]"),
     ({"t": np.arange(5.0), "q": np.zeros((5, 2)), "qd": np.zeros((5, 2)), "u": np.zeros((5, 2))}, "equations"),
-    ("result.npz", "data"),
+    ("result.npz", "log file ending in .csv"),  # a string is the path of a log (issue 21)
 ])
 def test_identify_refuses_bad_data(data, needle):
     with pytest.raises(ValueError, match=needle):

@@ -10,7 +10,8 @@ steady-state offsets and tracking metrics. Computing only; plotting lives in
   :func:`slotine_li_lyapunov`, :func:`adaptive_inverse_dynamics_lyapunov` (:func:`adaptive_filter_lag`),
   :func:`robust_inverse_dynamics_lyapunov`, :func:`passivity_robust_lyapunov`
   for the laws of uncertain models.
-- :func:`identify`: least squares on the base regressor from a run.
+- :func:`identify`: physically consistent least squares on the base regressor from a run
+  (a Result, arrays, or a CSV / Parquet log read by :func:`load_log`).
 - :func:`tracking_metrics`: RMS / max error, settling (:func:`settling_time`), overshoot, effort.
 - :func:`sampling_stability`: is a PD-type law stable at a control period?
   Per joint, exactly under zero-order hold (``kd T / M_ii < 2``, ``kp T / kd < 2``).
@@ -18,6 +19,7 @@ steady-state offsets and tracking metrics. Computing only; plotting lives in
 
 from ._equilibrium import PDEquilibrium, pd_equilibrium
 from ._identify import IdentificationResult, identify
+from ._log import MAX_LOG_BYTES, load_log
 from ._lyapunov import LyapunovTrace, computed_torque_lyapunov, error_system_matrix, lyapunov, pd_lyapunov
 from ._lyapunov_adaptive import (adaptive_filter_lag, adaptive_inverse_dynamics_lyapunov, passivity_robust_lyapunov,
                                  robust_inverse_dynamics_lyapunov, slotine_li_lyapunov)
@@ -39,6 +41,8 @@ __all__ = [
     "computed_torque_lyapunov",
     "error_system_matrix",
     "identify",
+    "load_log",
+    "MAX_LOG_BYTES",
     "pd_equilibrium",
     "passivity_robust_lyapunov",
     "pd_lyapunov",

@@ -45,8 +45,10 @@ __all__ = ["physical_fit", "pseudo_inertia", "link_from_pseudo_inertia"]
 _MASS_FLOOR = 1e-3  # a massless link in the prior is scaled as 1e-3 of the heaviest link
 _TAIL_FLOOR = 1e-3  # a zero armature / damping / Coulomb prior is scaled to explain 1e-3 of the torque
 _SOLVER_TOL = 1e-10  # Clarabel's gap and feasibility tolerances (scaled problem)
+_MAX_ITER = 500  # Clarabel iterations per program (it needs ~30-60 here)
 _ACTIVE = (1e-6, 1e-8, 1e-10)  # a scaled eigenvalue (relative) or tail below this is a constraint met exactly
 _PHYSICAL_ROUNDOFF = 1e-12  # eigenvalue round-off of a polished J (relative)
+_MASSLESS = 1e-12  # a mass this small against the link's scale is zero
 _FIT_SLACK = 1e-9  # the second solve may give up this much (relative, and of |z| = 1) of the best fit
 
 
@@ -143,7 +145,11 @@ def physical_fit(Wb: np.ndarray, U: np.ndarray, P: np.ndarray, theta0: np.ndarra
     status = _solve(cp.Problem(cp.Minimize(cp.norm(xi - xi0, 2)), constraints + [fit <= bound]), "the prior's pull",
                     status=True)
     xi_c = _clip(D * np.asarray(xi.value, dtype=float), n, a, b, margin) / D
-    return D * _polish(xi_c, A, z, D, n, a, b, margin), status
+    theta_p = D * _polish(xi_c, A, z, D, n, a, b, margin)
+    for k in range(n):  # a (numerically) massless link: its first moment is round-off too (|h|^2 <= m tr Sigma)
+        if theta_p[10 * k] <= _MASSLESS * D[10 * k]:
+            theta_p[10 * k : 10 * k + 4] = 0.0
+    return theta_p, status
 
 
 def _scaled_J(xi: np.ndarray, D: np.ndarray, k: int, a: np.ndarray, b: np.ndarray, margin: float) -> np.ndarray:
@@ -236,7 +242,7 @@ def _solve(problem, what: str, status: bool = False):
         with warnings.catch_warnings():  # "may be inaccurate": the status says so, and the fit is polished after
             warnings.simplefilter("ignore", UserWarning)
             problem.solve(solver=cp.CLARABEL, tol_gap_abs=_SOLVER_TOL, tol_gap_rel=_SOLVER_TOL,
-                          tol_feas=_SOLVER_TOL, max_iter=500)
+                          tol_feas=_SOLVER_TOL, max_iter=_MAX_ITER)
     except cp.error.SolverError as exc:
         raise RuntimeError(f"the physically consistent fit failed in Clarabel at {what} ({exc}); physical=False "
                            "gives the unconstrained fit") from None
