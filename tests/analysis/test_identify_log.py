@@ -118,3 +118,14 @@ def test_the_command_reports_a_bad_log_in_one_line(run, tmp_path, capsys):
     assert "u_joint1" in err and "Traceback" not in err
     assert main(["identify", str(tmp_path / "log.csv"), "--robot", "planar2", "--torque-noise", "lots"]) == 2
     assert "--torque-noise" in capsys.readouterr().err
+
+
+def test_a_held_log_is_read_as_its_sampled_result(run, tmp_path):
+    # held=True applies the midpoint rule to a log, as identify does for a sampled Result
+    plant, res = run
+    _frame(res).to_csv(tmp_path / "log.csv", index=False)
+    from_file = A.identify(plant, str(tmp_path / "log.csv"), held=True, physical=False)
+    from_result = A.identify(plant, res, physical=False)
+    np.testing.assert_allclose(from_file.base_parameters, from_result.base_parameters, rtol=1e-12, atol=1e-14)
+    with pytest.raises(ValueError, match="held"):
+        A.identify(plant, res, held="yes")

@@ -232,8 +232,8 @@ def _projection(model, base, theta_b):
 
 
 @strict_kwargs
-def identify(model, data, *, smoothing=None, seed=0, physical=True, torque_noise=None,
-             margin=0.0) -> IdentificationResult:
+def identify(model, data, *, smoothing=None, seed=0, physical=True, torque_noise=None, margin=0.0,
+             held=None) -> IdentificationResult:
     """Estimate ``model``'s parameters from a run: least squares on the base parameters, physically consistent.
 
     With ``physical=True`` the estimate is the robot that fits the data best
@@ -272,6 +272,10 @@ def identify(model, data, *, smoothing=None, seed=0, physical=True, torque_noise
         Lower bound on every link's second moments about its centre of mass
         (the principal ``s_i``, which also bounds ``I_i + I_j - I_k``)
         [kg m^2], >= 0; default 0 (the boundary of the physical set allowed).
+    held : bool, optional
+        Whether each ``u_k`` was held over ``[t_k, t_k+1)`` (a sampled-data
+        log): then the midpoint rule gives the acceleration. Default: a
+        Result's own mode; False for arrays and logs.
 
     Returns
     -------
@@ -303,6 +307,10 @@ def identify(model, data, *, smoothing=None, seed=0, physical=True, torque_noise
 
         data = load_log(data, joint_names=model.joint_names)
     t, q, qd, u, qdd, sampled = _arrays(data, n)
+    if held is not None:
+        if not isinstance(held, bool):
+            raise ValueError(f"held: expected True, False or None, got {held!r}")
+        sampled = held
     if t.shape[0] < 3:
         raise ValueError(f"data: expected at least 3 samples, got {t.shape[0]}")
     q, qd, qdd, u = _accelerations(t, q, qd, u, qdd, sampled, smoothing)

@@ -29,6 +29,8 @@ def add_arguments(parser) -> None:
     parser.add_argument("--torque-noise", default=None,
                         help="'estimate' (weights 1/sigma_j from a first fit's residual) or n comma-separated "
                              "standard deviations [N m]; default ordinary least squares")
+    parser.add_argument("--held", action="store_true",
+                        help="each u was held over its sample period (a sampled-data log): the midpoint rule")
     parser.add_argument("--unconstrained", action="store_true",
                         help="plain least squares (the robot may be missing when it is not physical)")
 
@@ -61,7 +63,7 @@ def run(args) -> int:
     if args.out is not None and os.path.exists(args.out) and not os.path.isdir(args.out):
         raise NotADirectoryError(20, "expected a folder for --out", args.out)
     fit = identify(robot, args.file, smoothing=args.smoothing, torque_noise=_noise(args.torque_noise),
-                   physical=not args.unconstrained)
+                   physical=not args.unconstrained, held=args.held or None)
     print(_table(fit))
     print()
     print(f"samples {fit.n_samples}, cond(W) {fit.condition_number:.3g}")
