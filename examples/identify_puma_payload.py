@@ -61,9 +61,9 @@ def main(out: Path) -> None:
     for kind, values in (("q", res.q), ("qd", res.qd), ("u", res.u)):
         for k, name in enumerate(plant.joint_names):
             log[f"{kind}_{name}"] = values[:, k]
-    pd.DataFrame(log).to_csv(out / "puma_payload_log.csv", index=False)
-    print(f"log: {out / 'puma_payload_log.csv'} (torquelab identify {out / 'puma_payload_log.csv'} --robot puma560 --held: the torques "
-          "were held over each period)")
+    csv = out / "puma_payload_log.csv"
+    pd.DataFrame(log).to_csv(csv, index=False)
+    print(f"log: {csv} (torquelab identify {csv} --robot puma560 --held: each torque was held over its period)")
 
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
