@@ -86,8 +86,10 @@ class IdentificationResult:
         The per-joint torque standard deviations the weights came from [N m]
         (all ones for ordinary least squares).
     solver_status : str
-        Clarabel's status for the SDP (``"optimal"``), or ``"none"`` for
-        ``physical=False``.
+        Clarabel's status for the second SDP (``"optimal"``, or often
+        ``"optimal_inaccurate"``: its fit constraint is tight by design; the
+        solution is polished and its residual above is exact either way), or
+        ``"none"`` for ``physical=False``.
     """
 
     robot: object
