@@ -14,7 +14,7 @@ import torquelab as tl
 from torquelab import analysis as A
 from torquelab import control as C
 
-EXACT = 1e-6  # the bound on fresh torques from noise-free data (measured: 2e-12 puma, 1e-7 planar2)
+EXACT = 1e-6  # the bound on fresh torques from noise-free data (measured: 5e-10 puma, 1e-7 planar2)
 ROUND_OFF = 1e-9  # relative: eigenvalue round-off of a physical link's pseudo-inertia after the polish
 BAND = 5.0  # standard deviations: a Gaussian error passes 200 x 2 such checks with probability > 0.999
 STATES = 200  # fresh random states per check
@@ -101,7 +101,7 @@ def test_corke_puma_is_said_to_be_unphysical_and_the_nearest_physical_robot_give
     plant, res, fit = corke_puma
     assert not fit.unconstrained_physical and "not physical" in fit.message and "nearest physical" in fit.message
     _assert_physical(fit.robot)
-    # the published model is not in the physical set, so the fit gives up a little (measured: 4e-7 -> 1e-6 ...)
+    # the published model is not in the physical set, so the fit gives up a little (measured: 3.07e-7 -> 3.17e-7)
     assert fit.unconstrained_relative_residual <= fit.relative_residual <= 1e-4
     assert fit.physical_distance > 0 and fit.largest_shift > 0
 

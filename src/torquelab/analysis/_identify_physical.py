@@ -46,8 +46,10 @@ _MASS_FLOOR = 1e-3  # a massless link in the prior is scaled as 1e-3 of the heav
 _TAIL_FLOOR = 1e-3  # a zero armature / damping / Coulomb prior is scaled to explain 1e-3 of the torque
 _SOLVER_TOL = 1e-10  # Clarabel's gap and feasibility tolerances (scaled problem)
 _MAX_ITER = 500  # Clarabel iterations per program (it needs ~30-60 here)
-_ACTIVE = (1e-6, 1e-8, 1e-10)  # a scaled eigenvalue (relative) or tail below this is a constraint met exactly
+_ACTIVE = (1e-3, 1e-4, 1e-5, 1e-6, 1e-8, 1e-10)  # a scaled eigenvalue (relative) or tail below this is a constraint met exactly
 _PHYSICAL_ROUNDOFF = 1e-12  # eigenvalue round-off of a polished J (relative)
+_KEEP_PULL = 1e-6  # the pulled solution is kept while it fits within this (relative) of the best
+_KEEP_PULL_ABS = 1e-13  # ... or this much of |z| = 1 (round-off of a perfect fit)
 _MASSLESS = 1e-12  # a mass this small against the link's scale is zero
 _FIT_SLACK = 1e-9  # the second solve may give up this much (relative, and of |z| = 1) of the best fit
 
@@ -140,12 +142,19 @@ def physical_fit(Wb: np.ndarray, U: np.ndarray, P: np.ndarray, theta0: np.ndarra
     # the norm, not its square: the solver's tolerance is then on the residual itself
     fit = cp.norm(A @ xi - z, 2)
     best = _solve(cp.Problem(cp.Minimize(fit), constraints), "the fit")
+    # the interior point ends in the relative interior of the optimal set: its face is the one to polish on
+    xi_1, face = _polish(_clip(D * np.asarray(xi.value, dtype=float), n, a, b, margin) / D, A, z, D, n, a, b, margin)
     # among the physical robots that fit as well (to the solver's tolerance), the one nearest the prior
     bound = best * (1.0 + _FIT_SLACK) + _FIT_SLACK
     status = _solve(cp.Problem(cp.Minimize(cp.norm(xi - xi0, 2)), constraints + [fit <= bound]), "the prior's pull",
                     status=True)
-    xi_c = _clip(D * np.asarray(xi.value, dtype=float), n, a, b, margin) / D
-    theta_p = D * _polish(xi_c, A, z, D, n, a, b, margin)
+    xi_2, _ = _polish(_clip(D * np.asarray(xi.value, dtype=float), n, a, b, margin) / D, A, z, D, n, a, b, margin)
+    fit_1, fit_2 = (float(np.linalg.norm(A @ v - z)) for v in (xi_1, xi_2))
+    if fit_2 <= fit_1 * (1.0 + _KEEP_PULL) + _KEEP_PULL_ABS:
+        xi_c = xi_2
+    else:  # the pull's slack let it leave the best fit's face: pull toward the prior on that face instead
+        xi_c = _pull_on_face(xi_1, face, A, xi0, D, n, a, b, margin)
+    theta_p = D * xi_c
     for k in range(n):  # a (numerically) massless link: its first moment is round-off too (|h|^2 <= m tr Sigma)
         if theta_p[10 * k] <= _MASSLESS * D[10 * k]:
             theta_p[10 * k : 10 * k + 4] = 0.0
@@ -183,9 +192,10 @@ def _polish(xi: np.ndarray, A: np.ndarray, z: np.ndarray, D: np.ndarray, n: int,
     squares, solved with the smallest step (the unidentifiable directions
     stay where the SDP put them). The step is kept, shortened by halves if
     needed, only where it stays physical and fits better; else the SDP's
-    solution is returned as it is.
+    solution is returned as it is. Returns the point and its face's basis
+    (None when no step was kept).
     """
-    best, best_fit = xi, float(np.linalg.norm(A @ xi - z))
+    best, best_fit, best_face = xi, float(np.linalg.norm(A @ xi - z)), None
     for active in _ACTIVE:
         rows = []
         for k in range(n):
@@ -218,10 +228,29 @@ def _polish(xi: np.ndarray, A: np.ndarray, z: np.ndarray, D: np.ndarray, n: int,
             trial = xi + step
             fit = float(np.linalg.norm(A @ trial - z))
             if fit < best_fit and _physical(trial, D, n, a, b, margin):
-                best, best_fit = trial, fit
+                best, best_fit, best_face = trial, fit, N
                 break
             step = 0.5 * step
-    return best
+    return best, best_face
+
+
+def _pull_on_face(xi: np.ndarray, face, A: np.ndarray, xi0: np.ndarray, D: np.ndarray, n: int, a: np.ndarray,
+                  b: np.ndarray, margin: float) -> np.ndarray:
+    """Move ``xi`` toward the prior along its face without changing the fit (A xi), as far as it stays physical."""
+    if face is None:
+        return xi
+    AN = A @ face
+    _, sv, Vt = np.linalg.svd(AN)
+    rank = int(np.sum(sv > 1e-12 * sv[0])) if sv.size else 0
+    M = face @ Vt[rank:].T  # directions on the face the data do not see
+    if M.shape[1] == 0:
+        return xi
+    step = M @ np.linalg.lstsq(M, xi0 - xi, rcond=None)[0]
+    for _ in range(30):
+        if _physical(xi + step, D, n, a, b, margin):
+            return xi + step
+        step = 0.5 * step
+    return xi
 
 
 def _physical(xi: np.ndarray, D: np.ndarray, n: int, a: np.ndarray, b: np.ndarray, margin: float) -> bool:
