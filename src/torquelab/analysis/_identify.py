@@ -322,11 +322,10 @@ def identify(model, data, *, smoothing=None, seed=0, physical=True, torque_noise
     if K * n < p:
         raise ValueError(f"data: {K} usable samples give {K * n} equations for {p} base parameters; expected more")
     kernel = model.kernel()
-    W_full = np.empty((K * n, 13 * n))
+    W = np.empty((K * n, p))
     with np.errstate(all="ignore"):  # an overflow is refused below, naming the data
         for k in range(K):
-            W_full[k * n : (k + 1) * n] = kernel.regressor(q[k], qd[k], qdd[k])
-    W = W_full[:, base.independent]
+            W[k * n : (k + 1) * n] = kernel.regressor(q[k], qd[k], qdd[k])[:, base.independent]
     _check_scale(W, q, qd, qdd, u, n)
     U = u.reshape(-1)
     dof = max(K * n - p, 1)
@@ -360,8 +359,9 @@ def identify(model, data, *, smoothing=None, seed=0, physical=True, torque_noise
             physical_distance=0.0, largest_shift=0.0, torque_noise=sigma, solver_status="none")
     from ._identify_physical import physical_fit
 
-    theta, status = physical_fit(Ww, Uw, base.P, model.parameters, n, margin=margin,
-                                 W_full=W_full * np.tile(1.0 / sigma, K)[:, None])
+    # the RMS of the weighted regressor's armature, damping and Coulomb columns: diag(qdd), diag(qd), diag(sign qd)
+    tail_rms = np.concatenate([np.linalg.norm(x / sigma, axis=0) for x in (qdd, qd, np.sign(qd))]) / np.sqrt(K * n)
+    theta, status = physical_fit(Ww, Uw, base.P, model.parameters, n, margin=margin, tail_rms=tail_rms)
     robot = model.with_parameters(theta)
     theta_c = base.P @ robot.parameters
     resid_c = U - W @ theta_c

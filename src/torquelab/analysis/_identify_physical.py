@@ -72,7 +72,7 @@ def link_from_pseudo_inertia(J: np.ndarray) -> np.ndarray:
     return np.array([J[3, 3], *J[:3, 3], I[0, 0], I[0, 1], I[1, 1], I[0, 2], I[1, 2], I[2, 2]])
 
 
-def _scales(theta0: np.ndarray, n: int, W: np.ndarray, U: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _scales(theta0: np.ndarray, n: int, tail_rms: np.ndarray, U: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """D (13 n,) the size of each parameter, and per link the congruence factors (a, b) of T = diag(a, a, a, b)."""
     masses = theta0[0 : 10 * n : 10]
     m_ref = np.maximum(masses, _MASS_FLOOR * max(float(masses.max(initial=0.0)), 1.0))
@@ -89,7 +89,7 @@ def _scales(theta0: np.ndarray, n: int, W: np.ndarray, U: np.ndarray) -> tuple[n
         D[10 * k + 4 : 10 * k + 10] = m_ref[k] * ell[k] ** 2
     tails = theta0[10 * n :]
     rms_u = float(np.sqrt(np.mean(U**2))) if U.size else 1.0
-    col_rms = np.sqrt(np.mean(W[:, 10 * n :] ** 2, axis=0)) if W.size else np.ones(3 * n)
+    col_rms = tail_rms
     for block in range(3):
         sl = slice(block * n, (block + 1) * n)
         size = np.abs(tails[sl])
@@ -102,7 +102,7 @@ def _scales(theta0: np.ndarray, n: int, W: np.ndarray, U: np.ndarray) -> tuple[n
 
 
 def physical_fit(Wb: np.ndarray, U: np.ndarray, P: np.ndarray, theta0: np.ndarray, n: int, *,
-                 margin: float, W_full: np.ndarray) -> tuple[np.ndarray, str]:
+                 margin: float, tail_rms: np.ndarray) -> tuple[np.ndarray, str]:
     """theta (13 n,) of the SDP in the module docstring; ``Wb``, ``U`` already weighted. Returns (theta, status).
 
     Raises ``RuntimeError`` when Clarabel reports anything but an optimal (or
@@ -113,11 +113,12 @@ def physical_fit(Wb: np.ndarray, U: np.ndarray, P: np.ndarray, theta0: np.ndarra
     import cvxpy as cp
 
     p_all = 13 * n
-    D, a, b = _scales(theta0, n, W_full, U)
+    D, a, b = _scales(theta0, n, tail_rms, U)
     cn = np.linalg.norm(Wb, axis=0)
     cn = np.where(cn > 0, cn, 1.0)
-    R = np.linalg.qr(Wb / cn, mode="r")
-    Q_U = np.linalg.lstsq(R.T, (Wb / cn).T @ U, rcond=None)[0]  # Q' U without forming Q
+    Wn = Wb / cn
+    R = np.linalg.qr(Wn, mode="r")
+    Q_U = np.linalg.lstsq(R.T, Wn.T @ U, rcond=None)[0]  # Q' U without forming Q
     scale = max(float(np.linalg.norm(Q_U)), np.finfo(float).tiny)
     A = (R * cn) @ P * D / scale  # W_b x = Q R (cn * x)
     z = Q_U / scale
