@@ -47,7 +47,10 @@ def _relative_torque_error(plant, robot):
 
 
 def _pseudo_inertia(m, c, I_c):
-    """From the definition: integral [x; 1][x; 1]' dm = [[Sigma_c + m c c', m c], [m c', m]], Sigma_c = tr(I_c)/2 - I_c."""
+    """From the definition: integral [x; 1][x; 1]' dm = [[Sigma_c + m c c', m c], [m c', m]].
+
+    Sigma_c = tr(I_c) / 2 - I_c is the second moment about the centre of mass.
+    """
     S = 0.5 * np.trace(I_c) * np.eye(3) - I_c + m * np.outer(c, c)
     return np.block([[S, m * c[:, None]], [m * c[None, :], np.array([[m]])]])
 

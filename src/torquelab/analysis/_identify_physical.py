@@ -46,7 +46,8 @@ _MASS_FLOOR = 1e-3  # a massless link in the prior is scaled as 1e-3 of the heav
 _TAIL_FLOOR = 1e-3  # a zero armature / damping / Coulomb prior is scaled to explain 1e-3 of the torque
 _SOLVER_TOL = 1e-10  # Clarabel's gap and feasibility tolerances (scaled problem)
 _MAX_ITER = 500  # Clarabel iterations per program (it needs ~30-60 here)
-_ACTIVE = (1e-3, 1e-4, 1e-5, 1e-6, 1e-8, 1e-10)  # a scaled eigenvalue (relative) or tail below this is a constraint met exactly
+# a scaled eigenvalue (relative) or tail below this is a constraint met exactly; each is tried, the best fit kept
+_ACTIVE = (1e-3, 1e-4, 1e-5, 1e-6, 1e-8, 1e-10)
 _PHYSICAL_ROUNDOFF = 1e-12  # eigenvalue round-off of a polished J (relative)
 _KEEP_PULL = 1e-6  # the pulled solution is kept while it fits within this (relative) of the best
 _KEEP_PULL_ABS = 1e-13  # ... or this much of |z| = 1 (round-off of a perfect fit)
@@ -72,7 +73,8 @@ def link_from_pseudo_inertia(J: np.ndarray) -> np.ndarray:
     return np.array([J[3, 3], *J[:3, 3], I[0, 0], I[0, 1], I[1, 1], I[0, 2], I[1, 2], I[2, 2]])
 
 
-def _scales(theta0: np.ndarray, n: int, tail_rms: np.ndarray, U: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _scales(theta0: np.ndarray, n: int, tail_rms: np.ndarray,
+            U: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """D (13 n,) the size of each parameter, and per link the congruence factors (a, b) of T = diag(a, a, a, b)."""
     masses = theta0[0 : 10 * n : 10]
     m_ref = np.maximum(masses, _MASS_FLOOR * max(float(masses.max(initial=0.0)), 1.0))
