@@ -194,3 +194,23 @@ def test_bad_options_are_named(planar, kwargs, needle):
     plant, res = planar
     with pytest.raises((ValueError, TypeError), match=needle):
         A.identify(plant, res, **kwargs)
+
+
+def test_exact_data_of_a_physical_plant_is_found_physical_as_it_is(planar):
+    # the acceleration exact: least squares is the plant to round-off, and the physical fit keeps it
+    plant, res = planar
+    fit = A.identify(plant.perturbed(0.3, seed=1), _exact(plant, res))
+    assert fit.unconstrained_physical and "estimate is physical" in fit.message
+    np.testing.assert_allclose(fit.base_parameters, fit.unconstrained_base_parameters, rtol=1e-9, atol=1e-12)
+    assert _relative_torque_error(plant, fit.robot) <= EXACT
+
+
+def test_the_result_pickles(planar):
+    import pickle
+
+    plant, res = planar
+    fit = A.identify(plant, res)
+    again = pickle.loads(pickle.dumps(fit))
+    np.testing.assert_array_equal(again.robot.parameters, fit.robot.parameters)
+    np.testing.assert_array_equal(again.covariance, fit.covariance)
+    assert again.message == fit.message

@@ -28,6 +28,7 @@ from ..robot import check_robot
 __all__ = ["IdentificationResult", "identify"]
 
 _FLOOR = 1e-3  # relative weight of a parameter that is zero in the model (it may still have to move)
+_ROUND_OFF_FIT = 1e-12  # relative residuals this close: the least-squares estimate is physical to round-off
 _MARGIN_MAX = 1e3  # kg m^2: a margin beyond this is no robot link's second moment
 
 
@@ -72,8 +73,9 @@ class IdentificationResult:
         ``|U - W theta_b| / |U|`` of the least-squares estimate.
     unconstrained_physical : bool
         True when a physical robot has the least-squares base parameters
-        exactly (the smallest change of the prior with them passes the
-        physical checks); False when only a nearby one does.
+        (the smallest change of the prior with them passes the physical
+        checks), or fits the data as well to round-off (relative residuals
+        within 1e-12); False when only a nearby one does.
     physical_distance : float
         How far the least-squares estimate is from the constrained one, in
         the data's metric: ``sqrt((x_u - x_c)' C^-1 (x_u - x_c))`` with C
@@ -372,8 +374,9 @@ def identify(model, data, *, smoothing=None, seed=0, physical=True, torque_noise
         distance = float(np.sqrt(max(shift @ fisher @ shift, 0.0)))
         largest = float(np.max(np.abs(shift) / np.where(stderr > 0, stderr, np.inf), initial=0.0))
     message += f"; relative residual {rel:.3g} (least squares {rel_unc:.3g})"
-    if projected is not None:
-        message += "; the least-squares estimate is physical"
+    already = projected is not None or rel - rel_unc <= _ROUND_OFF_FIT
+    if already:
+        message += "; the least-squares estimate is physical" + ("" if projected is not None else " to round-off")
     else:
         message += (f"; the least-squares estimate is not physical ({problem}): the nearest physical robot is "
                     f"{distance:.3g} standard errors from it")
@@ -381,5 +384,5 @@ def identify(model, data, *, smoothing=None, seed=0, physical=True, torque_noise
         robot=robot, base_parameters=theta_c, base_names=base.names, standard_errors=stderr, condition_number=cond,
         residual_rms=np.sqrt(np.mean(resid_c.reshape(K, n) ** 2, axis=0)), relative_residual=rel, n_samples=K,
         message=message, unconstrained_base_parameters=theta_b, covariance=cov, unconstrained_relative_residual=rel_unc,
-        unconstrained_physical=projected is not None, physical_distance=distance, largest_shift=largest,
+        unconstrained_physical=already, physical_distance=distance, largest_shift=largest,
         torque_noise=sigma, solver_status=status)
