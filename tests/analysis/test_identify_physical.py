@@ -214,3 +214,11 @@ def test_the_result_pickles(planar):
     np.testing.assert_array_equal(again.robot.parameters, fit.robot.parameters)
     np.testing.assert_array_equal(again.covariance, fit.covariance)
     assert again.message == fit.message
+
+
+def test_the_prior_s_unphysical_links_are_named(corke_puma, planar):
+    _, _, fit = corke_puma
+    assert fit.unphysical_prior_links == ("joint1", "joint3")
+    assert "joint1, joint3 are not physical" in fit.message
+    plant, res = planar
+    assert A.identify(plant, res).unphysical_prior_links == ()

@@ -87,6 +87,10 @@ class IdentificationResult:
     torque_noise : ndarray, shape (n,)
         The per-joint torque standard deviations the weights came from [N m]
         (all ones for ordinary least squares).
+    unphysical_prior_links : tuple of str
+        The joints whose links are not physical in the prior ``model`` (its
+        pseudo-inertia not positive semi-definite: Corke's Puma 560 links 1
+        and 3 as published); the identified robot is physical on all of them.
     solver_status : str
         Clarabel's status for the second SDP (``"optimal"``, or often
         ``"optimal_inaccurate"``: its fit constraint is tight by design; the
@@ -110,6 +114,7 @@ class IdentificationResult:
     physical_distance: float
     largest_shift: float
     torque_noise: np.ndarray
+    unphysical_prior_links: tuple[str, ...]
     solver_status: str
 
 
@@ -348,6 +353,11 @@ def identify(model, data, *, smoothing=None, seed=0, physical=True, torque_noise
                          f"|qd| up to {np.abs(qd).max():.3g}, |qdd| up to {np.abs(qdd).max():.3g}); expected data of "
                          "physical size")
     message = f"{p} base parameters from {K} samples; cond(W) = {cond:.3g}"
+    from ._identify_physical import unphysical_links
+
+    bad_prior = tuple(model.joint_names[k] for k in unphysical_links(model.parameters, n))
+    if bad_prior:
+        message += f"; the model's own link(s) of {', '.join(bad_prior)} are not physical (pseudo-inertia not PSD)"
     projected, problem = _projection(model, base, theta_b)
     if not physical:
         message += f"; relative residual {rel_unc:.3g}"
@@ -358,7 +368,8 @@ def identify(model, data, *, smoothing=None, seed=0, physical=True, torque_noise
             condition_number=cond, residual_rms=np.sqrt(np.mean(resid.reshape(K, n) ** 2, axis=0)),
             relative_residual=rel_unc, n_samples=K, message=message, unconstrained_base_parameters=theta_b,
             covariance=cov, unconstrained_relative_residual=rel_unc, unconstrained_physical=projected is not None,
-            physical_distance=0.0, largest_shift=0.0, torque_noise=sigma, solver_status="none")
+            physical_distance=0.0, largest_shift=0.0, torque_noise=sigma, unphysical_prior_links=bad_prior,
+            solver_status="none")
     from ._identify_physical import physical_fit
 
     # the RMS of the weighted regressor's armature, damping and Coulomb columns: diag(qdd), diag(qd), diag(sign qd)
@@ -385,4 +396,4 @@ def identify(model, data, *, smoothing=None, seed=0, physical=True, torque_noise
         residual_rms=np.sqrt(np.mean(resid_c.reshape(K, n) ** 2, axis=0)), relative_residual=rel, n_samples=K,
         message=message, unconstrained_base_parameters=theta_b, covariance=cov, unconstrained_relative_residual=rel_unc,
         unconstrained_physical=already, physical_distance=distance, largest_shift=largest,
-        torque_noise=sigma, solver_status=status)
+        torque_noise=sigma, unphysical_prior_links=bad_prior, solver_status=status)

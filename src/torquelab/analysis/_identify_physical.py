@@ -40,7 +40,7 @@ import warnings
 
 import numpy as np
 
-__all__ = ["physical_fit", "pseudo_inertia", "link_from_pseudo_inertia"]
+__all__ = ["physical_fit", "pseudo_inertia", "link_from_pseudo_inertia", "unphysical_links"]
 
 _MASS_FLOOR = 1e-3  # a massless link in the prior is scaled as 1e-3 of the heaviest link
 _TAIL_FLOOR = 1e-3  # a zero armature / damping / Coulomb prior is scaled to explain 1e-3 of the torque
@@ -51,6 +51,7 @@ _ACTIVE = (1e-3, 1e-4, 1e-5, 1e-6, 1e-8, 1e-10)
 _PHYSICAL_ROUNDOFF = 1e-12  # eigenvalue round-off of a polished J (relative)
 _KEEP_PULL = 1e-6  # the pulled solution is kept while it fits within this (relative) of the best
 _KEEP_PULL_ABS = 1e-13  # ... or this much of |z| = 1 (round-off of a perfect fit)
+_PRIOR_ROUNDOFF = 1e-9  # as the robot's own triangle check (robot/_uncertain.py)
 _MASSLESS = 1e-12  # a mass this small against the link's scale is zero
 _FIT_SLACK = 1e-9  # the second solve may give up this much (relative, and of |z| = 1) of the best fit
 
@@ -64,6 +65,16 @@ def pseudo_inertia(p: np.ndarray) -> np.ndarray:
     J[:3, 3] = J[3, :3] = h
     J[3, 3] = m
     return J
+
+
+def unphysical_links(theta: np.ndarray, n: int) -> list[int]:
+    """Indices of the links whose pseudo-inertia has an eigenvalue below -1e-9 of its largest (round-off)."""
+    bad = []
+    for k in range(n):
+        lam = np.linalg.eigvalsh(pseudo_inertia(theta[10 * k : 10 * k + 10]))
+        if lam[0] < -_PRIOR_ROUNDOFF * max(float(np.abs(lam).max()), np.finfo(float).tiny):
+            bad.append(k)
+    return bad
 
 
 def link_from_pseudo_inertia(J: np.ndarray) -> np.ndarray:
