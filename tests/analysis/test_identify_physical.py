@@ -222,3 +222,14 @@ def test_the_prior_s_unphysical_links_are_named(corke_puma, planar):
     assert "joint1, joint3 are not physical" in fit.message
     plant, res = planar
     assert A.identify(plant, res).unphysical_prior_links == ()
+
+
+def test_estimated_noise_of_an_exact_fit_falls_back_to_ordinary_least_squares():
+    # u = Y theta exactly (the regressor's own torques): every residual is round-off or zero
+    plant = tl.robots.load("planar2")
+    rng = np.random.default_rng(2)
+    q, qd, qdd = rng.normal(size=(3, 50, 2))
+    u = np.array([plant.inverse_dynamics(*s) for s in zip(q, qd, qdd)])
+    fit = A.identify(plant, {"t": np.arange(50.0), "q": q, "qd": qd, "qdd": qdd, "u": u}, torque_noise="estimate")
+    assert np.all(np.isfinite(fit.torque_noise)) and np.all(np.isfinite(fit.base_parameters))
+    assert _relative_torque_error(plant, fit.robot) <= EXACT

@@ -341,7 +341,8 @@ def identify(model, data, *, smoothing=None, seed=0, physical=True, torque_noise
         theta_b, cov, chi2, cond, Ww, Uw = _least_squares(W, U, sigma, K, n, p)
         if isinstance(sigma_given, str):  # "estimate": sigma_j from the ordinary fit's residual
             rms0 = np.sqrt(np.mean((U - W @ theta_b).reshape(K, n) ** 2, axis=0) * K * n / dof)
-            sigma = np.where(rms0 > 0, rms0, max(float(rms0.max()), np.finfo(float).tiny))
+            # a joint that fits exactly shares the others' weight (all exact: ordinary least squares)
+            sigma = np.where(rms0 > 0, rms0, float(rms0.max())) if rms0.max() > 0 else np.ones(n)
             theta_b, cov, chi2, cond, Ww, Uw = _least_squares(W, U, sigma, K, n, p)
         s2 = 1.0 if isinstance(sigma_given, np.ndarray) else chi2 / dof
         cov = s2 * cov
