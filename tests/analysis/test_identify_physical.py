@@ -104,7 +104,8 @@ def test_corke_puma_is_said_to_be_unphysical_and_the_nearest_physical_robot_give
     plant, res, fit = corke_puma
     assert not fit.unconstrained_physical and "not physical" in fit.message and "nearest physical" in fit.message
     _assert_physical(fit.robot)
-    # the published model is not in the physical set, so the fit gives up a little (measured: 3.07e-7 -> 3.17e-7)
+    # the midpoint rule's error puts least squares outside the physical set; the physical fit gives up a
+    # little of the fit for it (measured: 3.07e-7 -> 3.17e-7)
     assert fit.unconstrained_relative_residual <= fit.relative_residual <= 1e-4
     assert fit.physical_distance > 0 and fit.largest_shift > 0
 
@@ -232,4 +233,18 @@ def test_estimated_noise_of_an_exact_fit_falls_back_to_ordinary_least_squares():
     u = np.array([plant.inverse_dynamics(*s) for s in zip(q, qd, qdd)])
     fit = A.identify(plant, {"t": np.arange(50.0), "q": q, "qd": qd, "qdd": qdd, "u": u}, torque_noise="estimate")
     assert np.all(np.isfinite(fit.torque_noise)) and np.all(np.isfinite(fit.base_parameters))
+    assert _relative_torque_error(plant, fit.robot) <= EXACT
+
+
+@pytest.mark.parametrize("name", tl.robots.names())
+def test_every_built_in_robot_is_identified_from_exact_random_states(name):
+    # u from the plant's own inverse dynamics at random states: a physical robot with these base parameters
+    # exists for each (for Corke's Puma too: its unphysical links 1 and 3 change no base parameter beyond reach)
+    plant = tl.robots.load(name)
+    rng = np.random.default_rng(2)
+    q, qd, qdd = rng.uniform(-1.5, 1.5, size=(3, 400, plant.n))
+    u = np.array([plant.inverse_dynamics(*s) for s in zip(q, qd, qdd)])
+    fit = A.identify(plant.perturbed(0.2, seed=1), {"t": np.arange(400.0), "q": q, "qd": qd, "qdd": qdd, "u": u})
+    _assert_physical(fit.robot)
+    assert fit.unconstrained_physical
     assert _relative_torque_error(plant, fit.robot) <= EXACT
