@@ -48,6 +48,7 @@ def main(out: Path) -> None:
     print(f"puma560 + 2.5 kg, {T_FINAL:g} s of a Fourier reference under computed torque on the nominal model")
     print(f"{fit.base_parameters.size} base parameters from {fit.n_samples} samples, cond(W) = "
           f"{fit.condition_number:.3g}")
+    print(f"links of the nominal model that are not physical as published: {', '.join(fit.unphysical_prior_links)}")
     print(f"least squares: relative residual {fit.unconstrained_relative_residual:.3g}; physical: "
           f"{'yes' if fit.unconstrained_physical else 'no'}")
     print(f"physical fit (SDP, {fit.solver_status}): relative residual {fit.relative_residual:.3g}, "
