@@ -129,3 +129,12 @@ def test_a_held_log_is_read_as_its_sampled_result(run, tmp_path):
     np.testing.assert_allclose(from_file.base_parameters, from_result.base_parameters, rtol=1e-12, atol=1e-14)
     with pytest.raises(ValueError, match="held"):
         A.identify(plant, res, held="yes")
+
+
+def test_the_command_takes_weights_and_the_held_rule(run, tmp_path, capsys):
+    plant, res = run
+    _frame(res).to_csv(tmp_path / "log.csv", index=False)
+    assert main(["identify", str(tmp_path / "log.csv"), "--robot", "planar2", "--held", "--torque-noise",
+                 "0.1,0.2"]) == 0
+    fit = A.identify(plant, str(tmp_path / "log.csv"), held=True, torque_noise=[0.1, 0.2])
+    assert f"relative residual {fit.relative_residual:.3g}" in capsys.readouterr().out

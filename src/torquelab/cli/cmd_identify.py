@@ -11,6 +11,7 @@ with ``Robot.from_spec``) and its parameters by name.
 
 from __future__ import annotations
 
+import errno
 import json
 import os
 
@@ -61,7 +62,7 @@ def run(args) -> int:
 
     robot = robots.load(args.robot)
     if args.out is not None and os.path.exists(args.out) and not os.path.isdir(args.out):
-        raise NotADirectoryError(20, "expected a folder for --out", args.out)
+        raise NotADirectoryError(errno.ENOTDIR, "expected a folder for --out", args.out)
     fit = identify(robot, args.file, smoothing=args.smoothing, torque_noise=_noise(args.torque_noise),
                    physical=not args.unconstrained, held=args.held or None)
     print(_table(fit))
