@@ -21,7 +21,8 @@ from .._io import read_regular
 
 __all__ = ["MAX_LOG_BYTES", "load_log"]
 
-#: The largest log file read [bytes]: 256 MiB (about 10^6 samples of a 6-joint arm in CSV).
+#: The largest log file read [bytes]: 256 MiB (about 10^6 samples of a 6-joint arm in CSV; the stacked
+#: regressor of so many samples takes ~2.5 GB in identify: decimate long logs).
 MAX_LOG_BYTES = 256 * 2**20
 
 _KINDS = ("q", "qd", "u", "qdd")
