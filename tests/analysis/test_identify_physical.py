@@ -14,7 +14,7 @@ import torquelab as tl
 from torquelab import analysis as A
 from torquelab import control as C
 
-EXACT = 1e-6  # the bound on fresh torques from noise-free data (measured: 5e-10 puma, 1e-7 planar2)
+EXACT = 1e-6  # the bound on fresh torques from noise-free data (measured: 2e-13 puma, 1e-7 planar2)
 ROUND_OFF = 1e-9  # relative: eigenvalue round-off of a physical link's pseudo-inertia after the polish
 BAND = 5.0  # standard deviations: a Gaussian error passes 200 x 2 such checks with probability > 0.999
 STATES = 200  # fresh random states per check
@@ -247,4 +247,22 @@ def test_every_built_in_robot_is_identified_from_exact_random_states(name):
     fit = A.identify(plant.perturbed(0.2, seed=1), {"t": np.arange(400.0), "q": q, "qd": qd, "qdd": qdd, "u": u})
     _assert_physical(fit.robot)
     assert fit.unconstrained_physical
+    assert _relative_torque_error(plant, fit.robot) <= EXACT
+
+
+def test_a_failed_pull_toward_the_prior_keeps_the_best_fit(planar, monkeypatch):
+    from torquelab.analysis import _identify_physical
+
+    solve = _identify_physical._solve
+
+    def failing_pull(problem, what, status=False):
+        if what == "the prior's pull":
+            raise RuntimeError("stopped")
+        return solve(problem, what, status)
+
+    monkeypatch.setattr(_identify_physical, "_solve", failing_pull)
+    plant, res = planar
+    fit = A.identify(plant.perturbed(0.3, seed=1), res)
+    assert "did not converge" in fit.solver_status
+    _assert_physical(fit.robot)
     assert _relative_torque_error(plant, fit.robot) <= EXACT

@@ -8,7 +8,7 @@ this solves, in two semidefinite programs,
         subject to  J_k(theta) - diag(margin, margin, margin, 0)  PSD   for each link k,
                     armature, damping, Coulomb >= 0;
     2.  min | D^-1 (theta - theta_0) |  subject to the same and
-        | L (W_b P theta - U) | <= r* (1 + 1e-9) + 1e-9 |U|,
+        | L (W_b P theta - U) | <= r* (1 + 1e-6) + 1e-9 |U|,
 
 with L the per-joint weights (1 / sigma_j), W_b the stacked base regressor, D
 the prior's size of each parameter and J_k the link's pseudo-inertia
@@ -49,11 +49,12 @@ _MAX_ITER = 500  # Clarabel iterations per program (it needs ~30-60 here)
 # a scaled eigenvalue (relative) or tail below this is a constraint met exactly; each is tried, the best fit kept
 _ACTIVE = (1e-3, 1e-4, 1e-5, 1e-6, 1e-8, 1e-10)
 _PHYSICAL_ROUNDOFF = 1e-12  # eigenvalue round-off of a polished J (relative)
-_KEEP_PULL = 1e-6  # the pulled solution is kept while it fits within this (relative) of the best
+_KEEP_PULL = 2e-6  # the pulled solution is kept while it fits within this (relative) of the best
 _KEEP_PULL_ABS = 1e-13  # ... or this much of |z| = 1 (round-off of a perfect fit)
 _PRIOR_ROUNDOFF = 1e-9  # as the robot's own triangle check (robot/_uncertain.py)
 _MASSLESS = 1e-12  # a mass this small against the link's scale is zero
-_FIT_SLACK = 1e-9  # the second solve may give up this much (relative, and of |z| = 1) of the best fit
+_FIT_SLACK = 1e-9  # the second solve may give up this much (of |z| = 1) of the best fit ...
+_FIT_SLACK_RELATIVE = 1e-6  # ... and this much of it (a rise of 2e-6 in chi^2: nothing against noise)
 
 
 def pseudo_inertia(p: np.ndarray) -> np.ndarray:
@@ -155,16 +156,23 @@ def physical_fit(Wb: np.ndarray, U: np.ndarray, P: np.ndarray, theta0: np.ndarra
         constraints.append(S == J)
     # the norm, not its square: the solver's tolerance is then on the residual itself
     fit = cp.norm(A @ xi - z, 2)
-    best = _solve(cp.Problem(cp.Minimize(fit), constraints), "the fit")
+    first = cp.Problem(cp.Minimize(fit), constraints)
+    best = _solve(first, "the fit")
+    status_1 = str(first.status)
     # the interior point ends in the relative interior of the optimal set: its face is the one to polish on
     xi_1, face = _polish(_clip(D * np.asarray(xi.value, dtype=float), n, a, b, margin) / D, A, z, D, n, a, b, margin)
     # among the physical robots that fit as well (to the solver's tolerance), the one nearest the prior
-    bound = best * (1.0 + _FIT_SLACK) + _FIT_SLACK
-    status = _solve(cp.Problem(cp.Minimize(cp.norm(xi - xi0, 2)), constraints + [fit <= bound]), "the prior's pull",
-                    status=True)
-    xi_2, _ = _polish(_clip(D * np.asarray(xi.value, dtype=float), n, a, b, margin) / D, A, z, D, n, a, b, margin)
-    fit_1, fit_2 = (float(np.linalg.norm(A @ v - z)) for v in (xi_1, xi_2))
-    if fit_2 <= fit_1 * (1.0 + _KEEP_PULL) + _KEEP_PULL_ABS:
+    bound = best * (1.0 + _FIT_SLACK_RELATIVE) + _FIT_SLACK
+    try:
+        status = _solve(cp.Problem(cp.Minimize(cp.norm(xi - xi0, 2)), constraints + [fit <= bound]),
+                        "the prior's pull", status=True)
+    except RuntimeError:  # the best fit stands; the prior's pull is then made on its face alone
+        status, xi_2 = f"{status_1} (the prior's pull did not converge: made on the best fit's face)", None
+    else:
+        xi_2, _ = _polish(_clip(D * np.asarray(xi.value, dtype=float), n, a, b, margin) / D, A, z, D, n, a, b,
+                          margin)
+    fit_1 = float(np.linalg.norm(A @ xi_1 - z))
+    if xi_2 is not None and float(np.linalg.norm(A @ xi_2 - z)) <= fit_1 * (1.0 + _KEEP_PULL) + _KEEP_PULL_ABS:
         xi_c = xi_2
     else:  # the pull's slack let it leave the best fit's face: pull toward the prior on that face instead
         xi_c = _pull_on_face(xi_1, face, A, xi0, D, n, a, b, margin)
