@@ -49,6 +49,18 @@ def test_a_log_reads_back_the_arrays_by_name_in_any_order_or_by_index(run, tmp_p
             np.testing.assert_allclose(log[key], getattr(res, key), rtol=1e-15, atol=0)  # CSV keeps 17 digits
 
 
+def test_a_runs_own_timeseries_file_is_a_log(run, tmp_path):
+    """torquelab run writes timeseries.parquet and .csv with t as the index: identify reads them as they are."""
+    from torquelab.experiment._run import write_timeseries
+
+    plant, res = run
+    write_timeseries(str(tmp_path), None, res, csv=True)
+    for name in ("timeseries.parquet", "timeseries.csv"):
+        log = A.load_log(tmp_path / name, joint_names=plant.joint_names)
+        for key in ("t", "q", "qd", "u"):
+            np.testing.assert_allclose(log[key], getattr(res, key), rtol=1e-15, atol=0)
+
+
 def test_identify_from_a_file_gives_the_physical_plant(run, tmp_path):
     plant, res = run
     _frame(res, qdd=_exact_qdd(plant, res)).to_parquet(tmp_path / "log.parquet")

@@ -87,6 +87,8 @@ def load_log(path, *, joint_names) -> dict:
     path = os.fspath(path)
     joint_names = tuple(str(j) for j in joint_names)
     frame = _frame(path)
+    if "t" not in [str(c) for c in frame.columns] and frame.index.name == "t":
+        frame = frame.reset_index()  # torquelab's own timeseries.parquet keeps t as its index
     columns = [str(c) for c in frame.columns]
     if "t" not in columns:
         raise ValueError(f"{path}: expected a column 't' (time [s]), got columns {', '.join(columns)}")
