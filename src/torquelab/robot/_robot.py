@@ -610,6 +610,37 @@ class Robot(RobotKinematics, RobotParameters):
         object.__setattr__(new, "_origin", _spec.modified_origin(self._origin, new))
         return new
 
+    @strict_kwargs
+    def with_elasticity(self, stiffness, *, damping=0.0, motor_inertia=None, motor_damping=None,
+                        measured: str = "link"):
+        """This arm with elastic joints: Spong's reduced flexible-joint model.
+
+        The actuators' rotor inertia ``r^2 J_m`` and damping move to a motor
+        coordinate q2 per joint, tied to the link coordinate q1 by a spring
+        ``K (q1 - q2) + D (q1d - q2d)``; see :class:`~torquelab.robot.FlexibleRobot`.
+
+        Parameters
+        ----------
+        stiffness : float or array_like, shape (n,)
+            Joint stiffness K [N m/rad], finite and > 0.
+        damping : float or array_like, shape (n,)
+            Spring damping D [N m s/rad], >= 0.
+        motor_inertia : float or array_like, shape (n,), optional
+            Reflected rotor inertia J [kg m^2], > 0; default the actuators'.
+        motor_damping : float or array_like, shape (n,), optional
+            Reflected motor damping B_m [N m s/rad], >= 0; default the actuators'.
+        measured : {"link", "motor"}
+            The coordinate a rigid-model law is given as q, qd.
+
+        Returns
+        -------
+        FlexibleRobot
+        """
+        from ._flexible import FlexibleRobot
+
+        return FlexibleRobot(self, stiffness, damping=damping, motor_inertia=motor_inertia,
+                             motor_damping=motor_damping, measured=measured)
+
     # --------------------------------------------------------------- description
     def spec(self) -> dict[str, Any] | None:
         """A JSON-serialisable description that :meth:`from_spec` builds this robot from.

@@ -77,6 +77,16 @@ def robot_from_spec(spec: Any):
 
     if not isinstance(spec, Mapping) or not isinstance(spec.get("source"), Mapping):
         raise ValueError(f"spec: expected a mapping with a 'source' entry (Robot.spec()), got {spec!r:.80}")
+    elastic = spec.get("elasticity")
+    if elastic is not None:  # a FlexibleRobot's spec: its rigid robot's, with the springs
+        if not isinstance(elastic, Mapping):
+            raise ValueError(f"spec.elasticity: expected a mapping or null, got {type(elastic).__name__}")
+        unknown = sorted(set(elastic) - {"stiffness", "damping", "motor_inertia", "motor_damping", "measured"})
+        if unknown or "stiffness" not in elastic:
+            raise ValueError(f"spec.elasticity: expected 'stiffness' and optionally 'damping', 'motor_inertia', "
+                             f"'motor_damping', 'measured', got {sorted(elastic)}")
+        rigid = robot_from_spec({k: v for k, v in spec.items() if k != "elasticity"})
+        return rigid.with_elasticity(**dict(elastic))
     source = spec["source"]
     options = _options(source)
     if "actuators" in options:
