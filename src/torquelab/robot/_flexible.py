@@ -198,8 +198,12 @@ class FlexibleRobot:
         -------
         Robot
         """
-        return self.links._replace(joint_armature=self.links.joint_armature + self.motor_inertia,
-                                   joint_viscous=self.links.joint_viscous + self.motor_damping)
+        from . import _spec
+
+        new = self.links._replace(joint_armature=self.links.joint_armature + self.motor_inertia,
+                                  joint_viscous=self.links.joint_viscous + self.motor_damping)
+        object.__setattr__(new, "_origin", _spec.modified_origin(self.rigid.spec(), new))
+        return new
 
     # ------------------------------------------------------------------ dynamics
     def _x(self, x: Any) -> np.ndarray:

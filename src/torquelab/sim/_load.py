@@ -159,6 +159,11 @@ def load_result(cls, path: Any, fmt: str, arrays: tuple[str, ...], max_header: i
             members.update({f"ref_{f}": (K, *expected_fields[f]) for f in fields})
             if task_frame is not None:
                 members.update(pose=(K, 4, 4), sigma_min=(K,))
+            flexible = header.get("flexible", False)  # absent before flexible-joint plants
+            if not isinstance(flexible, bool):
+                raise _Bad(f"header field 'flexible' must be true or false, got {flexible!r:.40}")
+            if flexible:
+                members.update(q_motor=(K, n), qd_motor=(K, n))
             _check_sizes(zf, members, file_size)
             data = {name: _read_member(zf, name, members[name]) for name in arrays}
             reference = {f: _read_member(zf, f"ref_{f}", members[f"ref_{f}"]) for f in fields}
@@ -191,6 +196,8 @@ def load_result(cls, path: Any, fmt: str, arrays: tuple[str, ...], max_header: i
             if task_frame is not None:
                 task = {"task_frame": task_frame, "pose": _read_member(zf, "pose", (K, 4, 4)),
                         "sigma_min": _read_member(zf, "sigma_min", (K,))}
+            if flexible:
+                task.update(q_motor=_read_member(zf, "q_motor", (K, n)), qd_motor=_read_member(zf, "qd_motor", (K, n)))
             return cls(
                 **data, reference=reference,
                 success=_expect(header, "success", bool), message=_expect(header, "message", str),

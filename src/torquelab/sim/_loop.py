@@ -65,10 +65,23 @@ class Setup:
     """A run's checked ingredients: plant, law, reference and what they declare."""
 
     def __init__(self, plant: Any, controller: Any, reference: Any) -> None:
-        plant = check_robot(plant, "plant")
+        from ..robot import FlexibleRobot
+
+        self.flexible = isinstance(plant, FlexibleRobot)
+        if not self.flexible:
+            plant = check_robot(plant, "plant")
         n = plant.n
         controller = sized(controller, n)
         n_z, output, kind, update = check_protocol(controller)
+        from ._flexible import law_measures
+
+        if law_measures(getattr(controller, "watched_law", controller)) == "state" and not self.flexible:
+            raise ValueError(f"controller: {type(controller).__name__} measures a flexible-joint arm's full state "
+                             f"(measures = 'state'), but the plant {plant.name!r} is rigid; give it "
+                             "robot.with_elasticity(...)")
+        if self.flexible and kind == "task":
+            raise ValueError(f"controller: {type(controller).__name__} takes task references; flexible-joint "
+                             "plants run joint-space laws only")
         n_ctrl = getattr(controller, "n", None)
         if n_ctrl is not None and n_ctrl != n:
             raise ValueError(f"controller: built for {n_ctrl} joints, but the plant {plant.name!r} has {n}")

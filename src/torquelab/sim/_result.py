@@ -115,6 +115,10 @@ class Result:
         A task-space run: the smallest singular value of the frame's
         geometric Jacobian (its task rows) at ``t``; see
         :attr:`smallest_singular_value`.
+    q_motor, qd_motor : ndarray, shape (T, n), or None
+        A flexible-joint plant's run (:meth:`Robot.with_elasticity`): the
+        motor positions and velocities at ``t`` (``q``, ``qd`` are the
+        links'); None for a rigid plant.
     path : {"general", "fast"}
         Which loop ran: ``"fast"`` for the compiled loop a sampled-data run of
         a built-in law, reference and 1-dof revolute/prismatic robot takes by
@@ -151,6 +155,8 @@ class Result:
     task_frame: str | None = None
     pose: np.ndarray | None = field(default=None, repr=False)
     sigma_min: np.ndarray | None = field(default=None, repr=False)
+    q_motor: np.ndarray | None = field(default=None, repr=False)
+    qd_motor: np.ndarray | None = field(default=None, repr=False)
     path: str = "general"
     spec: dict[str, Any] | None = field(default=None, repr=False)
 
@@ -237,6 +243,16 @@ class Result:
             if self.pose.shape != (K, 4, 4) or self.sigma_min.shape != (K,):
                 raise ValueError(f"pose, sigma_min: expected shapes ({K}, 4, 4) and ({K},), got "
                                  f"{self.pose.shape} and {self.sigma_min.shape}")
+        if (self.q_motor is None) != (self.qd_motor is None):
+            raise ValueError("q_motor, qd_motor: a flexible-joint run has both, a rigid one neither")
+        for name in ("q_motor", "qd_motor"):
+            if getattr(self, name) is not None:
+                try:
+                    set_(self, name, _readonly(getattr(self, name)))
+                except (TypeError, ValueError):
+                    raise ValueError(f"{name}: expected an array of real numbers") from None
+                if getattr(self, name).shape != (K, n):
+                    raise ValueError(f"{name}: expected shape ({K}, {n}), got {getattr(self, name).shape}")
         for name in ("joint_names", "limit_kinds"):
             if len(getattr(self, name)) != n:
                 raise ValueError(f"{name}: expected {n} entries, got {len(getattr(self, name))}")
@@ -477,6 +493,7 @@ class Result:
             "velocity_limits": [None if math.isinf(x) else x for x in self.velocity_limits.tolist()],
             "reference_fields": sorted(self.reference), "spec": self.spec,
             "state_names": list(self.state_names), "task_frame": self.task_frame, "path": self.path,
+            "flexible": self.q_motor is not None,
             "shape": [len(self.t), self.n, self.z.shape[1]],
         }
 
@@ -496,6 +513,8 @@ class Result:
         arrays.update({f"ref_{k}": v for k, v in self.reference.items()})
         if self.task_frame is not None:
             arrays.update(pose=self.pose, sigma_min=self.sigma_min)
+        if self.q_motor is not None:
+            arrays.update(q_motor=self.q_motor, qd_motor=self.qd_motor)
         atomic_write(path, lambda fh: np.savez(fh, header=np.array(header_text), **arrays))
 
     @classmethod

@@ -39,6 +39,7 @@ from ..robot import Robot
 from ._fast import MAX_SUBSTEPS, general, plan
 from ._messages import (gave_up_message, law_failure_text_message, plant_nonfinite_message, solved_message,
                         solver_failed_message, speed_message)
+from ._flexible import FlexibleRun, MotorSide
 from ._loop import ControlPeriod, LawFailure, LawRaised, Setup
 from ._result import Result
 from ._spec import run_spec
@@ -73,13 +74,20 @@ def simulate(
     output_period: float | None = None,
     max_speed: float = 1e3,
     max_evaluations: int | None = None,
+    q0_motor: Any = None,
+    qd0_motor: Any = None,
 ) -> Result:
     """Simulate ``plant`` under ``controller`` tracking ``reference``.
 
     Parameters
     ----------
-    plant : Robot
+    plant : Robot or FlexibleRobot
         The robot being controlled (the controller may hold another model).
+        A flexible-joint arm (:meth:`Robot.with_elasticity`) runs sampled-data
+        on the general loop; its law is given the measured side
+        (``plant.measured``) or, when it declares ``measures = "state"``, the
+        full state; ``q0``, ``qd0`` and the Result's ``q``, ``qd`` are the
+        links', ``q_motor``, ``qd_motor`` the motors'.
     controller : Controller
         Anything with ``n_states``, ``initial_state()`` and
         ``controller(t, q, qd, ref, z) -> (u, z_dot)``; see
@@ -115,6 +123,10 @@ def simulate(
         after this many derivative evaluations (default 2e6), instead of
         grinding on dynamics the adaptive solver cannot step over (Coulomb
         friction near rest).
+    q0_motor, qd0_motor : array_like, shape (n,), optional
+        Flexible plants only: the motor positions and velocities at t = 0;
+        default the motor angle whose spring holds the links at rest at
+        ``q0`` (``plant.resting_motor_position(q0)``) and ``qd0``.
 
     Returns
     -------
@@ -141,6 +153,20 @@ def simulate(
     max_speed = check_finite_scalar(max_speed, "max_speed", positive=True)
     options: dict[str, Any] = {"t_final": t_final, "q0": q0, "qd0": qd0, "control_period": control_period,
                                "max_speed": max_speed}
+    motor0 = None
+    if setup.flexible:
+        if control_period is None:
+            raise ValueError("control_period: flexible-joint plants run sampled-data only (give a control_period "
+                             "> 0, with substeps for accuracy)")
+        q2 = setup.plant.resting_motor_position(q0) if q0_motor is None else check_vector(q0_motor, "q0_motor", n)
+        qd2 = qd0.copy() if qd0_motor is None else check_vector(qd0_motor, "qd0_motor", n)
+        motor0 = (q2, qd2)
+        options.update(q0_motor=q2, qd0_motor=qd2)
+    else:
+        for name, value in (("q0_motor", q0_motor), ("qd0_motor", qd0_motor)):
+            if value is not None:
+                raise ValueError(f"{name}: only for flexible-joint plants (Robot.with_elasticity); "
+                                 f"the plant {setup.plant.name!r} is rigid")
     given = {"method": method, "rtol": rtol, "atol": atol, "output_period": output_period,
              "max_evaluations": max_evaluations}
     if control_period is None:
@@ -176,7 +202,7 @@ def simulate(
     _check_memory(N + 1, n, setup.n_z, "control_period", T)
     options.update(control_period=T, substeps=substeps)
     spec = run_spec(setup.plant, setup.controller, reference, options)
-    return _sampled(setup, N + 1, q0, qd0, T, substeps, max_speed, spec)
+    return _sampled(setup, N + 1, q0, qd0, T, substeps, max_speed, spec, motor0)
 
 
 def _check_memory(K: int, n: int, n_z: int, name: str, value: float) -> None:
@@ -188,14 +214,21 @@ def _check_memory(K: int, n: int, n_z: int, name: str, value: float) -> None:
         )
 
 
-def _sampled(setup: Setup, K: int, q0, qd0, T: float, substeps: int, max_speed: float, spec) -> Result:
+def _sampled(setup: Setup, K: int, q0, qd0, T: float, substeps: int, max_speed: float, spec, motor0=None) -> Result:
     period = ControlPeriod(setup, K)
     setup.check_first(0.0)
-    # the compiled loop where it covers the law, reference and robot, else the same period run by Python
-    run = plan(setup, (K - 1) * T, T) or general(setup)
+    typed: dict[str, Any] = {}
+    if motor0 is not None:  # a flexible plant: the general loop, with the motor side stepped beside the links
+        motor = MotorSide(setup.plant, K, *motor0)
+        run = FlexibleRun(setup, motor, T, general(setup).watcher)
+    else:  # the compiled loop where it covers the law, reference and robot, else the same period run by Python
+        run = plan(setup, (K - 1) * T, T) or general(setup)
     last, success, status, message, steps, q, v, z = run.run(period, K, q0, qd0, T, substeps, max_speed)
+    if motor0 is not None:
+        typed = {"q_motor": motor.q_log[:last + 1], "qd_motor": motor.qd_log[:last + 1]}
     return period.result(last + 1, success=success, message=message, status=status, mode="sampled",
-                         control_period=T, substeps=substeps, nfev=4 * substeps * steps, spec=spec, path=run.path)
+                         control_period=T, substeps=substeps, nfev=4 * substeps * steps, spec=spec, path=run.path,
+                         **typed)
     # why an unstable sampled loop blew up or rang at its limits: analysis.likely_cause, asked by the caller
 
 
