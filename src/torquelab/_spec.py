@@ -51,7 +51,9 @@ class NotDescribable(Exception):
 def _encode(value: Any, describe_object: Callable[[Any], dict[str, Any]]) -> Any:
     from .robot import Actuator, Robot
 
-    if isinstance(value, Robot):
+    from .robot import FlexibleRobot
+
+    if isinstance(value, (Robot, FlexibleRobot)):
         spec = value.spec()
         if spec is None:
             raise NotDescribable(f"robot {value.name!r} was built from a Pinocchio model, which no spec can describe")

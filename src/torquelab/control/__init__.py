@@ -13,6 +13,7 @@ from .combinators import Disturbance, Disturbed, Measured
 from ._find import ENTRY_POINT_GROUP, find_law, installed_laws
 from .adaptive import AdaptiveInverseDynamics, SlotineLi, physical_metric
 from .computed_torque import ComputedTorque
+from .flexible import FlexibleFeedbackLinearization
 from .open_loop import ConstantTorque
 from .pd import PD, PDGravity
 from .pid import PID
@@ -29,6 +30,7 @@ __all__ = [
     "ControllerCheckError",
     "Disturbance",
     "ENTRY_POINT_GROUP",
+    "FlexibleFeedbackLinearization",
     "Disturbed",
     "Measured",
     "PD",
