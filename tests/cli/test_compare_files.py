@@ -50,7 +50,8 @@ TASK = {
 
 def _laws_compare_can_run():
     """Every listed law, by the kind of reference it takes."""
-    return {name: cls.reference_kind for name, cls in tl.control.available().items()}
+    return {name: cls.reference_kind for name, cls in tl.control.available().items()
+            if getattr(cls, "measures", "output") != "state"}  # a flexible-joint law: flexible_joint_compare.yaml
 
 
 def test_the_two_experiments_cover_every_law():

@@ -33,7 +33,7 @@ class ExperimentError(ValueError):
 
 # ------------------------------------------------------------------ validation
 _BLOCKS: dict[str, type] = {"robot": S.RobotBlock, "actuators": S.ActuatorBlock, "model": S.ModelBlock,
-                            "payload": S.PayloadBlock,
+                            "payload": S.PayloadBlock, "elasticity": S.ElasticityBlock,
                             "initial": S.InitialBlock, "integrator": S.IntegratorBlock,
                             "measurement": S.MeasurementBlock, "controller": S.ControllerBlock,
                             "compare": S.ControllerBlock, "torque_controller": S.ControllerBlock}
@@ -328,6 +328,15 @@ def _payload(robot, block: S.PayloadBlock | None, source: str):
         raise _fail(source, "robot.payload", exc) from None
 
 
+def _elastic(robot, block: S.ElasticityBlock, source: str):
+    """``robot.with_elasticity`` of the block's springs and motors (scalars are every joint's)."""
+    try:
+        return robot.with_elasticity(block.stiffness, damping=block.damping, motor_inertia=block.motor_inertia,
+                                     motor_damping=block.motor_damping, measured=block.measured)
+    except ValueError as exc:
+        raise _fail(source, "robot.elasticity", exc) from None
+
+
 def _model(plant, block: S.ModelBlock, seed: int, source: str):
     n = plant.n
     if block.perturbation > 0:
@@ -526,6 +535,17 @@ def build(experiment: S.Experiment, *, source: str = "experiment", source_dir: s
     q0 = _joints(ex.initial.q, plant, "initial.q", source)
     qd0 = _joints(ex.initial.qd, plant, "initial.qd", source)
     reference = _reference(ex.reference, plant, q0, source)
+    rigid_plant = plant
+    if ex.robot.elasticity is not None:  # the plant's springs; the law's model: flexible or its rigid limit
+        plant = _elastic(plant, ex.robot.elasticity, source)
+        flexible_model = _elastic(model, ex.robot.elasticity, source)
+        from ..control import find_law
+
+        try:
+            wants_state = getattr(find_law(block.name, folder=source_dir), "measures", "output") == "state"
+        except ValueError as exc:
+            raise _fail(source, "controller", exc) from None
+        model = flexible_model if wants_state else flexible_model.rigid_limit()
     law, gains = _law(block, model, q0, "controller", source, source_dir, ex.control_period)
     n_states, output, kind, update = check_protocol(law)
     ref_kind = getattr(reference, "kind", "joint")

@@ -133,7 +133,8 @@ def schema_markdown() -> str:
     """
     out = [INTRO, *_section("Top level", S.Experiment)]
     for name, cls in (("robot", S.RobotBlock), ("robot.actuators[i]", S.ActuatorBlock),
-                      ("robot.payload", S.PayloadBlock), ("model", S.ModelBlock),
+                      ("robot.payload", S.PayloadBlock), ("robot.elasticity", S.ElasticityBlock),
+                      ("model", S.ModelBlock),
                       ("initial", S.InitialBlock), ("controller (and each entry of compare)", S.ControllerBlock),
                       ("integrator", S.IntegratorBlock), ("measurement", S.MeasurementBlock)):
         out += _section(f"`{name}`" if " " not in name else f"`{name.split(' ')[0]}` {name.split(' ', 1)[1]}", cls)

@@ -78,6 +78,8 @@ def simulate_built(built: Built, *, stop: StopRequest | None = None,
     law = Monitor(built.controller, stop, progress, built.options["t_final"] / _PROGRESS_STEPS, notice)
     res = simulate(built.plant, law, built.reference, **built.options)
     if stop.at is None:  # the run says why an unstable sampled loop blew up or rang (analysis.likely_cause)
+        if not hasattr(built.plant, "mass_matrix"):  # a flexible plant: the rigid loop analysis does not apply
+            return res
         return with_likely_cause(res, controller=built.law, plant=built.plant)
     K = len(res.t)
     if K > 1 and not np.all(np.isfinite(res.u[-1])):
@@ -210,7 +212,8 @@ def pd_offset_text(built: Built, result) -> str | None:
     from ..control import PD
 
     law = built.law
-    if type(law) is not PD or result.reference_kind != "joint" or len(result.t) == 0:
+    if type(law) is not PD or result.reference_kind != "joint" or len(result.t) == 0 \
+            or result.q_motor is not None:  # the rigid offset formula is not a flexible plant's
         return None
     q_des, qd_des = result.q_des[-1], result.qd_des[-1]
     if not (np.all(np.isfinite(q_des)) and np.all(qd_des == 0.0)):
@@ -234,6 +237,8 @@ def lyapunov_trace(built: Built, result):
     if len(result.t) < 2 or not finite.all():
         return None
     method = getattr(built.law, "lyapunov", None)  # what the law declares
+    if result.q_motor is not None:  # a rigid law's Lyapunov function says nothing about a flexible plant
+        return None
     return method(result, built.plant) if callable(method) else None
 
 

@@ -22,7 +22,7 @@ from ..sim._fast import MAX_SUBSTEPS
 from ._sweep import SweepBlock
 
 __all__ = [
-    "Experiment", "RobotBlock", "ActuatorBlock", "PayloadBlock", "ModelBlock", "InitialBlock", "ControllerBlock",
+    "Experiment", "RobotBlock", "ActuatorBlock", "PayloadBlock", "ElasticityBlock", "ModelBlock", "InitialBlock", "ControllerBlock",
     "IntegratorBlock", "MeasurementBlock", "REFERENCE_BLOCKS", "DISTURBANCE_BLOCKS", "METHODS",
 ]
 
@@ -89,6 +89,22 @@ class PayloadBlock(_Block):
     frame: str | None = Field(None, description="one of the robot's frames; null: the tool frame [-]")
 
 
+class ElasticityBlock(_Block):
+    """Elastic joints: Spong's reduced flexible-joint model (``Robot.with_elasticity``)."""
+
+    stiffness: Numbers = Field(description="joint stiffness K, > 0 and finite: one number for every joint or "
+                              "one per joint [N m/rad]")
+    damping: Numbers = Field(0.0, description="spring damping D, >= 0 [N m s/rad]")
+    motor_inertia: Numbers | None = Field(None, description="reflected rotor inertia J = r^2 J_m, > 0; null: the "
+                                         "actuators' (required without actuators) [kg m^2]")
+    motor_damping: Numbers | None = Field(None, description="reflected motor damping, >= 0; null: the actuators' "
+                                         "(0 without) [N m s/rad]")
+    measured: Literal["link", "motor"] = Field("link", description="the angle a rigid-model law is given: "
+                                                "after the gear (link) or on the motor shaft (motor); a "
+                                                "flexible-joint law (FlexibleFeedbackLinearization) gets the "
+                                                "full state [-]")
+
+
 class RobotBlock(_Block):
     """The plant: a built-in robot or a URDF file, with its options and actuators."""
 
@@ -101,6 +117,9 @@ class RobotBlock(_Block):
                                                   "one per joint, or one for every joint; null keeps the robot's [-]")
     payload: PayloadBlock | None = Field(None, description="an object the plant carries; the controller's "
                                          "model leaves it out unless model.payload_known [-]")
+    elasticity: ElasticityBlock | None = Field(None, description="elastic joints (a flexible-joint plant); "
+                                               "rigid-model laws get the rigid arm it tends to as K grows, "
+                                               "a flexible-joint law the flexible model; null: rigid [-]")
 
     @model_validator(mode="after")
     def _one_source(self):
