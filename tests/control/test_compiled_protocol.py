@@ -75,7 +75,9 @@ def test_every_built_in_law_and_reference_kind_takes_the_compiled_loop(puma):
     """Each law of available() and each built-in reference kind runs with Result.path == "fast"."""
     q0 = np.array(puma.poses["qn"]) + [0.1, 0.2, -0.1, 0.3, 0.4, 0.2]  # the tool away from Euler singularities
     laws = _builtin_laws(puma, q0)
-    assert set(laws) == set(available()), "a law of torquelab.control without an entry here"
+    # a full-state law of flexible-joint plants runs where they do, on the general loop (sim._flexible)
+    rigid_laws = {name for name, cls in available().items() if getattr(cls, "measures", "output") != "state"}
+    assert set(laws) == rigid_laws, "a law of torquelab.control without an entry here"
     pose = puma.kernel().frame_pose(q0, puma.frame_id(None))
     moved = pose.copy()
     moved[:3, 3] += [0.02, 0.0, -0.02]

@@ -370,6 +370,8 @@ class CompiledLaw(Controller):
         """
         q = np.array(q, dtype=float)
         n = q.shape[0]
+        if getattr(self, "measures", "output") == "state":  # around a flexible-joint law: q = [q1; q2]
+            n //= 2
         if self.n_states is None or (self.n is not None and self.n != n):
             sized = self.sized(n) if callable(getattr(self, "sized", None)) else self
             if sized is self:

@@ -55,6 +55,8 @@ def pass_through(law: Any, inner: Any) -> None:
     law.n = getattr(inner, "n", None)
     law.n_states = n_states
     law.output, law.reference_kind, law.state_update = output, kind, update
+    if getattr(inner, "measures", "output") != "output":
+        law.measures = inner.measures  # a flexible-joint law's full state reaches it through the wrapper
     names = getattr(inner, "state_names", None)
     if names is not None:
         law.state_names = names  # the law's names for its state (estimates, integrals) reach the Result
@@ -288,6 +290,9 @@ class Measured(Around):
     def __init__(self, inner: Any, control_period: float, samples: int, q_noise: np.ndarray,
                  qd_noise: np.ndarray, encoder_counts: int | None, rng: np.random.Generator) -> None:
         super().__init__(inner)
+        if getattr(self, "measures", "output") == "state":
+            raise ValueError(f"inner: {type(inner).__name__} measures a flexible-joint arm's full state; sensor "
+                             "noise is modelled for laws given q and qd only")
         from .._budget import check_run_bytes
 
         n = q_noise.shape[0]
