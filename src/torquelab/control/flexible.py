@@ -86,7 +86,7 @@ class FlexibleFeedbackLinearization(Controller):
     measures = "state"
 
     @strict_kwargs
-    def __init__(self, model: Any, *, gains: Any = None, pole: float = 20.0) -> None:
+    def __init__(self, model, *, gains=None, pole=20.0) -> None:
         from ..robot import FlexibleRobot
 
         if not isinstance(model, FlexibleRobot):
