@@ -66,8 +66,9 @@ def test_the_pendulum_law_is_the_books_closed_form():
         assert u[0] == pytest.approx(expected, rel=SINGLE_LINK_TOL, abs=SINGLE_LINK_TOL * abs(k * (q1 - q2)))
 
 
-@pytest.mark.parametrize("reference", [tl.trajectory.Setpoint([0.5, -0.3]), Wave([0.2, -0.1], [0.3, 0.2], 3.0)],
-                         ids=["setpoint", "wave"])
+@pytest.mark.parametrize("reference", [tl.trajectory.Setpoint([0.5, -0.3]), Wave([0.2, -0.1], [0.3, 0.2], 3.0),
+                                       tl.trajectory.quintic([0.1, 0.2], [0.9, -0.4], 2.0)],
+                         ids=["setpoint", "wave", "quintic"])  # the quintic outlasts the run: no jerk jump in it
 def test_the_error_follows_the_linear_closed_form(reference):
     f = tl.robots.load("planar2").with_elasticity([300.0, 200.0], motor_inertia=[0.05, 0.03],
                                                   motor_damping=[0.1, 0.05])
@@ -97,13 +98,38 @@ def test_the_error_follows_the_linear_closed_form(reference):
         np.testing.assert_allclose(e_sim, e_ode, atol=CLOSED_FORM_TOL * scale)
 
 
-def test_the_sampled_run_tracks_and_reruns():
+def _error_closed_form(A, t, jumps):
+    """e(t) of E' = A E (companion form, first row e) with the state's jumps: ``jumps`` is
+    [(0, E_0), (t_1, dE_1), ...] in time order, each E of shape (4, n)."""
+    t0, E = jumps[0]
+    for t1, dE in jumps[1:]:
+        if t < t1:
+            break
+        E = expm(A * (t1 - t0)) @ E + dE
+        t0 = t1
+    return (expm(A * (t - t0)) @ E)[0]
+
+
+def test_the_sampled_run_follows_the_closed_form_to_first_order_in_the_period():
+    # a minimum-jerk quintic starts with jerk 60 (q1 - q0) / T^3 and ends with it (then holds): the error's
+    # third derivative jumps by minus that at 0 and by plus it at 1 s; the error ODE from those jumps is the
+    # oracle, and the zero-order hold adds an error O(T) (measured: 3.4 T rad/s at T = 1, 0.5, 0.25 ms)
     f = tl.robots.load("planar2").with_elasticity(400.0, motor_inertia=0.05)
-    law = FL(f, pole=15.0)
-    res = tl.simulate(f, law, tl.trajectory.quintic([0.0, 0.0], [0.8, 0.5], 1.0), t_final=1.5, q0=[0.0, 0.0],
-                      control_period=5e-4)
-    assert res.success, res.message
-    assert np.abs(res.error[-1]).max() < 5e-3  # a quintic's snap is not zero: the law takes it as zero
+    traj = tl.trajectory.quintic([0.0, 0.0], [0.8, 0.5], 1.0)
+    p = 15.0
+    A = np.array([[0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1], [-p ** 4, -4 * p ** 3, -6 * p ** 2, -4 * p]])
+    zero = np.zeros(2)
+    jumps = [(0.0, np.array([zero, zero, zero, -traj(0.0).qddd])),
+             (1.0, np.array([zero, zero, zero, traj(1.0).qddd]))]
+    deviations = []
+    for T in (5e-4, 2.5e-4):
+        res = tl.simulate(f, FL(f, pole=p), traj, t_final=1.5, q0=[0.0, 0.0], control_period=T)
+        assert res.success, res.message
+        every = slice(None, None, 10)  # 1 sample in 10: the matrix exponentials cost more than the run
+        e_ode = np.array([_error_closed_form(A, t, jumps) for t in res.t[every]])
+        deviations.append(np.abs(res.error[every] - e_ode).max())
+        assert deviations[-1] < 5.0 * T, (T, deviations[-1])
+    assert 0.4 < deviations[1] / deviations[0] < 0.6, deviations  # first order in T
     np.testing.assert_array_equal(res.rerun().q, res.q)
 
 

@@ -5,6 +5,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
+import torquelab as tl
 from torquelab.trajectory import cubic, minimum_jerk, quintic
 from traj_checks import (
     EXACT_RTOL,
@@ -155,3 +156,17 @@ def test_not_moving_stays_put(make):
         ref = traj(t)
         np.testing.assert_allclose(ref.q, [0.3, -0.2], atol=1e-15)
         np.testing.assert_allclose(ref.qd, 0.0, atol=1e-15)
+
+
+def test_a_polynomial_gives_its_jerk_and_snap_as_the_derivatives_of_its_acceleration():
+    # an independent path: central differences of qdd (error O(h^2) ~ 1e-8 of the scale at h = 1e-4 s)
+    traj = tl.trajectory.via_points([[0.0, 0.0], [0.5, -0.2], [0.1, 0.4]], [0.0, 0.6, 1.5])
+    h = 1e-4
+    for t in (0.1, 0.37, 0.9, 1.2):
+        ref = traj(t)
+        jerk = (traj(t + h).qdd - traj(t - h).qdd) / (2 * h)
+        snap = (traj(t + h).qdd - 2 * ref.qdd + traj(t - h).qdd) / h ** 2
+        np.testing.assert_allclose(ref.qddd, jerk, rtol=1e-6, atol=1e-6)
+        np.testing.assert_allclose(ref.qdddd, snap, rtol=1e-4, atol=1e-3)
+    qddd, qdddd = traj.higher_derivatives(2.0)  # held at rest after the end
+    assert not qddd.any() and not qdddd.any()

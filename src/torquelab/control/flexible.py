@@ -64,10 +64,11 @@ class FlexibleFeedbackLinearization(Controller):
     A full-state law (``measures = "state"``): the simulator gives it
     ``q = [q1; q2]`` and ``qd = [q1d; q2d]`` (2n each) of a
     :class:`~torquelab.robot.FlexibleRobot` plant. The reference's third
-    and fourth derivatives are read from ``ref.qddd`` and ``ref.qdddd`` where
-    the reference gives them and taken as zero where it does not (exact for a
-    setpoint; a polynomial reference of degree <= 2 per segment too; for a
-    smoother one give a reference object that has them).
+    and fourth derivatives are read from ``ref.qddd`` and ``ref.qdddd``:
+    the polynomial references (cubic, quintic, minimum jerk, trapezoidal,
+    via points: :class:`~torquelab.trajectory.PiecewisePolynomial`) give
+    them; where a reference does not (a setpoint, where they are zero; a
+    sinusoid, a user's reference without them) they are taken as zero.
 
     Parameters
     ----------

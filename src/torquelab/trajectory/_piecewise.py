@@ -8,8 +8,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .._validation import check_vector
-from ._reference import Trajectory
+from .._validation import check_finite_scalar, check_vector
+from ._reference import Reference, Trajectory
 
 __all__ = ["PiecewisePolynomial", "MAX_SEGMENTS"]
 
@@ -163,10 +163,68 @@ class PiecewisePolynomial(Trajectory):
         out = self._rows(t, self.n)
         return out[0], out[1], out[2]
 
+    def __call__(self, t: float) -> Reference:
+        """The :class:`Reference` at ``t`` [s]; its ``.qddd`` and ``.qdddd`` (jerk and snap) are computed when read."""
+        if not (isinstance(t, float) and math.isfinite(t)):  # as Trajectory.__call__: a finite float skips it
+            t = check_finite_scalar(t, "t")
+        q, qd, qdd = self.evaluate(t)
+        return _Smooth(q, qd, qdd, self, t)
+
+    def higher_derivatives(self, t: float) -> tuple[np.ndarray, np.ndarray]:
+        """Jerk and snap ``(qddd, qdddd)``, each of shape ``(n,)``, at time ``t`` [s].
+
+        Zero before the start and after the end (held at rest). At a segment
+        boundary, the later segment's (as for q, qd, qdd).
+
+        Parameters
+        ----------
+        t : float
+            Time [s].
+
+        Returns
+        -------
+        qddd : ndarray, shape (n,)
+            [rad/s^3 or m/s^3]
+        qdddd : ndarray, shape (n,)
+            [rad/s^4 or m/s^4]
+        """
+        t = float(t)
+        zero = np.zeros(self.n)
+        if not math.isfinite(t) or t < self._t0 or t > self._breaks[-1]:
+            return zero, zero.copy()
+        k = min(int(np.searchsorted(self.breaks, t, side="right")) - 1, self._K - 1)
+        tau = t - self._breaks[k]
+        c = self.coefficients[k]
+        out = []
+        for r in (3, 4):
+            acc = np.zeros(self.n)
+            for i in range(r, self.degree + 1):
+                acc = acc + math.perm(i, r) * c[i] * tau ** (i - r)
+            out.append(acc)
+        return out[0], out[1]
+
     def __repr__(self) -> str:
         if self._label is not None:
             return self._label
         return f"PiecewisePolynomial(n={self.n}, degree={self.degree}, segments={self._K}, duration={self.duration:g})"
+
+
+@dataclass(frozen=True, eq=False)
+class _Smooth(Reference):
+    """A polynomial's Reference: q, qd, qdd, and its jerk and snap when a law reads them (none pays otherwise)."""
+
+    source: PiecewisePolynomial = None  # type: ignore[assignment]
+    t: float = 0.0
+
+    @property
+    def qddd(self) -> np.ndarray:
+        """Desired jerk, shape (n,)."""
+        return self.source.higher_derivatives(self.t)[0]
+
+    @property
+    def qdddd(self) -> np.ndarray:
+        """Desired snap, shape (n,)."""
+        return self.source.higher_derivatives(self.t)[1]
 
 
 # The largest magnitude a builder lets q, qd or qdd reach anywhere on a
