@@ -76,3 +76,17 @@ def test_the_flexible_law_on_a_rigid_plant_is_refused_by_name():
     data["controller"] = {"name": "FlexibleFeedbackLinearization"}
     with pytest.raises(ExperimentError, match="model: expected a FlexibleRobot"):
         build(validate(data))
+
+
+def test_the_stiffness_sweep_shows_where_the_encoders_must_sit(tmp_path):
+    # examples/sweeps/flexible_joint_stiffness.yaml: with nothing damping the springs, PD + gravity on link
+    # encoders is unstable at every K (the loop's quartic lacks its s^3 term), on motor encoders it is stable
+    import pathlib
+
+    path = pathlib.Path(__file__).resolve().parents[2] / "examples" / "sweeps" / "flexible_joint_stiffness.yaml"
+    frame = tl.sweep(path, output=tmp_path / "out", workers=1)
+    link = frame[frame["robot.elasticity.measured"] == "link"]
+    motor = frame[frame["robot.elasticity.measured"] == "motor"]
+    assert len(link) == len(motor) == 4
+    assert (motor["status"] == "ok").all() and (motor["max_error"] < 0.35).all()
+    assert (link["max_error"] > 1.0).all()  # shaken apart (blown up, or on its way at the stiffest)
