@@ -163,3 +163,19 @@ def test_the_gallery_experiment_shows_the_rigid_laws_fail(tmp_path, capsys):
             if line.split() and line.split()[0] in ("PDGravity", "ComputedTorque", "FlexibleFeedbackLinearization")}
     assert rows["FlexibleFeedbackLinearization"] == "ok"
     assert rows["PDGravity"] == rows["ComputedTorque"] == "failed", rows
+
+
+def test_simulate_continuous_follows_the_closed_form():
+    # the same oracle through simulate's continuous mode (the full state handed to the law by the simulator)
+    f = tl.robots.load("planar2").with_elasticity(400.0, motor_inertia=0.05, measured="motor")
+    p, q0, ref = 10.0, np.array([0.1, 0.2]), tl.trajectory.Setpoint([0.5, -0.3])
+    law = FL(f, pole=p)
+    res = tl.simulate(f, law, ref, t_final=1.0, q0=q0, control_period=None, method="DOP853", rtol=1e-10,
+                      atol=1e-12, output_period=0.05)
+    assert res.success, res.message
+    x0 = np.r_[q0, f.resting_motor_position(q0), 0.0, 0.0, 0.0, 0.0]
+    a, j, _, _ = law.output_derivatives(x0[:2], x0[2:4], x0[4:6], x0[6:])
+    A = np.array([[0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1], [-p ** 4, -4 * p ** 3, -6 * p ** 2, -4 * p]])
+    E0 = np.array([q0 - ref(0.0).q, np.zeros(2), a, j])
+    e_ode = np.array([(expm(A * t) @ E0)[0] for t in res.t])
+    np.testing.assert_allclose(res.error, e_ode, atol=CLOSED_FORM_TOL * 0.5)

@@ -44,6 +44,23 @@ def test_a_free_undamped_flexible_arm_conserves_energy():
     assert np.ptp(res.q[:, 0] - res.q_motor[:, 0]) > 1e-3  # the springs really worked
 
 
+def test_the_continuous_mode_conserves_energy_and_agrees_with_the_sampled_one():
+    # continuous: DOP853 at rtol 1e-10 keeps the energy to ~1e-9 of its scale; the sampled RK4 run at
+    # h = 0.1 ms (w h ~ 0.01 on the motor mode) agrees with it to ~1e-10 rad over 1 s (measured), 1e-8 asked
+    f = _arm()
+    kw = dict(t_final=1.0, q0=[0.3, -0.4], qd0=[1.0, -2.0], q0_motor=[0.35, -0.42])
+    free, ref = tl.control.ConstantTorque(np.zeros(2)), tl.trajectory.Setpoint(np.zeros(2))
+    cont = tl.simulate(f, free, ref, control_period=None, method="DOP853", rtol=1e-10, atol=1e-12,
+                       output_period=0.01, **kw)
+    assert cont.success, cont.message
+    assert cont.q_motor.shape == cont.q.shape and cont.mode == "continuous"
+    E = np.array([f.energy(np.r_[a, b, c, d]) for a, b, c, d in zip(cont.q, cont.q_motor, cont.qd, cont.qd_motor)])
+    assert np.abs(E - E[0]).max() <= 1e-8 * abs(E[0])
+    samp = tl.simulate(f, free, ref, control_period=1e-4, **kw)
+    np.testing.assert_allclose(samp.q[::100], cont.q, atol=1e-8)
+    np.testing.assert_allclose(samp.q_motor[::100], cont.q_motor, atol=1e-8)
+
+
 def test_a_stiff_arm_approaches_the_rigid_one():
     # the deviation from the rigid limit falls with K (a singular perturbation in eps = 1 / sqrt(K)); checked as
     # "each tenfold K at least halves it" and small at the stiffest. The law is a PD + gravity on the motor
@@ -145,8 +162,6 @@ def test_other_bad_elasticity_is_named():
         f.stiffness = 3
     ref = tl.trajectory.Setpoint([0.0, 0.0])
     law = tl.control.ConstantTorque(np.zeros(2))
-    with pytest.raises(ValueError, match="control_period: flexible-joint plants run sampled-data only"):
-        tl.simulate(f, law, ref, t_final=0.1, q0=[0, 0], control_period=None)
     with pytest.raises(ValueError, match="q0_motor: only for flexible-joint plants"):
         tl.simulate(robot, law, ref, t_final=0.1, q0=[0, 0], q0_motor=[0, 0])
     with pytest.raises(ValueError, match=r"q0_motor: expected shape \(2,\)"):

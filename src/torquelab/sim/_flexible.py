@@ -14,7 +14,10 @@ motor), or the full state ``[q1; q2]``, ``[q1d; q2d]`` (2n each) for a law
 that declares ``measures = "state"`` (a flexible-joint law such as
 :class:`torquelab.control.FlexibleFeedbackLinearization`).
 
-No compiled loop covers these plants yet: ``Result.path`` is ``"general"``.
+No compiled loop covers these plants yet: ``Result.path`` is ``"general"``. The
+continuous-time mode (``simulate(..., control_period=None)``) carries the
+motor side after the controller state in the solver's vector, and hands the
+law what :func:`law_view` says.
 """
 
 from __future__ import annotations
@@ -27,7 +30,7 @@ import numpy as np
 from ._fast import GeneralRun
 from ._loop import Setup
 
-__all__ = ["MotorSide", "FlexibleRun", "flexible_loop", "law_measures"]
+__all__ = ["MotorSide", "FlexibleRun", "flexible_loop", "law_measures", "law_view"]
 
 
 def law_measures(controller) -> str:
@@ -36,6 +39,23 @@ def law_measures(controller) -> str:
     if measures not in ("output", "state"):
         raise ValueError(f"controller.measures: expected 'output' or 'state', got {measures!r:.40}")
     return measures
+
+
+def law_view(setup: Setup):
+    """``seen(q1, q1d, motor) -> (q, qd)``: what the law of a flexible run is given, from the links' state and
+    the motor side ``motor = [q2; q2d]`` (the measured side's, or the full state for ``measures = "state"``)."""
+    n = setup.n
+    side = "state" if law_measures(getattr(setup.controller, "watched_law", setup.controller)) == "state" \
+        else setup.plant.measured
+
+    def seen(q, v, motor):
+        if side == "link":
+            return q, v
+        if side == "motor":
+            return motor[:n], motor[n:]
+        return np.concatenate([q, motor[:n]]), np.concatenate([v, motor[n:]])
+
+    return seen
 
 
 class MotorSide:

@@ -39,7 +39,7 @@ from ..robot import Robot
 from ._fast import MAX_SUBSTEPS, general, plan
 from ._messages import (gave_up_message, law_failure_text_message, plant_nonfinite_message, solved_message,
                         solver_failed_message, speed_message)
-from ._flexible import FlexibleRun, MotorSide
+from ._flexible import FlexibleRun, MotorSide, law_view
 from ._loop import ControlPeriod, LawFailure, LawRaised, Setup
 from ._result import Result
 from ._spec import run_spec
@@ -83,8 +83,9 @@ def simulate(
     ----------
     plant : Robot or FlexibleRobot
         The robot being controlled (the controller may hold another model).
-        A flexible-joint arm (:meth:`Robot.with_elasticity`) runs sampled-data
-        on the general loop; its law is given the measured side
+        A flexible-joint arm (:meth:`Robot.with_elasticity`) runs on the
+        general loop (sampled) or the ODE solver (continuous); its law is
+        given the measured side
         (``plant.measured``) or, when it declares ``measures = "state"``, the
         full state; ``q0``, ``qd0`` and the Result's ``q``, ``qd`` are the
         links', ``q_motor``, ``qd_motor`` the motors'.
@@ -155,9 +156,6 @@ def simulate(
                                "max_speed": max_speed}
     motor0 = None
     if setup.flexible:
-        if control_period is None:
-            raise ValueError("control_period: flexible-joint plants run sampled-data only (give a control_period "
-                             "> 0, with substeps for accuracy)")
         q2 = setup.plant.resting_motor_position(q0) if q0_motor is None else check_vector(q0_motor, "q0_motor", n)
         qd2 = qd0.copy() if qd0_motor is None else check_vector(qd0_motor, "qd0_motor", n)
         motor0 = (q2, qd2)
@@ -187,7 +185,7 @@ def simulate(
         _check_memory(K, n, setup.n_z, "output_period", dt_out)
         options.update(method=method, rtol=rtol, atol=atol, output_period=dt_out, max_evaluations=budget)
         spec = run_spec(setup.plant, setup.controller, reference, options)
-        return _continuous(setup, t_final, q0, qd0, method, rtol, atol, dt_out, max_speed, budget, spec)
+        return _continuous(setup, t_final, q0, qd0, method, rtol, atol, dt_out, max_speed, budget, spec, motor0)
     for name, value in given.items():
         if value is not None:
             raise ValueError(f"{name}: only for the continuous-time mode (control_period=None); "
@@ -303,23 +301,32 @@ def _integrate_in_chunks(rhs, event, y0, t_eval, method, rtol, atol, max_evaluat
     return np.concatenate(ts), np.vstack(ys), 0, solved_message(t_eval[-1], calls[0])
 
 
-def _continuous(setup: Setup, t_final, q0, qd0, method, rtol, atol, dt_out, max_speed, max_evaluations, spec) -> Result:
+def _continuous(setup: Setup, t_final, q0, qd0, method, rtol, atol, dt_out, max_speed, max_evaluations, spec,
+                motor0=None) -> Result:
     n = setup.n
     fd = setup.kernel.forward
     probe = ControlPeriod(setup, 1)
     command = probe.command
+    n_z = setup.n_z
+    # a flexible plant's motor side rides after z in the solver's state: y = [q1; q1d; z; q2; q2d]
+    flexible = motor0 is not None
+    seen = law_view(setup) if flexible else None
+    m0 = np.concatenate(motor0) if flexible else np.zeros(0)
     setup.check_first(0.0)
     try:  # shape errors before the solver starts; a non-finite first output is a failed run with its sample
         with np.errstate(invalid="ignore", over="ignore"):
-            command(0.0, q0.copy(), qd0.copy(), setup.z0.copy())
+            if flexible:
+                command(0.0, *seen(q0.copy(), qd0.copy(), m0.copy()), setup.z0.copy())
+            else:
+                command(0.0, q0.copy(), qd0.copy(), setup.z0.copy())
     except LawRaised as raised:  # the continuous mode raises the law's exception as it was (with its note)
         raise raised.original from None
     except LawFailure as failure:
         period = ControlPeriod(setup, 1)
         period.record_failure(0, 0.0, q0.copy(), qd0.copy(), setup.z0.copy())
+        first = {"q_motor": motor0[0][None], "qd_motor": motor0[1][None]} if flexible else {}
         return period.result(1, success=False, status=2, mode="continuous", control_period=None, substeps=None,
-                             nfev=0, spec=spec,
-                             message=law_failure_text_message(0.0, failure.text))
+                             nfev=0, spec=spec, message=law_failure_text_message(0.0, failure.text), **first)
     calls = [0]
     zero_n = np.zeros(n)
 
@@ -333,19 +340,27 @@ def _continuous(setup: Setup, t_final, q0, qd0, method, rtol, atol, dt_out, max_
             if projected > _PACE_FACTOR * max_evaluations:
                 raise _OutOfBudget(t, projected)
         # copies: the law must not be able to edit the solver's state in place
-        q, v, z = y[:n].copy(), y[n : 2 * n].copy(), y[2 * n :].copy()
+        q, v, z = y[:n].copy(), y[n : 2 * n].copy(), y[2 * n : 2 * n + n_z].copy()
         try:
-            _, _, u, z_dot = command(t, q, v, z)
+            if flexible:
+                _, _, u, z_dot = command(t, *seen(q, v, y[2 * n + n_z :].copy()), z)
+            else:
+                _, _, u, z_dot = command(t, q, v, z)
         except LawFailure:
             raise
         except LawRaised as raised:
             raise _LawRaised(raised.original) from None
         except Exception as exc:
             raise _LawRaised(exc) from None
-        qdd = fd(q, v, u)
+        if flexible:
+            m = y[2 * n + n_z :]
+            xdot = setup.plant.derivative(np.concatenate([q, m[:n], v, m[n:]]), u, fd)
+            qdd, motor_dot = xdot[2 * n : 3 * n], np.concatenate([m[n:], xdot[3 * n :]])
+        else:
+            qdd, motor_dot = fd(q, v, u), m0
         if not qdd @ zero_n == 0.0:  # NaN or inf anywhere (x @ 0 is 0 only for finite x)
             raise _NonFinite(t)
-        return np.concatenate([v, qdd, z_dot])
+        return np.concatenate([v, qdd, z_dot, motor_dot])
 
     def too_fast(t, y):
         return max_speed - np.abs(y[n : 2 * n]).max()
@@ -357,22 +372,28 @@ def _continuous(setup: Setup, t_final, q0, qd0, method, rtol, atol, dt_out, max_
     t_eval[-1] = min(t_eval[-1], t_final)
     if t_eval[-1] < t_final:  # output_period need not divide t_final: always log the end
         t_eval = np.append(t_eval, t_final)
-    y0 = np.concatenate([q0, qd0, setup.z0])
+    y0 = np.concatenate([q0, qd0, setup.z0, m0])
     t_log, Y, status, message = _integrate_in_chunks(rhs, too_fast, y0, t_eval, method, rtol, atol,
                                                      max_evaluations, max_speed, calls)
     K = len(t_log)
     period = ControlPeriod(setup, K)
     with np.errstate(invalid="ignore"):  # the finiteness test flags inf as "invalid"; the Result reports it
-        K, status, message = _log_continuous(period, t_log, Y, n, K, status, message)
+        K, status, message = _log_continuous(period, t_log, Y, n, K, status, message, n_z, seen)
+    typed = {}
+    if flexible:
+        typed = {"q_motor": Y[:K, 2 * n + n_z : 3 * n + n_z], "qd_motor": Y[:K, 3 * n + n_z :]}
     return period.result(K, success=status == 0, message=message, status=status, mode="continuous",
-                         control_period=None, substeps=None, nfev=calls[0], spec=spec)
+                         control_period=None, substeps=None, nfev=calls[0], spec=spec, **typed)
 
 
-def _log_continuous(period, t_log, Y, n, K, status, message):
+def _log_continuous(period, t_log, Y, n, K, status, message, n_z, seen=None):
     for k, t in enumerate(t_log):
-        q, v, z = Y[k, :n].copy(), Y[k, n : 2 * n].copy(), Y[k, 2 * n :].copy()
+        q, v, z = Y[k, :n].copy(), Y[k, n : 2 * n].copy(), Y[k, 2 * n : 2 * n + n_z].copy()
         try:
-            ref, u_cmd, u, _ = period.command(t, q, v, z)
+            if seen is not None:
+                ref, u_cmd, u, _ = period.command(t, *seen(q.copy(), v.copy(), Y[k, 2 * n + n_z :].copy()), z)
+            else:
+                ref, u_cmd, u, _ = period.command(t, q, v, z)
         except LawRaised as raised:
             raise raised.original from None
         except LawFailure as failure:
