@@ -160,9 +160,10 @@ def test_the_gallery_experiment_shows_the_rigid_laws_fail(tmp_path, capsys):
     path = pathlib.Path(__file__).resolve().parents[2] / "examples" / "experiments" / "flexible_joint_compare.yaml"
     assert main(["compare", str(path), "-o", str(tmp_path / "out"), "--no-plots"]) == 1  # 1: a law failed
     rows = {line.split()[0]: line.split()[1] for line in capsys.readouterr().out.splitlines()
-            if line.split() and line.split()[0] in ("PDGravity", "ComputedTorque", "FlexibleFeedbackLinearization")}
+            if line.split() and line.split()[0] in ("PD", "PDGravity", "ComputedTorque",
+                                                    "FlexibleFeedbackLinearization")}
     assert rows["FlexibleFeedbackLinearization"] == "ok"
-    assert rows["PDGravity"] == rows["ComputedTorque"] == "failed", rows
+    assert rows["PD"] == rows["PDGravity"] == rows["ComputedTorque"] == "failed", rows
 
 
 def test_simulate_continuous_follows_the_closed_form():

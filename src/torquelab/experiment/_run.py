@@ -427,6 +427,7 @@ def write_run(folder: str, built: Built | None, result, *, animate: bool = False
             from ..robot import Robot
 
             robot = Robot.from_spec(result.spec["robot"])
+        robot = getattr(robot, "links", robot)  # a flexible arm is drawn by its links
         plot.animate(result, robot, os.path.join(folder, "animation.gif"))
         with open(os.path.join(folder, "animation.gif"), "rb") as fh:
             gif = fh.read()

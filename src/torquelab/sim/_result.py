@@ -543,7 +543,7 @@ class Result:
 
         Columns are ``<quantity>_<joint name>`` for q, qd, u, u_commanded,
         e (joint references: q_des, qd_des, qdd_des too), V and V_commanded
-        (plants with actuators), then the controller state, one column per
+        (plants with actuators), q_motor and qd_motor (flexible-joint plants), then the controller state, one column per
         entry of :attr:`state_names` (``z0, z1, ...`` unless the law names them).
 
         Returns
@@ -558,6 +558,8 @@ class Result:
             blocks += [("q_des", self.q_des), ("qd_des", self.qd_des), ("qdd_des", self.qdd_des), ("e", self.error)]
         if self.voltage_gain is not None:
             blocks += [("V", self.V), ("V_commanded", self.V_commanded)]
+        if self.q_motor is not None:
+            blocks += [("q_motor", self.q_motor), ("qd_motor", self.qd_motor)]
         for label, arr in blocks:
             for i, joint in enumerate(self.joint_names):
                 columns[f"{label}_{joint}"] = arr[:, i]
