@@ -180,3 +180,11 @@ def test_simulate_continuous_follows_the_closed_form():
     E0 = np.array([q0 - ref(0.0).q, np.zeros(2), a, j])
     e_ode = np.array([(expm(A * t) @ E0)[0] for t in res.t])
     np.testing.assert_allclose(res.error, e_ode, atol=CLOSED_FORM_TOL * 0.5)
+
+
+def test_the_conformance_checker_takes_a_full_state_law_on_a_flexible_arm():
+    robot = tl.robots.load("planar2")
+    f = robot.with_elasticity(300.0, motor_inertia=0.05)
+    tl.control.check_controller(FL(f), f, n_trials=3)  # q, qd of 2n entries: conforms
+    with pytest.raises(tl.control.ControllerCheckError, match="measures: the law measures"):
+        tl.control.check_controller(FL(f), robot)

@@ -328,8 +328,10 @@ def check_controller(controller: Any, robot: Any, *, n_trials: int = 5, seed: in
     ----------
     controller : object
         Your controller.
-    robot : Robot
-        The plant it is meant for (sets n and the range of random states).
+    robot : Robot or FlexibleRobot
+        The plant it is meant for (sets n and the range of random states). A
+        law that declares ``measures = "state"`` is checked on a FlexibleRobot,
+        with q and qd of 2n entries (links, then motors).
     n_trials : int
         Number of random trials, 1 <= n_trials <= ``MAX_TRIALS`` (10,000).
     seed : int
@@ -340,7 +342,10 @@ def check_controller(controller: Any, robot: Any, *, n_trials: int = 5, seed: in
     ControllerCheckError
         Listing every problem found. Returns None when the controller conforms.
     """
-    robot = check_robot(robot)
+    from ..robot import FlexibleRobot
+
+    if not isinstance(robot, FlexibleRobot):
+        robot = check_robot(robot)
     n = robot.n
     n_trials = check_int(n_trials, "n_trials", minimum=1, maximum=MAX_TRIALS)
     seed = check_int(seed, "seed", minimum=0)
@@ -355,6 +360,13 @@ def check_controller(controller: Any, robot: Any, *, n_trials: int = 5, seed: in
         problems.append(f"n: controller is built for {n_ctrl} joints, robot {robot.name!r} has {n}")
     if kind != "joint":
         problems.append(f"reference_kind: check_controller tries joint references; this law takes {kind!r} ones")
+    measures = getattr(controller, "measures", "output")
+    if measures not in ("output", "state"):
+        problems.append(f"measures: expected 'output' or 'state', got {measures!r:.40}")
+    elif measures == "state" and not isinstance(robot, FlexibleRobot):
+        problems.append("measures: the law measures a flexible-joint arm's full state; check it on a "
+                        "FlexibleRobot (robot.with_elasticity(...))")
+    m = 2 * n if measures == "state" else n  # a full-state law is given q = [q1; q2], qd = [q1d; q2d]
     z0 = np.asarray(controller.initial_state())
     if z0.shape != (n_states,):
         problems.append(f"initial_state(): expected shape ({n_states},), got {z0.shape}")
@@ -365,7 +377,7 @@ def check_controller(controller: Any, robot: Any, *, n_trials: int = 5, seed: in
     rng = np.random.default_rng(seed)
     for trial in range(n_trials):
         t = float(rng.uniform(0.0, 10.0))
-        args = [rng.uniform(-1.0, 1.0, n) for _ in range(5)]
+        args = [rng.uniform(-1.0, 1.0, m) for _ in range(2)] + [rng.uniform(-1.0, 1.0, n) for _ in range(3)]
         q, qd = args[0], args[1]
         ref = Reference(args[2], args[3], args[4])
         z = rng.uniform(-1.0, 1.0, n_states)
