@@ -188,3 +188,26 @@ def test_the_conformance_checker_takes_a_full_state_law_on_a_flexible_arm():
     tl.control.check_controller(FL(f), f, n_trials=3)  # q, qd of 2n entries: conforms
     with pytest.raises(tl.control.ControllerCheckError, match="measures: the law measures"):
         tl.control.check_controller(FL(f), robot)
+
+
+@pytest.mark.parametrize("name", ["puma560", "panda"])
+def test_the_n_link_law_is_exact_on_spatial_arms(name):
+    # the PUMA 560 with its motors (their rotors move to the motor side), the 7-dof Panda with given rotors;
+    # a quintic that outlasts the run: e from the jumps of e''' at 0 only. Measured ~1e-11 rad.
+    robot = tl.robots.load(name)
+    f = robot.with_elasticity(2000.0) if robot.actuators is not None else robot.with_elasticity(2000.0,
+                                                                                               motor_inertia=0.5)
+    q0 = np.array(robot.poses["qn"]) if "qn" in robot.poses else np.full(robot.n, 0.1)
+    ref = tl.trajectory.quintic(q0, q0 + 0.1, 2.0)
+    p, n = 10.0, robot.n
+    law = FL(f, pole=p)
+    res = tl.simulate(f, law, ref, t_final=0.8, q0=q0, control_period=None, method="DOP853", rtol=1e-10,
+                      atol=1e-12, output_period=0.1)
+    assert res.success, res.message
+    x0 = np.r_[q0, f.resting_motor_position(q0), np.zeros(2 * n)]
+    a, j, _, _ = law.output_derivatives(x0[:n], x0[n:2 * n], x0[2 * n:3 * n], x0[3 * n:])
+    A = np.array([[0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1], [-p ** 4, -4 * p ** 3, -6 * p ** 2, -4 * p]])
+    r0 = ref(0.0)
+    E0 = np.array([q0 - r0.q, -r0.qd, a - r0.qdd, j - r0.qddd])
+    e_ode = np.array([(expm(A * t) @ E0)[0] for t in res.t])
+    np.testing.assert_allclose(res.error, e_ode, atol=CLOSED_FORM_TOL * 0.1)
