@@ -155,6 +155,7 @@ def simulate(
     options: dict[str, Any] = {"t_final": t_final, "q0": q0, "qd0": qd0, "control_period": control_period,
                                "max_speed": max_speed}
     motor0 = None
+    logged_z = setup.n_z + (2 * setup.n if setup.flexible else 0)  # a flexible run logs q2, q2d too
     if setup.flexible:
         q2 = setup.plant.resting_motor_position(q0) if q0_motor is None else check_vector(q0_motor, "q0_motor", n)
         qd2 = qd0.copy() if qd0_motor is None else check_vector(qd0_motor, "qd0_motor", n)
@@ -182,7 +183,7 @@ def simulate(
             raise ValueError(f"method: expected one of {list(_METHODS)}, got {method!r}")
         budget = 2_000_000 if max_evaluations is None else check_int(max_evaluations, "max_evaluations", minimum=1)
         K = math.floor(t_final / dt_out + 0.5) + 2
-        _check_memory(K, n, setup.n_z, "output_period", dt_out)
+        _check_memory(K, n, logged_z, "output_period", dt_out)
         options.update(method=method, rtol=rtol, atol=atol, output_period=dt_out, max_evaluations=budget)
         spec = run_spec(setup.plant, setup.controller, reference, options)
         return _continuous(setup, t_final, q0, qd0, method, rtol, atol, dt_out, max_speed, budget, spec, motor0)
@@ -197,7 +198,7 @@ def simulate(
                          f"control_period = {law_period:g} s")
     substeps = 1 if substeps is None else check_int(substeps, "substeps", minimum=1, maximum=MAX_SUBSTEPS)
     N = max(1, math.ceil(t_final / T - 1e-9))
-    _check_memory(N + 1, n, setup.n_z, "control_period", T)
+    _check_memory(N + 1, n, logged_z, "control_period", T)
     options.update(control_period=T, substeps=substeps)
     spec = run_spec(setup.plant, setup.controller, reference, options)
     return _sampled(setup, N + 1, q0, qd0, T, substeps, max_speed, spec, motor0)
