@@ -211,3 +211,27 @@ def test_the_n_link_law_is_exact_on_spatial_arms(name):
     E0 = np.array([q0 - r0.q, -r0.qd, a - r0.qdd, j - r0.qddd])
     e_ode = np.array([(expm(A * t) @ E0)[0] for t in res.t])
     np.testing.assert_allclose(res.error, e_ode, atol=CLOSED_FORM_TOL * 0.1)
+
+
+def test_the_pendulum_law_is_the_symbolic_modules_linearizing_feedback():
+    # a third, symbolic path: torquelab.symbolic's Lie-derivative linearization of the book's single-link arm
+    # (symbolic.examples.flexible_joint), regulating y = q1 to 0 in the book's angle (q + pi/2 here)
+    import sympy as sp
+
+    from torquelab.symbolic import examples, io_linearize
+
+    pend = tl.robots.load("pendulum")
+    I, MgL, J, k = float(pend.mass_matrix([0.0])[0, 0]), float(pend.gravity_torque([0.0])[0]), 0.2, 50.0
+    gains = [1.0, 2.0, 3.0, 4.0]
+    system = examples.flexible_joint(I=I, J=J, k=k, MgL=MgL)
+    feedback = io_linearize(system, gains=gains).feedback[0]
+    u_sym = sp.lambdify(list(system.states), feedback.subs(system.param_values(require=True)), "numpy")
+    law = FL(pend.with_elasticity(k, motor_inertia=J), gains=gains)
+    ref = tl.trajectory.Setpoint([-np.pi / 2])  # the book's y = 0
+    rng = np.random.default_rng(1)
+    for _ in range(10):
+        x = rng.uniform(-1.5, 1.5, 4)  # (q1, q2, q1d, q2d) in torquelab's angle
+        u, _ = law.controller(0.0, x[:2], x[2:], ref(0.0), np.zeros(0))
+        book = (x[0] + np.pi / 2, x[2], x[1] + np.pi / 2, x[3])  # (x1, x2, x3, x4) = (q1, q1', q2, q2')
+        expected = float(u_sym(*book))
+        assert u[0] == pytest.approx(expected, rel=SINGLE_LINK_TOL, abs=SINGLE_LINK_TOL * abs(k * (x[0] - x[1])))
