@@ -134,7 +134,8 @@ def schema_markdown() -> str:
     """
     out = [INTRO, *_section("Top level", S.Experiment)]
     for name, cls in (("robot", S.RobotBlock), ("robot.actuators[i]", S.ActuatorBlock),
-                      ("robot.payload", S.PayloadBlock), ("model", S.ModelBlock),
+                      ("robot.payload", S.PayloadBlock), ("robot.elasticity", S.ElasticityBlock),
+                      ("model", S.ModelBlock),
                       ("initial", S.InitialBlock), ("controller (and each entry of compare)", S.ControllerBlock),
                       ("controller.robust_design", S.RobustDesignBlock),
                       ("integrator", S.IntegratorBlock), ("measurement", S.MeasurementBlock)):

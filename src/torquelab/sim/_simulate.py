@@ -39,6 +39,7 @@ from ..robot import Robot
 from ._fast import MAX_SUBSTEPS, general, plan
 from ._messages import (gave_up_message, law_failure_text_message, plant_nonfinite_message, solved_message,
                         solver_failed_message, speed_message)
+from ._flexible import FlexibleRun, MotorSide, law_view
 from ._loop import ControlPeriod, LawFailure, LawRaised, Setup
 from ._result import Result
 from ._spec import run_spec
@@ -73,13 +74,21 @@ def simulate(
     output_period: float | None = None,
     max_speed: float = 1e3,
     max_evaluations: int | None = None,
+    q0_motor: Any = None,
+    qd0_motor: Any = None,
 ) -> Result:
     """Simulate ``plant`` under ``controller`` tracking ``reference``.
 
     Parameters
     ----------
-    plant : Robot
+    plant : Robot or FlexibleRobot
         The robot being controlled (the controller may hold another model).
+        A flexible-joint arm (:meth:`Robot.with_elasticity`) runs on the
+        general loop (sampled) or the ODE solver (continuous); its law is
+        given the measured side
+        (``plant.measured``) or, when it declares ``measures = "state"``, the
+        full state; ``q0``, ``qd0`` and the Result's ``q``, ``qd`` are the
+        links', ``q_motor``, ``qd_motor`` the motors'.
     controller : Controller
         Anything with ``n_states``, ``initial_state()`` and
         ``controller(t, q, qd, ref, z) -> (u, z_dot)``; see
@@ -115,6 +124,10 @@ def simulate(
         after this many derivative evaluations (default 2e6), instead of
         grinding on dynamics the adaptive solver cannot step over (Coulomb
         friction near rest).
+    q0_motor, qd0_motor : array_like, shape (n,), optional
+        Flexible plants only: the motor positions and velocities at t = 0;
+        default the motor angle whose spring holds the links at rest at
+        ``q0`` (``plant.resting_motor_position(q0)``) and ``qd0``.
 
     Returns
     -------
@@ -141,6 +154,18 @@ def simulate(
     max_speed = check_finite_scalar(max_speed, "max_speed", positive=True)
     options: dict[str, Any] = {"t_final": t_final, "q0": q0, "qd0": qd0, "control_period": control_period,
                                "max_speed": max_speed}
+    motor0 = None
+    logged_z = setup.n_z + (2 * setup.n if setup.flexible else 0)  # a flexible run logs q2, q2d too
+    if setup.flexible:
+        q2 = setup.plant.resting_motor_position(q0) if q0_motor is None else check_vector(q0_motor, "q0_motor", n)
+        qd2 = qd0.copy() if qd0_motor is None else check_vector(qd0_motor, "qd0_motor", n)
+        motor0 = (q2, qd2)
+        options.update(q0_motor=q2, qd0_motor=qd2)
+    else:
+        for name, value in (("q0_motor", q0_motor), ("qd0_motor", qd0_motor)):
+            if value is not None:
+                raise ValueError(f"{name}: only for flexible-joint plants (Robot.with_elasticity); "
+                                 f"the plant {setup.plant.name!r} is rigid")
     given = {"method": method, "rtol": rtol, "atol": atol, "output_period": output_period,
              "max_evaluations": max_evaluations}
     if control_period is None:
@@ -158,10 +183,10 @@ def simulate(
             raise ValueError(f"method: expected one of {list(_METHODS)}, got {method!r}")
         budget = 2_000_000 if max_evaluations is None else check_int(max_evaluations, "max_evaluations", minimum=1)
         K = math.floor(t_final / dt_out + 0.5) + 2
-        _check_memory(K, n, setup.n_z, "output_period", dt_out)
+        _check_memory(K, n, logged_z, "output_period", dt_out)
         options.update(method=method, rtol=rtol, atol=atol, output_period=dt_out, max_evaluations=budget)
         spec = run_spec(setup.plant, setup.controller, reference, options)
-        return _continuous(setup, t_final, q0, qd0, method, rtol, atol, dt_out, max_speed, budget, spec)
+        return _continuous(setup, t_final, q0, qd0, method, rtol, atol, dt_out, max_speed, budget, spec, motor0)
     for name, value in given.items():
         if value is not None:
             raise ValueError(f"{name}: only for the continuous-time mode (control_period=None); "
@@ -173,10 +198,10 @@ def simulate(
                          f"control_period = {law_period:g} s")
     substeps = 1 if substeps is None else check_int(substeps, "substeps", minimum=1, maximum=MAX_SUBSTEPS)
     N = max(1, math.ceil(t_final / T - 1e-9))
-    _check_memory(N + 1, n, setup.n_z, "control_period", T)
+    _check_memory(N + 1, n, logged_z, "control_period", T)
     options.update(control_period=T, substeps=substeps)
     spec = run_spec(setup.plant, setup.controller, reference, options)
-    return _sampled(setup, N + 1, q0, qd0, T, substeps, max_speed, spec)
+    return _sampled(setup, N + 1, q0, qd0, T, substeps, max_speed, spec, motor0)
 
 
 def _check_memory(K: int, n: int, n_z: int, name: str, value: float) -> None:
@@ -188,14 +213,21 @@ def _check_memory(K: int, n: int, n_z: int, name: str, value: float) -> None:
         )
 
 
-def _sampled(setup: Setup, K: int, q0, qd0, T: float, substeps: int, max_speed: float, spec) -> Result:
+def _sampled(setup: Setup, K: int, q0, qd0, T: float, substeps: int, max_speed: float, spec, motor0=None) -> Result:
     period = ControlPeriod(setup, K)
     setup.check_first(0.0)
-    # the compiled loop where it covers the law, reference and robot, else the same period run by Python
-    run = plan(setup, (K - 1) * T, T) or general(setup)
+    typed: dict[str, Any] = {}
+    if motor0 is not None:  # a flexible plant: the general loop, with the motor side stepped beside the links
+        motor = MotorSide(setup.plant, K, *motor0)
+        run = FlexibleRun(setup, motor, T, general(setup).watcher)
+    else:  # the compiled loop where it covers the law, reference and robot, else the same period run by Python
+        run = plan(setup, (K - 1) * T, T) or general(setup)
     last, success, status, message, steps, q, v, z = run.run(period, K, q0, qd0, T, substeps, max_speed)
+    if motor0 is not None:
+        typed = {"q_motor": motor.q_log[:last + 1], "qd_motor": motor.qd_log[:last + 1]}
     return period.result(last + 1, success=success, message=message, status=status, mode="sampled",
-                         control_period=T, substeps=substeps, nfev=4 * substeps * steps, spec=spec, path=run.path)
+                         control_period=T, substeps=substeps, nfev=4 * substeps * steps, spec=spec, path=run.path,
+                         **typed)
     # why an unstable sampled loop blew up or rang at its limits: analysis.likely_cause, asked by the caller
 
 
@@ -270,23 +302,32 @@ def _integrate_in_chunks(rhs, event, y0, t_eval, method, rtol, atol, max_evaluat
     return np.concatenate(ts), np.vstack(ys), 0, solved_message(t_eval[-1], calls[0])
 
 
-def _continuous(setup: Setup, t_final, q0, qd0, method, rtol, atol, dt_out, max_speed, max_evaluations, spec) -> Result:
+def _continuous(setup: Setup, t_final, q0, qd0, method, rtol, atol, dt_out, max_speed, max_evaluations, spec,
+                motor0=None) -> Result:
     n = setup.n
     fd = setup.kernel.forward
     probe = ControlPeriod(setup, 1)
     command = probe.command
+    n_z = setup.n_z
+    # a flexible plant's motor side rides after z in the solver's state: y = [q1; q1d; z; q2; q2d]
+    flexible = motor0 is not None
+    seen = law_view(setup) if flexible else None
+    m0 = np.concatenate(motor0) if flexible else np.zeros(0)
     setup.check_first(0.0)
     try:  # shape errors before the solver starts; a non-finite first output is a failed run with its sample
         with np.errstate(invalid="ignore", over="ignore"):
-            command(0.0, q0.copy(), qd0.copy(), setup.z0.copy())
+            if flexible:
+                command(0.0, *seen(q0.copy(), qd0.copy(), m0.copy()), setup.z0.copy())
+            else:
+                command(0.0, q0.copy(), qd0.copy(), setup.z0.copy())
     except LawRaised as raised:  # the continuous mode raises the law's exception as it was (with its note)
         raise raised.original from None
     except LawFailure as failure:
         period = ControlPeriod(setup, 1)
         period.record_failure(0, 0.0, q0.copy(), qd0.copy(), setup.z0.copy())
+        first = {"q_motor": motor0[0][None], "qd_motor": motor0[1][None]} if flexible else {}
         return period.result(1, success=False, status=2, mode="continuous", control_period=None, substeps=None,
-                             nfev=0, spec=spec,
-                             message=law_failure_text_message(0.0, failure.text))
+                             nfev=0, spec=spec, message=law_failure_text_message(0.0, failure.text), **first)
     calls = [0]
     zero_n = np.zeros(n)
 
@@ -300,19 +341,27 @@ def _continuous(setup: Setup, t_final, q0, qd0, method, rtol, atol, dt_out, max_
             if projected > _PACE_FACTOR * max_evaluations:
                 raise _OutOfBudget(t, projected)
         # copies: the law must not be able to edit the solver's state in place
-        q, v, z = y[:n].copy(), y[n : 2 * n].copy(), y[2 * n :].copy()
+        q, v, z = y[:n].copy(), y[n : 2 * n].copy(), y[2 * n : 2 * n + n_z].copy()
         try:
-            _, _, u, z_dot = command(t, q, v, z)
+            if flexible:
+                _, _, u, z_dot = command(t, *seen(q, v, y[2 * n + n_z :].copy()), z)
+            else:
+                _, _, u, z_dot = command(t, q, v, z)
         except LawFailure:
             raise
         except LawRaised as raised:
             raise _LawRaised(raised.original) from None
         except Exception as exc:
             raise _LawRaised(exc) from None
-        qdd = fd(q, v, u)
+        if flexible:
+            m = y[2 * n + n_z :]
+            xdot = setup.plant.derivative(np.concatenate([q, m[:n], v, m[n:]]), u, fd)
+            qdd, motor_dot = xdot[2 * n : 3 * n], np.concatenate([m[n:], xdot[3 * n :]])
+        else:
+            qdd, motor_dot = fd(q, v, u), m0
         if not qdd @ zero_n == 0.0:  # NaN or inf anywhere (x @ 0 is 0 only for finite x)
             raise _NonFinite(t)
-        return np.concatenate([v, qdd, z_dot])
+        return np.concatenate([v, qdd, z_dot, motor_dot])
 
     def too_fast(t, y):
         return max_speed - np.abs(y[n : 2 * n]).max()
@@ -324,22 +373,28 @@ def _continuous(setup: Setup, t_final, q0, qd0, method, rtol, atol, dt_out, max_
     t_eval[-1] = min(t_eval[-1], t_final)
     if t_eval[-1] < t_final:  # output_period need not divide t_final: always log the end
         t_eval = np.append(t_eval, t_final)
-    y0 = np.concatenate([q0, qd0, setup.z0])
+    y0 = np.concatenate([q0, qd0, setup.z0, m0])
     t_log, Y, status, message = _integrate_in_chunks(rhs, too_fast, y0, t_eval, method, rtol, atol,
                                                      max_evaluations, max_speed, calls)
     K = len(t_log)
     period = ControlPeriod(setup, K)
     with np.errstate(invalid="ignore"):  # the finiteness test flags inf as "invalid"; the Result reports it
-        K, status, message = _log_continuous(period, t_log, Y, n, K, status, message)
+        K, status, message = _log_continuous(period, t_log, Y, n, K, status, message, n_z, seen)
+    typed = {}
+    if flexible:
+        typed = {"q_motor": Y[:K, 2 * n + n_z : 3 * n + n_z], "qd_motor": Y[:K, 3 * n + n_z :]}
     return period.result(K, success=status == 0, message=message, status=status, mode="continuous",
-                         control_period=None, substeps=None, nfev=calls[0], spec=spec)
+                         control_period=None, substeps=None, nfev=calls[0], spec=spec, **typed)
 
 
-def _log_continuous(period, t_log, Y, n, K, status, message):
+def _log_continuous(period, t_log, Y, n, K, status, message, n_z, seen=None):
     for k, t in enumerate(t_log):
-        q, v, z = Y[k, :n].copy(), Y[k, n : 2 * n].copy(), Y[k, 2 * n :].copy()
+        q, v, z = Y[k, :n].copy(), Y[k, n : 2 * n].copy(), Y[k, 2 * n : 2 * n + n_z].copy()
         try:
-            ref, u_cmd, u, _ = period.command(t, q, v, z)
+            if seen is not None:
+                ref, u_cmd, u, _ = period.command(t, *seen(q.copy(), v.copy(), Y[k, 2 * n + n_z :].copy()), z)
+            else:
+                ref, u_cmd, u, _ = period.command(t, q, v, z)
         except LawRaised as raised:
             raise raised.original from None
         except LawFailure as failure:
