@@ -6,6 +6,9 @@ colour-blind safe) and units on every axis. A line of more than
 ``MAX_DRAWN`` (20,000) samples is drawn as the lowest and highest sample of
 each of 10,000 bins (``_style.thin``): the same picture at a figure's
 resolution, in a fraction of the time.
+
+:func:`view3d` is the one view that is not a Figure: the arm with its meshes,
+animated, as a self-contained HTML page (meshcat's viewer) that Jupyter shows.
 """
 
 from ._animation import animate, arm_points
@@ -15,6 +18,7 @@ from ._lyapunov import controller_state, lyapunov
 from ._style import PALETTE
 from ._task import singular_values, task_errors, task_path
 from ._tracking import tracking
+from ._view3d import View3D, view3d
 
-__all__ = ["PALETTE", "animate", "arm_points", "controller_state", "joint_angles", "lyapunov", "save_figure",
-           "singular_values", "task_errors", "task_path", "torques", "tracking", "voltages"]
+__all__ = ["PALETTE", "View3D", "animate", "arm_points", "controller_state", "joint_angles", "lyapunov", "save_figure",
+           "singular_values", "task_errors", "task_path", "torques", "tracking", "view3d", "voltages"]

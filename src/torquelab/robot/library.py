@@ -28,7 +28,7 @@ from ._robot import Robot
 from ._urdf import from_urdf
 from ._spec import set_source
 
-__all__ = ["names", "load", "example_robot_data_dir"]
+__all__ = ["names", "load", "example_robot_data_dir", "urdf_file"]
 
 G = 9.81  # m/s^2, the gravity every built-in robot uses
 
@@ -198,10 +198,10 @@ def panda(*, limits: bool = True, friction: bool = True) -> Robot:
     friction : bool
         Keep the URDF's joint damping (default); False: the bare rigid bodies.
     """
-    path = os.path.join(example_robot_data_dir(), "panda_description", "urdf", "panda.urdf")
+    path, locked = urdf_file("panda")
     return from_urdf(
         path,
-        locked_joints={"panda_finger_joint1": 0.0, "panda_finger_joint2": 0.0},
+        locked_joints=locked,
         limits=limits,
         friction=friction,
         tool_frame="panda_hand",
@@ -228,7 +228,7 @@ def ur5(*, limits: bool = True, friction: bool = True) -> Robot:
     friction : bool
         Keep the URDF's joint damping and friction (default, zero for this file).
     """
-    path = os.path.join(example_robot_data_dir(), "ur_description", "urdf", "ur5_robot.urdf")
+    path, _ = urdf_file("ur5")
     return from_urdf(
         path,
         limits=limits,
@@ -237,6 +237,36 @@ def ur5(*, limits: bool = True, friction: bool = True) -> Robot:
         name="ur5",
         poses={"zero": np.zeros(6), "home": [0.0, -pi / 2, pi / 2, -pi / 2, -pi / 2, 0.0]},
     )
+
+
+# the built-in robots that come from a URDF file: (its path in example-robot-data, the joints locked)
+_URDF_FILES = {
+    "panda": (("panda_description", "urdf", "panda.urdf"), {"panda_finger_joint1": 0.0, "panda_finger_joint2": 0.0}),
+    "ur5": (("ur_description", "urdf", "ur5_robot.urdf"), {}),
+}
+
+
+def urdf_file(name: str) -> tuple[str, dict[str, float]] | None:
+    """The URDF file a built-in robot is built from, and the joints it locks; None for a DH robot.
+
+    The file's ``package://`` mesh paths resolve against the folder two
+    above :func:`example_robot_data_dir` (the ``share`` folder).
+
+    Parameters
+    ----------
+    name : str
+        One of :func:`names`.
+
+    Returns
+    -------
+    (str, dict of str to float) or None
+        The file's absolute path and ``{joint name: locked position}``.
+    """
+    _builder(name)
+    if name not in _URDF_FILES:
+        return None
+    parts, locked = _URDF_FILES[name]
+    return os.path.join(example_robot_data_dir(), *parts), dict(locked)
 
 
 _BUILDERS: dict[str, Callable[..., Robot]] = {

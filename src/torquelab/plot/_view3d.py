@@ -1,0 +1,503 @@
+"""A 3-D view of a run: the arm with its meshes, animated, in one self-contained HTML page (meshcat's viewer).
+
+The page is meshcat's own static viewer without its server: the bundled
+three.js viewer (``meshcat/viewer/dist/main.min.js``) inlined, and the scene
+as meshcat commands (``SetObject``, ``SetTransform``, ``SetAnimation``,
+msgpack-packed, base64 in the page) that ``viewer.handle_command_bytearray``
+replays on load. Nothing is fetched: the page opens offline and passes a
+``default-src 'none'`` Content-Security-Policy.
+
+Scene layout (meshcat paths): ``/torquelab/<run>/robot/j<k>`` is joint k's
+frame (``oMi``, animated), each part of the arm a child of the joint it is
+fixed in, ``.../j<k>/tool`` the tool frame (a small triad, fixed in its
+joint: its drawn position is the chain of animated joint frames, which the
+browser test compares with forward kinematics), ``.../j<k>/limit`` a red
+sphere shown while joint k is at a position limit; ``/torquelab/<run>/paths``
+the tool's actual and reference paths, ``/torquelab/<run>/target`` a task
+run's desired frame. Animation times are the run's time from its start [s].
+
+The page's own controls (play/pause, a time slider) drive meshcat's
+animator; meshcat's panel (top right) has the same and every part's
+visibility. ``#t=SECONDS`` in the page's address opens it paused at that
+time; ``#probe=T1,T2,...`` writes the drawn tool position at those times,
+read from the scene graph, into ``<pre id="tl-probe">`` as JSON (what the
+browser test reads back).
+"""
+
+from __future__ import annotations
+
+import base64
+import json
+import os
+import re
+from collections.abc import Mapping
+from html import escape
+
+import numpy as np
+
+from .._io import atomic_write
+from ._style import PALETTE
+from ._view3d_scene import FPS, MAX_FACES, MAX_FRAMES, robot_parts, run_frames
+
+__all__ = ["View3D", "view3d", "view3d_page"]
+
+_PATH_COLORS = (PALETTE[1], PALETTE[0])  # actual, reference
+_LIMIT_COLOR = 0xD55E00  # Okabe-Ito vermilion: a joint at a position limit
+_GHOST_OPACITY = 0.35  # the second and later runs of a ghosted comparison
+
+
+def _hex(color) -> int:
+    if isinstance(color, str):
+        return int(color.lstrip("#"), 16)
+    r, g, b = (int(round(255 * float(c))) for c in color[:3])
+    return (r << 16) | (g << 8) | b
+
+
+class _Ids:
+    """Deterministic uuids for meshcat's scene elements (its own are uuid1: time and the host's MAC address)."""
+
+    def __init__(self) -> None:
+        self.count = 0
+
+    def __call__(self, *elements):
+        for e in elements:
+            self.count += 1
+            e.uuid = f"tl-{self.count:06d}"
+        return elements[0]
+
+
+def _mesh_geometry(part, ids):
+    import meshcat.geometry as mg
+
+    class NormalMesh(mg.TriangularMeshGeometry):
+        """meshcat's triangle mesh with its vertex normals (three.js draws one without them unlit)."""
+
+        def lower(self, object_data):
+            out = super().lower(object_data)
+            out["data"]["attributes"]["normal"] = mg.pack_numpy_array(part.normals.astype(np.float32).T)
+            return out
+
+    return ids(NormalMesh(part.vertices, part.faces))
+
+
+def _part_object(part, ids, opacity: float):
+    import meshcat.geometry as mg
+
+    if part.shape == "mesh":
+        geometry = _mesh_geometry(part, ids)
+    elif part.shape == "box":
+        geometry = ids(mg.Box(list(part.size)))
+    elif part.shape == "cylinder":
+        geometry = ids(mg.Cylinder(float(part.size[0]), float(part.size[1])))
+    else:
+        geometry = ids(mg.Sphere(float(part.size[0])))
+    alpha = float(part.color[3]) * opacity if len(part.color) > 3 else opacity
+    material = ids(mg.MeshPhongMaterial(color=_hex(part.color), opacity=alpha))
+    return ids(mg.Mesh(geometry, material))
+
+
+def _line(points: np.ndarray, color: int, ids):
+    import meshcat.geometry as mg
+
+    geometry = ids(mg.PointsGeometry(np.asarray(points, dtype=np.float32).T))
+    return ids(mg.Line(geometry, ids(mg.LineBasicMaterial(color=color))))
+
+
+def _triad(scale: float, ids):
+    import meshcat.geometry as mg
+
+    obj = mg.triad(scale)
+    return ids(obj, obj.geometry, obj.material)
+
+
+def _quaternions(rotations: np.ndarray) -> np.ndarray:
+    """(F, 4) quaternions (x, y, z, w) of rotation matrices (F, 3, 3), sign-continuous along F."""
+    from scipy.spatial.transform import Rotation
+
+    quat = Rotation.from_matrix(rotations).as_quat()
+    for k in range(1, quat.shape[0]):  # the same rotation, the nearer sign: slerp between keys takes the short way
+        if quat[k] @ quat[k - 1] < 0:
+            quat[k] = -quat[k]
+    return quat
+
+
+def _track(name: str, kind: str, times, values):
+    from meshcat.animation import AnimationTrack
+
+    return AnimationTrack(name, kind, frames=[float(t) for t in times], values=values)
+
+
+def _changes(times: np.ndarray, flags: np.ndarray):
+    """Key frames of a boolean track: the first frame and each change."""
+    keep = np.r_[True, flags[1:] != flags[:-1]]
+    return times[keep], [bool(f) for f in flags[keep]]
+
+
+class _Builder:
+    """The meshcat commands of a view: one run after another, then one animation of them all."""
+
+    def __init__(self) -> None:
+        from meshcat.animation import Animation
+
+        self.ids = _Ids()
+        self.commands: list = []
+        self.animation = Animation(default_framerate=1)  # key frame "times" are then seconds
+        self.duration = 0.0
+        self.reach = 0.2
+
+    def clip(self, path):
+        from meshcat.animation import AnimationClip
+
+        clip = AnimationClip(fps=1)
+        self.animation.clips[path] = clip
+        return clip
+
+    def add_run(self, key: str, result, robot, parts, *, offset: np.ndarray, opacity: float, fps: int,
+                max_frames: int) -> dict:
+        from meshcat.commands import SetObject, SetTransform
+        from meshcat.path import Path
+
+        frames = run_frames(result, robot, fps=fps, max_frames=max_frames)
+        root = ("torquelab", key)
+        self.commands.append(SetTransform(np.vstack([np.c_[np.eye(3), offset], [0, 0, 0, 1]]), Path(root)))
+        points = frames.joints[:, :, :3, 3].reshape(-1, 3)
+        self.reach = max(self.reach, float(np.abs(points).max()), float(np.abs(frames.tool).max()))
+        joint_path = {j: Path(root + ("robot", f"j{j}")) for j in range(frames.joints.shape[1])}
+        for part in parts:
+            path = joint_path[part.joint].append(re.sub(r"[^A-Za-z0-9_.-]", "_", part.name))
+            self.commands.append(SetObject(_part_object(part, self.ids, opacity), path=path))
+            self.commands.append(SetTransform(part.placement, path))
+        scale = max(0.05, 0.08 * self.reach)
+        tool_path = joint_path[frames.tool_joint].append("tool")
+        self.commands.append(SetObject(_triad(scale, self.ids), path=tool_path))
+        self.commands.append(SetTransform(frames.tool_placement, tool_path))
+        times = frames.time
+        self.duration = max(self.duration, float(times[-1]))
+        for j in range(1, frames.joints.shape[1]):
+            clip = self.clip(joint_path[j])
+            clip.tracks["position"] = _track("position", "vector3", times, frames.joints[:, j, :3, 3].tolist())
+            clip.tracks["quaternion"] = _track("quaternion", "quaternion", times,
+                                               _quaternions(frames.joints[:, j, :3, :3]).tolist())
+        self._limits(frames, joint_path, scale)
+        paths = Path(root + ("paths",))
+        self.commands.append(SetObject(_line(frames.tool, _hex(_PATH_COLORS[0]), self.ids), path=paths.append("actual")))
+        if frames.reference is not None:
+            self.commands.append(SetObject(_line(frames.reference, _hex(_PATH_COLORS[1]), self.ids),
+                                           path=paths.append("reference")))
+        if frames.target is not None:
+            target = Path(root + ("target",))
+            self.commands.append(SetObject(_triad(1.6 * scale, self.ids), path=target))
+            clip = self.clip(target)
+            clip.tracks["position"] = _track("position", "vector3", times, frames.target[:, :3, 3].tolist())
+            clip.tracks["quaternion"] = _track("quaternion", "quaternion", times,
+                                               _quaternions(frames.target[:, :3, :3]).tolist())
+        return {"tool": list(tool_path.entries), "frames": int(times.shape[0])}
+
+    def _limits(self, frames, joint_path, scale: float) -> None:
+        import meshcat.geometry as mg
+        from meshcat.commands import SetObject, SetProperty
+
+        for k in range(frames.at_limit.shape[1]):
+            flags = frames.at_limit[:, k]
+            if not flags.any():
+                continue  # never at a limit: nothing to draw
+            path = joint_path[k + 1].append("limit")
+            sphere = self.ids(mg.Mesh(self.ids(mg.Sphere(0.5 * scale)),
+                                      self.ids(mg.MeshPhongMaterial(color=_LIMIT_COLOR, opacity=0.75))))
+            self.commands.append(SetObject(sphere, path=path))
+            self.commands.append(SetProperty("visible", bool(flags[0]), path))
+            times, values = _changes(frames.time, flags)
+            clip = self.clip(path)
+            clip.tracks["visible"] = _track("visible", "bool", times, values)
+
+    def packed(self) -> list[str]:
+        import umsgpack
+        from meshcat.commands import SetAnimation, SetProperty
+        from meshcat.path import Path
+
+        r = self.reach
+        camera = SetProperty("position", [1.5 * r, 0.9 * r, 1.2 * r], Path(("Cameras", "default", "rotated", "<object>")))
+        commands = self.commands + [camera]
+        if self.animation.clips:
+            commands.append(SetAnimation(self.animation, play=True, repetitions=1))
+        return [base64.b64encode(umsgpack.packb(c.lower(), force_float_precision="single")).decode()
+                for c in commands]
+
+
+def _viewer_js() -> str:
+    import meshcat
+
+    path = os.path.join(os.path.dirname(meshcat.__file__), "viewer", "dist", "main.min.js")
+    with open(path, encoding="utf-8") as fh:
+        return fh.read().replace("</script", "<\\/script")
+
+
+_CSS = """
+html, body { margin: 0; height: 100%; font-family: system-ui, sans-serif; font-size: 14px; }
+#tl-bar { display: flex; gap: 0.6em; align-items: center; padding: 0.3em 0.6em; background: #f4f4f4;
+          border-bottom: 1px solid #ddd; flex-wrap: wrap; }
+#tl-time { flex: 1; min-width: 10em; } #tl-label { font-variant-numeric: tabular-nums; min-width: 7em; }
+.tl-key { display: inline-block; width: 1.4em; height: 0.25em; vertical-align: middle; margin-right: 0.2em; }
+#tl-notes { padding: 0.2em 0.6em; color: #8a3b00; } #tl-notes:empty { display: none; }
+#meshcat-pane { position: relative; width: 100%; height: calc(100% - 2.6em); overflow: hidden; }
+#tl-bar { border-top: 1px solid #ddd; border-bottom: none; }
+#tl-probe { display: none; }
+"""
+
+_SCRIPT = """
+(function () {
+  var pane = document.getElementById("meshcat-pane");
+  var viewer = new MeshCat.Viewer(pane);
+  window.torquelabViewer = viewer;
+  var INFO = JSON.parse(document.getElementById("tl-info").textContent);
+  COMMANDS.forEach(function (b64) {
+    var s = atob(b64), bytes = new Uint8Array(s.length);
+    for (var i = 0; i < s.length; i++) { bytes[i] = s.charCodeAt(i); }
+    viewer.handle_command_bytearray(bytes);
+  });
+  var anim = viewer.animator, slider = document.getElementById("tl-time");
+  var label = document.getElementById("tl-label"), button = document.getElementById("tl-play");
+  anim.pause();
+  function show(t) { slider.value = t; label.textContent = "t = " + (t + INFO.t0).toFixed(3) + " s"; }
+  function seek(t) {
+    t = Math.max(0, Math.min(INFO.duration, t));
+    anim.actions.forEach(function (a) { a.enabled = true; a.paused = false; a.play(); });
+    anim.seek(t);
+    show(t);
+  }
+  function now() { return anim.actions.reduce(function (m, a) { return Math.max(m, a.time); }, 0); }
+  var wasPlaying = false;
+  function tick() {
+    if (anim.playing) { show(now()); }
+    else if (wasPlaying) { seek(INFO.duration); button.textContent = "play"; }
+    wasPlaying = anim.playing;
+    requestAnimationFrame(tick);
+  }
+  button.addEventListener("click", function () {
+    if (anim.playing) { anim.pause(); button.textContent = "play"; return; }
+    if (parseFloat(slider.value) >= INFO.duration - 1e-9) { seek(0); }
+    anim.actions.forEach(function (a) { a.paused = false; });
+    anim.play();
+    button.textContent = "pause";
+  });
+  slider.addEventListener("input", function () { if (anim.playing) { anim.pause(); button.textContent = "play"; }
+                                                 seek(parseFloat(slider.value)); });
+  var hash = {};
+  location.hash.replace(/^#/, "").split("&").forEach(function (kv) {
+    var p = kv.split("="); if (p[0]) { hash[p[0]] = decodeURIComponent(p[1] || ""); }
+  });
+  seek(hash.t !== undefined ? parseFloat(hash.t) : 0);
+  if (hash.probe !== undefined) {
+    var out = {};
+    hash.probe.split(",").forEach(function (text) {
+      var t = parseFloat(text);
+      seek(t);
+      viewer.scene.updateMatrixWorld(true);
+      out[text] = INFO.runs.map(function (run) {
+        var e = viewer.scene_tree.find(run.tool).object.matrixWorld.elements;
+        return [e[12], e[13], e[14]];
+      });
+    });
+    seek(hash.t !== undefined ? parseFloat(hash.t) : 0);
+    document.getElementById("tl-probe").textContent = JSON.stringify(out);
+  }
+  requestAnimationFrame(tick);
+  document.body.setAttribute("data-view3d", "ready");
+  if (window.parent !== window) { window.parent.postMessage({torquelabView3d: "ready"}, "*"); }
+})();
+"""
+
+
+class View3D:
+    """A 3-D view of one or more runs: an HTML page (``.html``) that Jupyter shows and :meth:`save` writes.
+
+    Attributes
+    ----------
+    html : str
+        The self-contained page.
+    notes : tuple of str
+        What the view could not show as asked (meshes that were missing).
+    duration : float
+        The animation's length [s] (the longest run's).
+    frames : tuple of int
+        Key frames of each run.
+    """
+
+    def __init__(self, html: str, notes: tuple[str, ...], duration: float, frames: tuple[int, ...]) -> None:
+        self.html = html
+        self.notes = notes
+        self.duration = duration
+        self.frames = frames
+
+    def save(self, path: str | os.PathLike) -> str:
+        """Write the page (atomically).
+
+        Parameters
+        ----------
+        path : str or path-like
+
+        Returns
+        -------
+        str
+            The path written.
+        """
+        data = self.html.encode("utf-8")
+        return atomic_write(os.fspath(path), lambda fh: fh.write(data))
+
+    def iframe(self, *, height: int = 520) -> str:
+        """The page in an ``<iframe srcdoc=...>`` (what a notebook or a report embeds).
+
+        Parameters
+        ----------
+        height : int
+            [CSS px].
+
+        Returns
+        -------
+        str
+        """
+        return (f'<iframe class="torquelab-view3d" srcdoc="{escape(self.html, quote=True)}" '
+                f'style="width: 100%; height: {int(height)}px; border: 1px solid #ddd;" '
+                'title="3-D view of the run"></iframe>')
+
+    def _repr_html_(self) -> str:
+        return self.iframe()
+
+    def __repr__(self) -> str:
+        return f"View3D({len(self.frames)} run(s), {self.duration:g} s, {len(self.html) / 1e6:.1f} MB)"
+
+
+def _runs(results, robot):
+    from ..robot import Robot, check_robot
+    from ..sim import Result
+
+    if isinstance(results, Result):
+        results = {"run": results}
+    if not isinstance(results, Mapping) or not results:
+        raise ValueError(f"result: expected a Result or a non-empty mapping of label to Result, got "
+                         f"{type(results).__name__}")
+    out = []
+    for label, result in results.items():
+        if not isinstance(result, Result):
+            raise ValueError(f"result[{label!r}]: expected a Result, got {type(result).__name__}")
+        plant = robot.get(label) if isinstance(robot, Mapping) else robot
+        if plant is None:
+            if result.spec is None or "robot" not in result.spec:
+                raise ValueError(f"robot: result {label!r} has no spec to rebuild its robot from; pass robot=")
+            plant = Robot.from_spec(result.spec["robot"])
+        plant = check_robot(plant, "robot")
+        if plant.n != result.n:
+            raise ValueError(f"robot: has {plant.n} joints, result {label!r} has {result.n}")
+        out.append((str(label), result, plant))
+    return out
+
+
+def view3d(result, robot=None, *, layout: str = "ghost", fps: int = FPS, max_frames: int = MAX_FRAMES,
+           max_faces: int = MAX_FACES, title: str | None = None) -> View3D:
+    """A 3-D view of a run (or several): the arm with its visual meshes, animated over the run's time.
+
+    The arm is drawn with its URDF's visual meshes (decimated to at most
+    ``max_faces`` triangles), a DH robot with boxes and cylinders sized
+    from its links; a URDF whose meshes cannot be found is drawn with
+    those primitives and a note. With the tool's actual path and its
+    reference path as lines, a task run's desired frame as a moving triad,
+    and a red sphere on each joint while it is at a position limit. The
+    page has play/pause and a time slider, opens offline (nothing fetched)
+    and shows in Jupyter.
+
+    Parameters
+    ----------
+    result : Result or mapping of str to Result
+        The run, or labelled runs to compare (drawn together in one animation).
+    robot : Robot or mapping of str to Robot, optional
+        The plant of each run (default: rebuilt from ``result.spec``).
+    layout : {"ghost", "side"}
+        Several runs: "ghost" draws them on one base, the first solid and
+        the others translucent; "side" draws them side by side along y.
+    fps : int
+        Key frames per second of run time at most, >= 1.
+    max_frames : int
+        Key frames per run at most, >= 2 (a long run is sampled more sparsely).
+    max_faces : int
+        Triangles per arm at most, >= 100.
+    title : str, optional
+        The page's title.
+
+    Returns
+    -------
+    View3D
+    """
+    from .._validation import check_int
+
+    fps = check_int(fps, "fps", minimum=1)
+    max_frames = check_int(max_frames, "max_frames", minimum=2)
+    max_faces = check_int(max_faces, "max_faces", minimum=100)
+    if layout not in ("ghost", "side"):
+        raise ValueError(f"layout: expected 'ghost' or 'side', got {layout!r:.40}")
+    runs = _runs(result, robot)
+    builder = _Builder()
+    notes, infos, t0 = [], [], float(runs[0][1].t[0]) if len(runs[0][1].t) else 0.0
+    parts_of: dict[int, tuple] = {}
+    spacing = 0.0
+    for k, (label, res, plant) in enumerate(runs):
+        if id(plant) not in parts_of:
+            parts_of[id(plant)] = robot_parts(plant, max_faces=max_faces)
+        parts, note = parts_of[id(plant)]
+        if note and note not in notes:
+            notes.append(note)
+        offset = np.array([0.0, spacing * k, 0.0])
+        key = f"run{k}"
+        info = builder.add_run(key, res, plant, parts, offset=offset, opacity=1.0 if layout == "side" or k == 0
+                               else _GHOST_OPACITY, fps=fps, max_frames=max_frames)
+        if layout == "side" and k == 0:
+            spacing = 2.5 * builder.reach
+        infos.append({"label": label, "tool": info["tool"], "frames": info["frames"]})
+    page = view3d_page(builder.packed(), infos, notes, builder.duration, t0,
+                       title or (runs[0][0] if len(runs) == 1 else "comparison"))
+    return View3D(page, tuple(notes), builder.duration, tuple(i["frames"] for i in infos))
+
+
+def view3d_page(commands: list[str], runs: list[dict], notes: list[str], duration: float, t0: float,
+                title: str) -> str:
+    """The HTML page: meshcat's viewer, the packed commands, the controls.
+
+    Parameters
+    ----------
+    commands : list of str
+        base64 msgpack meshcat commands, replayed in order.
+    runs : list of dict
+        ``{"label", "tool": meshcat path entries of its tool triad, "frames"}`` per run.
+    notes : list of str
+        Shown above the view.
+    duration : float
+        [s] the animation's length.
+    t0 : float
+        [s] the run time at animation time 0 (shown in the time label).
+    title : str
+
+    Returns
+    -------
+    str
+    """
+    info = json.dumps({"duration": duration, "t0": t0, "runs": runs}).replace("</", "<\\/")
+    legend = (f'<span><span class="tl-key" style="background:{_PATH_COLORS[0]}"></span>tool path</span>'
+              f'<span><span class="tl-key" style="background:{_PATH_COLORS[1]}"></span>reference</span>'
+              f'<span><span class="tl-key" style="background:#{_LIMIT_COLOR:06x}"></span>joint at a limit</span>')
+    if len(runs) > 1:
+        legend += "<span>runs: " + ", ".join(escape(r["label"]) for r in runs) + "</span>"
+    note_html = "".join(f"<div class=\"tl-note\">{escape(n)}</div>" for n in notes)
+    return (
+        "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">"
+        "<meta http-equiv=\"Content-Security-Policy\" content=\"default-src 'none'; img-src data: blob:; "
+        "style-src 'unsafe-inline'; script-src 'unsafe-inline'\">"
+        f"<title>{escape(title)}</title><style>{_CSS}</style></head>\n<body data-view3d=\"loading\">\n"
+        f'<div id="tl-notes">{note_html}</div>\n<div id="meshcat-pane"></div>\n'
+        f'<div id="tl-bar"><button id="tl-play" type="button">play</button>'
+        f'<input id="tl-time" type="range" min="0" max="{duration!r}" step="any" value="0" '
+        f'aria-label="time"><span id="tl-label">t = {t0:.3f} s</span>{legend}</div>\n'
+        '<pre id="tl-probe"></pre>\n'
+        f'<script type="application/json" id="tl-info">{info}</script>\n'
+        f"<script>{_viewer_js()}</script>\n"
+        f"<script>var COMMANDS = {json.dumps(commands)};</script>\n<script>{_SCRIPT}</script>\n"
+        "</body></html>\n"
+    )
