@@ -293,9 +293,12 @@ _SCRIPT = """
       var t = parseFloat(text);
       seek(t);
       viewer.scene.updateMatrixWorld(true);
+      // in the world frame of the run (meshcat turns its whole scene to three.js's y-up: undo that)
+      var inv = new MeshCat.THREE.Matrix4().copy(viewer.scene.matrixWorld).invert();
       out[text] = INFO.runs.map(function (run) {
-        var e = viewer.scene_tree.find(run.tool).object.matrixWorld.elements;
-        return [e[12], e[13], e[14]];
+        var p = new MeshCat.THREE.Vector3().setFromMatrixPosition(viewer.scene_tree.find(run.tool).object.matrixWorld);
+        p.applyMatrix4(inv);
+        return [p.x, p.y, p.z];
       });
     });
     seek(hash.t !== undefined ? parseFloat(hash.t) : 0);
