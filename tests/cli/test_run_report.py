@@ -37,7 +37,9 @@ def test_the_folder_has_every_plot_and_the_animation(full_run):
         assert gif.n_frames > 10
     page = (full_run / "report.html").read_text()
     assert page.count('src="data:image/png;base64,') == 3 and 'src="data:image/gif;base64,' in page
-    assert "http://" not in page and "https://" not in page  # nothing to fetch
+    # nothing to fetch: the only URL is the XHTML namespace name inside the 3-D viewer's script (a name, not a link)
+    assert set(re.findall(r"https?://[^\s\"'<>&;]*", page)) <= {"http://www.w3.org/1999/xhtml"}
+    assert page.count('<iframe class="torquelab-view3d" srcdoc="') == 1 and (full_run / "view3d.html").is_file()
 
 
 def test_a_rerun_from_the_folder_alone_is_bit_identical(full_run, tmp_path):
@@ -75,7 +77,7 @@ class _Page(html.parser.HTMLParser):
 def browse(page: pathlib.Path):
     """(parsed DOM after load, console messages) from headless chromium."""
     out = subprocess.run(
-        [BROWSER, "--headless", "--disable-gpu", "--no-sandbox", "--no-first-run", "--disable-extensions",
+        [BROWSER, "--headless", "--use-angle=swiftshader", "--enable-unsafe-swiftshader", "--no-sandbox", "--no-first-run", "--disable-extensions",
          "--enable-logging=stderr", "--v=0", "--virtual-time-budget=10000", "--dump-dom", page.as_uri()],
         capture_output=True, text=True, timeout=BROWSER_TIMEOUT_S)
     assert out.returncode == 0, out.stderr[-2000:]
@@ -90,6 +92,7 @@ def test_the_report_loads_in_a_browser_with_no_errors_and_every_image_decoded(fu
     dom, console = browse(full_run / "report.html")
     assert console == []
     assert dom.body.get("data-images") == "decoded", dom.body
+    assert dom.body.get("data-views-ready") == "1", dom.body  # the embedded 3-D view built its scene
     assert dom.images == 4 and dom.rows == 1 + 2  # header + one row per joint
 
 

@@ -23,9 +23,9 @@ pytestmark = pytest.mark.skipif(BROWSER is None, reason="no chromium installed (
 
 # m: the page keeps key frames as float32 (three.js KeyframeTrack buffers): a relative rounding of
 # 2^-24 ~ 6e-8 on metre-sized positions and on each quaternion, compounded over the 6 joint frames of
-# a UR5 (about 1 m reach) and the tool placement: a few 1e-7 m; 2e-6 m leaves room without hiding a
-# wrong frame (a frame off by one joint is centimetres off).
-DRAWN_TOL = 2e-6
+# a UR5 (about 1 m reach) and the tool placement: a few 1e-7 m at most (4e-8 m measured on the UR5, 7e-8 m
+# on the Puma 560); 1e-6 m leaves room without hiding a wrong frame (one joint off is centimetres off).
+DRAWN_TOL = 1e-6
 # pixels: a different pose of a ~1 m arm seen from ~2 m moves hundreds of pixels of an 800 x 600 view
 MOVED_PIXELS = 200
 

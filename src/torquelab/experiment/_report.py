@@ -1,7 +1,9 @@
 """report.html: one self-contained page (no network: images inline as base64, styles and script inline).
 
 The page's Content-Security-Policy allows nothing from outside (``default-src
-'none'``), so it opens the same offline. A small inline script checks, once
+'none'``), so it opens the same offline. A 3-D view (``view3d.html``) is
+embedded whole, as an ``<iframe srcdoc>``; once its scene is built it posts a
+message, and ``<body data-views-ready>`` counts them. A small inline script checks, once
 the page has loaded, that every image decoded (``naturalWidth > 0``) and sets
 ``data-images="decoded"`` (or ``"broken"``) on ``<body>``: the browser test
 reads it back.
@@ -41,6 +43,12 @@ window.addEventListener("load", function () {
   }
   document.body.setAttribute("data-images", ok ? "decoded" : "broken");
   document.getElementById("image-check").textContent = ok ? "all " + images.length + " images decoded" : "an image failed to decode";
+});
+window.addEventListener("message", function (event) {  // a 3-D view says when its scene is built
+  if (event.data && event.data.torquelabView3d === "ready") {
+    var n = parseInt(document.body.getAttribute("data-views-ready") || "0", 10) + 1;
+    document.body.setAttribute("data-views-ready", String(n));
+  }
 });
 """
 
@@ -88,6 +96,15 @@ def _page(title: str, body: str) -> str:
     )
 
 
+def _view_section(view, caption_html: str) -> list[str]:
+    """The 3-D view in an iframe (its page whole in ``srcdoc``: the report stays one file)."""
+    if view is None:
+        return []
+    notes = "".join(f'<p class="note">{escape(n)}</p>' for n in view.notes)
+    return ["<h2>3-D view</h2>", f'<figure id="view3d">{view.iframe(height=520)}'
+            f"<figcaption>{caption_html}</figcaption></figure>{notes}"]
+
+
 def _status(result, failure: str | None) -> str:
     if failure is None:
         return f'<p id="status" class="status ok">Completed: {escape(result.message)}</p>'
@@ -97,7 +114,7 @@ def _status(result, failure: str | None) -> str:
 
 def run_report(name: str, description: str, result, rows: list[list[Any]], failure: str | None,
                images: list[tuple[str, str, bytes]], gif: bytes | None, experiment_yaml: str, *,
-               notes: list[str] = ()) -> str:
+               notes: list[str] = (), view=None) -> str:
     """The HTML page of one run.
 
     Parameters
@@ -118,6 +135,8 @@ def run_report(name: str, description: str, result, rows: list[list[Any]], failu
         The resolved experiment.
     notes : list of str
         Lines under the metrics (the PD gravity offset prediction).
+    view : View3D, optional
+        The 3-D view (:func:`torquelab.plot.view3d`), embedded whole.
 
     Returns
     -------
@@ -140,6 +159,9 @@ def run_report(name: str, description: str, result, rows: list[list[Any]], failu
     else:
         parts.append('<table id="metrics"><tr><td>no samples to measure</td></tr></table>')
     parts += [f'<p class="note">{escape(n)}</p>' for n in notes]
+    parts += _view_section(view, "The arm along the run: its tool path, the reference path, a red sphere on a "
+                           "joint at a position limit. Drag to turn, scroll to zoom; the page is also "
+                           "<code>view3d.html</code> in this folder.")
     parts.append("<h2>Plots</h2>")
     parts += [_image(n, c, d) for n, c, d in images]
     if gif is not None:

@@ -11,6 +11,7 @@ so no file is ever half-written)::
                       samples or when asked (a million samples take ~80 s)
     metrics.json      the metrics table
     *.png, *.gif      plots (and the animation with --animate)
+    view3d.html       the arm in 3-D, animated (with the plots; also inside report.html)
     report.html       one self-contained page
 
 ``result.npz`` is the record of what was simulated: a run that failed or was
@@ -351,7 +352,7 @@ def write_run(folder: str, built: Built | None, result, *, animate: bool = False
     report : bool
         Write ``report.html``.
     plots : bool
-        Write the PNG plots (and put them in the report); False is quicker.
+        Write the PNG plots and ``view3d.html`` (and put them in the report); False is quicker.
     robot : Robot, optional
         The plant, for the animation when ``built`` is None (default: rebuilt
         from ``result.spec``).
@@ -426,6 +427,13 @@ def write_run(folder: str, built: Built | None, result, *, animate: bool = False
         with open(os.path.join(folder, "animation.gif"), "rb") as fh:
             gif = fh.read()
         files.append("animation.gif")
+    view = None
+    if plots:
+        from ._view import VIEW_FILE, write_view
+
+        view = write_view(folder, {label: result}, {label: robot} if robot is not None else None)
+        if view is not None:
+            files.append(VIEW_FILE)
     name = (built.experiment.name if built is not None else None) or "run"
     offset = pd_offset_text(built, result) if built is not None else None
     info = {"name": name, "controller": label, "complete": bool(result.success),
@@ -437,7 +445,7 @@ def write_run(folder: str, built: Built | None, result, *, animate: bool = False
     if report:
         description = built.experiment.description if built is not None else ""
         page = run_report(name, description, result, rows, failure, images, gif, text.decode(),
-                          notes=[offset] if offset else [])
+                          notes=[offset] if offset else [], view=view)
         atomic_write(os.path.join(folder, "report.html"), lambda fh: fh.write(page.encode()))
         files.append("report.html")
     from .._outputs import record

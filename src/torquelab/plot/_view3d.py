@@ -36,13 +36,13 @@ from html import escape
 import numpy as np
 
 from .._io import atomic_write
-from ._style import PALETTE
+from ._style import PALETTE, SATURATED_COLOR
 from ._view3d_scene import FPS, MAX_FACES, MAX_FRAMES, robot_parts, run_frames
 
 __all__ = ["View3D", "view3d", "view3d_page"]
 
-_PATH_COLORS = (PALETTE[1], PALETTE[0])  # actual, reference
-_LIMIT_COLOR = 0xD55E00  # Okabe-Ito vermilion: a joint at a position limit
+_PATH_COLORS = (PALETTE[0], "#404040")  # actual, reference: as the plots draw a run and its reference
+_LIMIT_COLOR = int(SATURATED_COLOR.lstrip("#"), 16)  # a joint at a position limit: the plots' colour of a limit
 _GHOST_OPACITY = 0.35  # the second and later runs of a ghosted comparison
 
 

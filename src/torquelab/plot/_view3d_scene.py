@@ -31,7 +31,7 @@ MAX_FACES = 60_000  # triangles per arm after decimation: ~2 MB of page (float32
 MAX_FRAMES = 2000  # key frames of an animation at most (long runs are sampled more sparsely)
 FPS = 30  # key frames per second of run time at most
 LIMIT_TOL = 1e-3  # rad (or m): a joint this close to a position limit, or past it, is drawn at its limit
-_LINK_COLOR = (0.34, 0.55, 0.80, 1.0)  # primitives: links
+_LINK_COLOR = (0.78, 0.78, 0.80, 1.0)  # primitives: links, light grey (as example-robot-data's meshes)
 _JOINT_COLOR = (0.25, 0.25, 0.28, 1.0)  # primitives: joints
 
 
