@@ -106,7 +106,8 @@ def write_comparison(folder: str, name: str, description: str, results: dict[str
     experiment_yaml : str
         The comparison's resolved experiment, shown in the report.
     plots : bool
-        Write the overlaid PNG plots (runs of robots of different sizes get none).
+        Write the overlaid PNG plots (runs of robots of different sizes get none) and ``view3d.html``: the
+        runs' arms in one animation, the first solid, the others translucent.
 
     Returns
     -------
@@ -119,7 +120,12 @@ def write_comparison(folder: str, name: str, description: str, results: dict[str
     summary = [summary_row(label, res) for label, res in results.items()]
     sizes = {r.n for r in results.values()}
     images = write_figures(folder, figures(results)) if results and len(sizes) == 1 and plots else []
-    page = compare_report(name, description, summary, failures, images, experiment_yaml)
+    view = None
+    if plots and results:
+        from ._view import write_view
+
+        view = write_view(folder, results, layout="ghost")
+    page = compare_report(name, description, summary, failures, images, experiment_yaml, view=view)
     atomic_write(os.path.join(folder, "report.html"), lambda fh: fh.write(page.encode()))
     runs = [{**row, "folder": folders[row["controller"]]} for row in summary]
     blob = json.dumps({"name": name, "runs": runs, "failures": failures}, indent=1).encode()

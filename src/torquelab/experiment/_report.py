@@ -96,6 +96,11 @@ def _page(title: str, body: str) -> str:
     )
 
 
+def summary_labels(summary: list[dict[str, Any]]) -> list[str]:
+    """The controllers of a comparison's summary rows, in order."""
+    return [s["controller"] for s in summary]
+
+
 def _view_section(view, caption_html: str) -> list[str]:
     """The 3-D view in an iframe (its page whole in ``srcdoc``: the report stays one file)."""
     if view is None:
@@ -175,7 +180,7 @@ def run_report(name: str, description: str, result, rows: list[list[Any]], failu
 
 
 def compare_report(name: str, description: str, summary: list[dict[str, Any]], failures: dict[str, str],
-                   images: list[tuple[str, str, bytes]], experiment_yaml: str) -> str:
+                   images: list[tuple[str, str, bytes]], experiment_yaml: str, *, view=None) -> str:
     """The HTML page of a comparison: one table (a row per controller), overlaid plots.
 
     Parameters
@@ -190,6 +195,8 @@ def compare_report(name: str, description: str, summary: list[dict[str, Any]], f
         The overlaid plots.
     experiment_yaml : str
         The comparison's resolved experiment (every law's block in ``compare``).
+    view : View3D, optional
+        The runs in one 3-D view (:func:`torquelab.plot.view3d`), embedded whole.
 
     Returns
     -------
@@ -211,6 +218,11 @@ def compare_report(name: str, description: str, summary: list[dict[str, Any]], f
     parts.append("<h2>Metrics</h2><p>The worst joint of each metric; each controller's folder has the "
                  "per-joint table.</p>")
     parts.append(table_html(columns, rows, "metrics"))
+    if view is not None:
+        labels = ", ".join(escape(str(k)) for k in summary_labels(summary))
+        parts += _view_section(view, f"The runs together ({labels}): the first drawn solid, the others "
+                               "translucent, each with its tool path. The page is also <code>view3d.html</code> "
+                               "in this folder.")
     parts.append("<h2>Plots</h2>")
     parts += [_image(n, c, d) for n, c, d in images]
     parts.append("<h2>Experiment</h2><p>The comparison resolved (every law as it ran, in <code>compare</code>); "

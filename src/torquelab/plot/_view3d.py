@@ -233,7 +233,7 @@ def _viewer_js() -> str:
 
 
 _CSS = """
-html, body { margin: 0; height: 100%; font-family: system-ui, sans-serif; font-size: 14px; }
+html, body { margin: 0; height: 100%; overflow: hidden; font-family: system-ui, sans-serif; font-size: 14px; }
 #tl-bar { display: flex; gap: 0.6em; align-items: center; padding: 0.3em 0.6em; background: #f4f4f4;
           border-bottom: 1px solid #ddd; flex-wrap: wrap; }
 #tl-time { flex: 1; min-width: 10em; } #tl-label { font-variant-numeric: tabular-nums; min-width: 7em; }
