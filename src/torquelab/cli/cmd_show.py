@@ -24,6 +24,7 @@ EXAMPLES = """examples:
   torquelab show runs/puma560_computed_torque-20260101-120000
   torquelab show runs/planar2_compare-compare-20260101-120000     # the table and the overlaid plots
   torquelab show out/result.npz -o replotted --animate
+  torquelab show runs/panda_task_line-20260101-120000 --3d     # the arm in 3-D, in the browser
 
 A folder whose experiment.yaml names a law of your own (module:Class) imports it, which runs its
 code, as torquelab run does; a bare result.npz executes nothing."""
@@ -40,6 +41,9 @@ def add_arguments(parser) -> None:
     parser.add_argument("--no-plots", action="store_true", help="skip the PNG plots (quicker; the report keeps "
                         "its tables)")
     parser.add_argument("--animate", action="store_true", help="also write animation.gif (a single run)")
+    parser.add_argument("--3d", action="store_true", dest="view3d", help="write view3d.html (the arm in 3-D, "
+                        "animated; a comparison's runs together) and open it in the browser (headless: say where "
+                        "it is)")
     add_csv_argument(parser)
     add_overwrite_argument(parser)
 
@@ -75,7 +79,27 @@ def run(args) -> int:
         print(format_table(columns, info["metrics"]))
     print(result.message if result.success else info["failure"])
     print(f"plots and report.html written to {os.path.abspath(out)}/")
+    if args.view3d:
+        from ..experiment._view import VIEW_FILE
+
+        _open_view(out, {built.label if built is not None else "run": result},
+                   {} if built is None else {built.label: built.plant}, written=VIEW_FILE in info["files"])
     return 0
+
+
+def _open_view(out: str, results: dict, robots: dict, *, written: bool) -> None:
+    """--3d: view3d.html in ``out`` (written now unless this command's report just wrote it), opened in the browser."""
+    from .._outputs import record
+    from ..experiment._view import VIEW_FILE, write_view
+    from ._browser import open_page
+
+    path = os.path.join(out, VIEW_FILE)
+    if not written or not os.path.isfile(path):
+        if write_view(out, results, robots) is None:
+            raise ValueError("--3d: no arm to draw (the Result has no spec to rebuild its robot from, or no sample "
+                             "with finite joint positions)")
+        record(out, [VIEW_FILE])
+    open_page(path, "the 3-D view")
 
 
 def _saved_run(folder: str, file: str):
@@ -135,4 +159,6 @@ def _show_comparison(args, folder: str) -> int:
     print_comparison(f"{info['name']}: {len(results)} controllers (worst joint of each metric)", summary, failures)
     record(out, set(os.listdir(out)) - before)
     print(f"plots and report.html written to {os.path.abspath(out)}/")
+    if args.view3d:
+        _open_view(out, results, {}, written=not args.no_plots)
     return 0
