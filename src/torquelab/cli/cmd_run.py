@@ -25,6 +25,7 @@ EXAMPLES = """examples:
   torquelab run exp.yaml -o out --animate
   torquelab run exp.yaml --set duration=5 --set controller.kp=200 --set controller.name=PID
   torquelab run exp.yaml --set duration=600 --csv        # timeseries.csv too for a long run
+  torquelab run examples/experiments/panda_task_line.yaml --live   # the arm in 3-D as it simulates
 
 Every field of an experiment file, with its unit and default, is in docs/experiments.md.
 Exit status: 0 ok, 1 the run failed (partial result written), 2 bad input, 130 interrupted."""
@@ -41,6 +42,9 @@ def add_arguments(parser) -> None:
     parser.add_argument("--no-plots", action="store_true", help="skip the PNG plots (quicker; the report keeps "
                         "its tables)")
     parser.add_argument("--animate", action="store_true", help="also write animation.gif (and show it in the report)")
+    parser.add_argument("--live", action="store_true", help="watch the arm in 3-D as it simulates: live.html in the "
+                        "output folder, rewritten every second (with the real-time factor) and reloaded by the "
+                        "browser it opens in (headless: say where it is)")
     add_csv_argument(parser)
     add_set_argument(parser)
     add_overwrite_argument(parser)
@@ -155,7 +159,7 @@ def format_table(columns, rows) -> str:
     return "\n".join([line(columns), line(["-" * w for w in widths])] + [line(r) for r in body])
 
 
-def simulate_or_explain(built, stop, update, source: str, name: str = ""):
+def simulate_or_explain(built, stop, update, source: str, name: str = "", observe=None):
     """simulate_built, with a refusal of the simulator (a log too large for memory) naming the file."""
     from ..experiment import ExperimentError
     from ..experiment._run import simulate_built
@@ -164,11 +168,24 @@ def simulate_or_explain(built, stop, update, source: str, name: str = ""):
         print(f"{name}: {text}" if name else text, file=sys.stderr, flush=True)
 
     try:
-        return simulate_built(built, stop=stop, progress=update, notice=notice)
+        return simulate_built(built, stop=stop, progress=update, notice=notice, observe=observe)
     except ExperimentError:
         raise
     except ValueError as exc:
         raise ExperimentError(f"{source}: {' '.join(str(exc).split())}") from None
+
+
+def _start_live(out: str, built):
+    """--live: the page of the arm at its start, opened in the browser (headless: a line saying where it is)."""
+    import numpy as np
+
+    from ..experiment._live import LiveView
+    from ._browser import open_page
+
+    live = LiveView(out, built)
+    live.observe(0.0, np.asarray(built.options["q0"], dtype=float))
+    open_page(live.path, "the live view")
+    return live
 
 
 def run(args) -> int:
@@ -185,14 +202,26 @@ def run(args) -> int:
     print(f"{name}: running {built.label} on {built.plant.name} for {ex.duration:g} s (Ctrl-C stops and keeps "
           "what was simulated)", flush=True)
     stop = StopRequest()
+    live = _start_live(out, built) if args.live else None
     try:
         with interruptible(stop, stopping_notice("run", out)):
             with progress_bar(ex.duration, f"{name} ({built.label})") as update:
-                result = simulate_or_explain(built, stop, update, args.experiment, name)
+                result = simulate_or_explain(built, stop, update, args.experiment, name,
+                                             observe=live.observe if live is not None else None)
+            if live is not None:
+                rtf = live.real_time_factor
+                live.close(result)
+                print(f"{name}: live view: {len(result.t)} samples, real-time factor {rtf:.3g} (simulated s per "
+                      f"wall-clock s), {live.writes} updates of {live.path}", file=sys.stderr, flush=True)
             if result.status == 5:
                 print(f"{name}: {result.message}", file=sys.stderr, flush=True)
             info = write_run(out, built, result, animate=args.animate, plots=not args.no_plots, csv=args.csv,
                              notice=lambda text: print(f"{name}: {text}", file=sys.stderr, flush=True))
+            if live is not None:
+                from .._outputs import record
+                from ..experiment._live import LIVE_FILE
+
+                record(out, [LIVE_FILE])
     except KeyboardInterrupt:
         print(f"torquelab run: interrupted again while writing {out}/; the files there are whole "
               "(each written atomically) but some may be missing", file=sys.stderr)

@@ -53,7 +53,8 @@ _SETTLE_TOL = 0.02  # settling band: 2 % (analysis.settling_time's default)
 
 
 def simulate_built(built: Built, *, stop: StopRequest | None = None,
-                   progress: Callable[[float], None] | None = None, notice: Callable[[str], None] | None = None):
+                   progress: Callable[[float], None] | None = None, notice: Callable[[str], None] | None = None,
+                   observe: Callable[[float, np.ndarray], None] | None = None):
     """Simulate a built experiment; a stop request ends it early, marked interrupted (status 5).
 
     Parameters
@@ -67,6 +68,9 @@ def simulate_built(built: Built, *, stop: StopRequest | None = None,
     notice : callable, optional
         ``notice(text)``: a line for the user (the first compiled run after an
         install says that it compiles first).
+    observe : callable, optional
+        ``observe(t, q)``: the joint positions (n,) at each progress report
+        (``torquelab run --live``).
 
     Returns
     -------
@@ -76,7 +80,7 @@ def simulate_built(built: Built, *, stop: StopRequest | None = None,
     from ..sim import simulate
 
     stop = stop or StopRequest()
-    law = Monitor(built.controller, stop, progress, built.options["t_final"] / _PROGRESS_STEPS, notice)
+    law = Monitor(built.controller, stop, progress, built.options["t_final"] / _PROGRESS_STEPS, notice, observe)
     res = simulate(built.plant, law, built.reference, **built.options)
     if stop.at is None:  # the run says why an unstable sampled loop blew up or rang (analysis.likely_cause)
         return with_likely_cause(res, controller=built.law, plant=built.plant)

@@ -29,6 +29,10 @@ from ..sim import Watcher
 __all__ = ["Disturbance", "Disturbed", "Measured", "Monitor", "StopRequest"]
 
 
+def _nothing(t: float) -> None:
+    """A progress callback that does nothing (reports kept for ``observe`` alone)."""
+
+
 class _Wrapper(Controller):
     def __init__(self, inner: Any) -> None:
         pass_through(self, inner)
@@ -66,16 +70,23 @@ class Monitor(_Wrapper, Watcher):
     notice : callable, optional
         ``notice(text)`` with a line for the user from the simulator (that it
         compiles its fast loop first, a minute once after an install).
+    observe : callable, optional
+        ``observe(t, q)`` with the joint positions (a copy, shape (n,)) at
+        each progress report (the live view).
     """
 
     def __init__(self, inner: Any, stop: StopRequest, progress: Callable[[float], None] | None = None,
-                 step: float = math.inf, notice: Callable[[str], None] | None = None) -> None:
+                 step: float = math.inf, notice: Callable[[str], None] | None = None,
+                 observe: Callable[[float, np.ndarray], None] | None = None) -> None:
         super().__init__(inner)
         self.stop = stop
+        if progress is None and observe is not None:
+            progress = _nothing
         self._progress = progress
         self._step = step
         self._next = 0.0
         self._notice = notice
+        self._observe = observe
 
     def announce(self, text: str) -> None:
         """Pass the simulator's line for the user to ``notice`` (nothing without one)."""
@@ -105,6 +116,11 @@ class Monitor(_Wrapper, Watcher):
             self._progress(t)
         return self.stop.requested
 
+    def observe(self, t: float, q) -> None:
+        """Pass a copy of the joint positions at a reporting sample to ``observe`` (nothing without one)."""
+        if self._observe is not None:
+            self._observe(float(t), np.array(q, dtype=float))
+
     def stop_requested(self) -> bool:
         """True once a stop was requested (the run ends at its next sample)."""
         return self.stop.requested
@@ -122,5 +138,7 @@ class Monitor(_Wrapper, Watcher):
             if t >= stop.at:
                 u, z_out = self.inner.controller(t, q, qd, ref, z)
                 return np.full(np.shape(u), np.nan), z_out
+        if self._progress is not None and t >= self._next:
+            self.observe(t, q)
         self.report(t)
         return self.inner.controller(t, q, qd, ref, z)

@@ -152,12 +152,11 @@ class _Builder:
         self.animation.clips[path] = clip
         return clip
 
-    def add_run(self, key: str, result, robot, parts, *, offset: np.ndarray, opacity: float, fps: int,
-                max_frames: int) -> dict:
+    def add_run(self, key: str, frames, parts, *, offset: np.ndarray, opacity: float) -> dict:
+        """Add one run's arm (``parts``), animated along ``frames`` (:class:`RunFrames`), at ``offset`` [m]."""
         from meshcat.commands import SetObject, SetTransform
         from meshcat.path import Path
 
-        frames = run_frames(result, robot, fps=fps, max_frames=max_frames)
         root = ("torquelab", key)
         self.commands.append(SetTransform(np.vstack([np.c_[np.eye(3), offset], [0, 0, 0, 1]]), Path(root)))
         points = frames.joints[:, :, :3, 3].reshape(-1, 3)
@@ -286,7 +285,19 @@ _SCRIPT = """
   location.hash.replace(/^#/, "").split("&").forEach(function (kv) {
     var p = kv.split("="); if (p[0]) { hash[p[0]] = decodeURIComponent(p[1] || ""); }
   });
-  seek(hash.t !== undefined ? parseFloat(hash.t) : 0);
+  var start = hash.t !== undefined ? parseFloat(hash.t) : (INFO.live ? INFO.duration : 0);
+  seek(start);
+  if (INFO.live) {  // a live page reloads every second: keep the camera where the user turned it
+    try {
+      var kept = JSON.parse(sessionStorage.getItem("torquelab-live-camera") || "null");
+      if (kept) { viewer.camera.position.fromArray(kept.p); viewer.controls.target.fromArray(kept.t);
+                  viewer.controls.update(); viewer.set_dirty(); }
+      window.addEventListener("beforeunload", function () {
+        sessionStorage.setItem("torquelab-live-camera", JSON.stringify(
+          {p: viewer.camera.position.toArray(), t: viewer.controls.target.toArray()}));
+      });
+    } catch (e) { /* no session storage (a file: page in some browsers): the camera resets */ }
+  }
   if (hash.probe !== undefined) {
     var out = {};
     hash.probe.split(",").forEach(function (text) {
@@ -301,7 +312,7 @@ _SCRIPT = """
         return [p.x, p.y, p.z];
       });
     });
-    seek(hash.t !== undefined ? parseFloat(hash.t) : 0);
+    seek(start);
     document.getElementById("tl-probe").textContent = JSON.stringify(out);
   }
   requestAnimationFrame(tick);
@@ -440,18 +451,21 @@ def view3d(result, robot=None, *, layout: str = "ghost", fps: int = FPS, max_fra
     runs = _runs(result, robot)
     builder = _Builder()
     notes, infos, t0 = [], [], float(runs[0][1].t[0]) if len(runs[0][1].t) else 0.0
-    parts_of: dict[int, tuple] = {}
+    parts_of: dict = {}
     spacing = 0.0
     for k, (label, res, plant) in enumerate(runs):
-        if id(plant) not in parts_of:
-            parts_of[id(plant)] = robot_parts(plant, max_faces=max_faces)
-        parts, note = parts_of[id(plant)]
+        spec = plant.spec()  # the same robot rebuilt per run (a comparison): its meshes loaded once
+        same = json.dumps(spec, sort_keys=True, default=repr) if spec is not None else id(plant)
+        if same not in parts_of:
+            parts_of[same] = robot_parts(plant, max_faces=max_faces)
+        parts, note = parts_of[same]
         if note and note not in notes:
             notes.append(note)
         offset = np.array([0.0, spacing * k, 0.0])
         key = f"run{k}"
-        info = builder.add_run(key, res, plant, parts, offset=offset, opacity=1.0 if layout == "side" or k == 0
-                               else _GHOST_OPACITY, fps=fps, max_frames=max_frames)
+        frames = run_frames(res, plant, fps=fps, max_frames=max_frames)
+        info = builder.add_run(key, frames, parts, offset=offset, opacity=1.0 if layout == "side" or k == 0
+                               else _GHOST_OPACITY)
         if layout == "side" and k == 0:
             spacing = 2.5 * builder.reach
         infos.append({"label": label, "tool": info["tool"], "frames": info["frames"]})
@@ -461,7 +475,7 @@ def view3d(result, robot=None, *, layout: str = "ghost", fps: int = FPS, max_fra
 
 
 def view3d_page(commands: list[str], runs: list[dict], notes: list[str], duration: float, t0: float,
-                title: str) -> str:
+                title: str, *, live: bool = False) -> str:
     """The HTML page: meshcat's viewer, the packed commands, the controls.
 
     Parameters
@@ -477,12 +491,16 @@ def view3d_page(commands: list[str], runs: list[dict], notes: list[str], duratio
     t0 : float
         [s] the run time at animation time 0 (shown in the time label).
     title : str
+    live : bool
+        A page of a run still simulating (``torquelab run --live``): it reloads
+        itself every second, opens at its last sample and keeps the camera
+        across reloads.
 
     Returns
     -------
     str
     """
-    info = json.dumps({"duration": duration, "t0": t0, "runs": runs}).replace("</", "<\\/")
+    info = json.dumps({"duration": duration, "t0": t0, "runs": runs, "live": bool(live)}).replace("</", "<\\/")
     legend = (f'<span><span class="tl-key" style="background:{_PATH_COLORS[0]}"></span>tool path</span>'
               f'<span><span class="tl-key" style="background:{_PATH_COLORS[1]}"></span>reference</span>'
               f'<span><span class="tl-key" style="background:#{_LIMIT_COLOR:06x}"></span>joint at a limit</span>')
@@ -493,6 +511,7 @@ def view3d_page(commands: list[str], runs: list[dict], notes: list[str], duratio
         "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">"
         "<meta http-equiv=\"Content-Security-Policy\" content=\"default-src 'none'; img-src data: blob:; "
         "style-src 'unsafe-inline'; script-src 'unsafe-inline'\">"
+        + ('<meta http-equiv="refresh" content="1">' if live else "") +
         f"<title>{escape(title)}</title><style>{_CSS}</style></head>\n<body data-view3d=\"loading\">\n"
         f'<div id="tl-notes">{note_html}</div>\n<div id="meshcat-pane"></div>\n'
         f'<div id="tl-bar"><button id="tl-play" type="button">play</button>'

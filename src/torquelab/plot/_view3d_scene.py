@@ -25,7 +25,7 @@ import numpy as np
 
 from ._meshes import decimate, vertex_normals
 
-__all__ = ["Part", "RunFrames", "robot_parts", "run_frames", "MAX_FACES", "MAX_FRAMES", "FPS"]
+__all__ = ["Part", "RunFrames", "poses_at", "robot_parts", "run_frames", "MAX_FACES", "MAX_FRAMES", "FPS"]
 
 MAX_FACES = 60_000  # triangles per arm after decimation: ~2 MB of page (float32 positions, normals, indices)
 MAX_FRAMES = 2000  # key frames of an animation at most (long runs are sampled more sparsely)
@@ -252,40 +252,56 @@ def run_frames(result, robot, *, fps: int = FPS, max_frames: int = MAX_FRAMES) -
 
     Samples with a non-finite q (the end of a run that blew up) are left out.
     """
+    idx = frame_indices(result.t, fps=fps, max_frames=max_frames)
+    q_des = target = None
+    if result.reference_kind == "joint":
+        q_des = result.q_des[idx]
+    else:
+        target = result.pose_des[idx]
+    return poses_at(robot, result.t[idx], result.q[idx], q_des=q_des, target=target, frame=result.task_frame,
+                    t0=float(result.t[0]), index=idx)
+
+
+def poses_at(robot, t: np.ndarray, q: np.ndarray, *, q_des: np.ndarray | None = None,
+             target: np.ndarray | None = None, frame: str | None = None, t0: float = 0.0,
+             index: np.ndarray | None = None) -> RunFrames:
+    """:class:`RunFrames` at the given samples: ``t`` (F,) [s], ``q`` (F, n), the reference as ``q_des``
+    (F, n) or a task's desired pose ``target`` (F, 4, 4); ``frame`` the one the tool path follows (default
+    the tool frame). Samples with a non-finite q are left out."""
     import pinocchio as pin
 
-    idx = frame_indices(result.t, fps=fps, max_frames=max_frames)
-    idx = idx[np.all(np.isfinite(result.q[idx]), axis=1)]
-    if idx.shape[0] == 0:
+    index = np.arange(len(t)) if index is None else np.asarray(index)
+    keep = np.all(np.isfinite(q), axis=1)
+    if not keep.any():
         raise ValueError("result: has no sample with finite joint positions to draw")
+    t, q, index = np.asarray(t)[keep], np.asarray(q)[keep], index[keep]
     model = robot.pinocchio_model()
     data = model.createData()
-    fid = robot.frame_id(result.task_frame)  # a task run: the frame its law controlled; else the tool
-    frame = model.frames[fid]
-    joints = np.zeros((idx.shape[0], model.njoints, 4, 4))
-    tool = np.zeros((idx.shape[0], 3))
+    fid = robot.frame_id(frame)  # a task run: the frame its law controlled; else the tool
+    placement = model.frames[fid]
+    joints = np.zeros((q.shape[0], model.njoints, 4, 4))
+    tool = np.zeros((q.shape[0], 3))
 
-    def tool_path(q):
-        out = np.zeros((q.shape[0], 3))
-        for s, qs in enumerate(q):
+    def tool_path(qs_all):
+        out = np.zeros((qs_all.shape[0], 3))
+        for s, qs in enumerate(qs_all):
             pin.forwardKinematics(model, data, qs)
             out[s] = pin.updateFramePlacement(model, data, fid).translation
         return out
 
-    for s, qs in enumerate(result.q[idx]):
+    for s, qs in enumerate(q):
         pin.forwardKinematics(model, data, qs)
         for j in range(model.njoints):
             joints[s, j] = data.oMi[j].homogeneous
         tool[s] = pin.updateFramePlacement(model, data, fid).translation
-    target = None
-    if result.reference_kind == "joint":
-        q_des = result.q_des[idx]
+    reference = None
+    if q_des is not None:
+        q_des = np.asarray(q_des)[keep]
         reference = tool_path(q_des) if np.all(np.isfinite(q_des)) else None
-    else:
-        target = np.array(result.pose_des[idx], dtype=float)
+    if target is not None:
+        target = np.array(target, dtype=float)[keep]
         reference = target[:, :3, 3]
     lower, upper = robot.position_limits
-    q = result.q[idx]
     at_limit = (q <= lower + LIMIT_TOL) | (q >= upper - LIMIT_TOL)
-    return RunFrames(result.t[idx] - result.t[0], joints, tool, reference, target, at_limit,
-                     int(frame.parentJoint), _se3(frame.placement), idx)
+    return RunFrames(t - t0, joints, tool, reference, target, at_limit, int(placement.parentJoint),
+                     _se3(placement.placement), index)

@@ -154,6 +154,7 @@ class SampledRun:
             nxt = watcher.next_report()
             due = math.isfinite(nxt)
             if due and nxt <= k * T:  # k is the first sample at or after the report time
+                watcher.observe(k * T, state[0])
                 stop = watcher.report(k * T)
                 status, last, done = piece(k, k + 1, state)  # the reporting sample runs
                 steps += done

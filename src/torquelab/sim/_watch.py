@@ -37,6 +37,17 @@ class Watcher:
         """
         return False
 
+    def observe(self, t: float, q) -> None:
+        """The joint positions at the reporting sample, just before :meth:`report` (default: unused).
+
+        Parameters
+        ----------
+        t : float
+            Simulated time [s].
+        q : ndarray, shape (n,)
+            Joint positions at ``t`` (the loop's own buffer: copy what you keep).
+        """
+
     def stop_requested(self) -> bool:
         """True once a stop was requested (the run ends at its next sample)."""
         return False
