@@ -546,6 +546,24 @@ class Result:
             columns[name] = self.z[:, i]
         return pd.DataFrame(columns, index=pd.Index(self.t, name="t"))
 
+    def view3d(self, robot=None, **options):
+        """The arm along this run in 3-D, animated (shown by Jupyter); see :func:`torquelab.plot.view3d`.
+
+        Parameters
+        ----------
+        robot : Robot, optional
+            The plant (default: rebuilt from :attr:`spec`).
+        **options
+            :func:`torquelab.plot.view3d`'s keyword options.
+
+        Returns
+        -------
+        torquelab.plot.View3D
+        """
+        from ..plot import view3d
+
+        return view3d(self, robot, **options)
+
     def _repr_html_(self) -> str:
         """A short HTML summary for Jupyter: status, size, error and saturation per joint."""
         from html import escape
@@ -560,7 +578,9 @@ class Result:
         span = f"t = [{self.t[0]:g}, {self.t[-1]:g}] s" if len(self.t) else "no samples"
         return (f"<div><b>torquelab Result</b>: {status}, {len(self.t)} samples, n = {self.n}, {span}, "
                 f"{escape(self.mode)}<br><i>{escape(self.message)}</i>"
-                f"<table><tr>{head}</tr>{''.join(rows)}</table></div>")
+                f"<table><tr>{head}</tr>{''.join(rows)}</table>"
+                + ("<small><code>result.view3d()</code>: the arm in 3-D</small>" if self.spec is not None else "")
+                + "</div>")
 
     def __repr__(self) -> str:
         status = "ok" if self.success else "FAILED"
