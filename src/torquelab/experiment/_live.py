@@ -44,7 +44,7 @@ class LiveView:
 
     def __init__(self, folder: str, built, *, period_s: float = _PERIOD_S,
                  clock: Callable[[], float] = time.monotonic) -> None:
-        from ..plot._view3d_scene import robot_parts
+        from ..plot import arm_parts
 
         self.path = os.path.join(folder, LIVE_FILE)
         self._built = built
@@ -54,8 +54,7 @@ class LiveView:
         self._last_write = -np.inf
         self._t: list[float] = []
         self._q: list[np.ndarray] = []
-        self.parts, note = robot_parts(built.plant)
-        self.notes = [note] if note else []
+        self.parts = arm_parts(built.plant)
         self.writes = 0
 
     @property
@@ -88,44 +87,44 @@ class LiveView:
         result : Result, optional
         """
         if result is not None and len(result.t):
-            self._t = [float(x) for x in result.t]
-            self._q = list(np.asarray(result.q))
-        if self._t:
+            self.write(running=False, result=result)
+        elif self._t:
             self.write(running=False)
 
-    def write(self, *, running: bool) -> None:
-        """Write the page of the samples so far.
+    def write(self, *, running: bool, result=None) -> None:
+        """Write the page of the samples so far (or of the whole ``result``).
 
         Parameters
         ----------
         running : bool
             The run goes on: the page reloads itself.
+        result : Result, optional
+            The finished run (its own reference samples are drawn).
         """
         from .._io import atomic_write
-        from ..plot._view3d import _Builder, view3d_page
-        from ..plot._view3d_scene import frame_indices, poses_at
+        from ..plot import view3d_samples
 
-        t = np.array(self._t)
-        q = np.array(self._q)
-        idx = frame_indices(t)
-        t, q = t[idx], q[idx]
+        if result is not None:
+            t, q = result.t, result.q
+            q_des = result.q_des if result.reference_kind == "joint" else None
+            target = result.pose_des if q_des is None else None
+            frame = result.task_frame
+        else:  # the samples of the progress reports (about 200 a run): the reference evaluated at them
+            t, q = np.array(self._t), np.array(self._q)
+            ref = [self._built.reference(float(s)) for s in t]
+            q_des = np.array([r.q for r in ref]) if hasattr(ref[0], "q") else None
+            target = np.array([r.pose for r in ref]) if q_des is None else None
+            frame = getattr(self._built.controller, "frame", None) if q_des is None else None
         if not np.all(np.isfinite(q), axis=1).any():
             return
-        ref = [self._built.reference(float(s)) for s in t]
-        q_des = np.array([r.q for r in ref]) if hasattr(ref[0], "q") else None
-        target = np.array([r.pose for r in ref]) if q_des is None else None
-        frame = getattr(self._built.controller, "frame", None) if q_des is None else None
-        frames = poses_at(self._built.plant, t, q, q_des=q_des, target=target,
-                          frame=frame if isinstance(frame, str) else None)
-        builder = _Builder()
-        info = builder.add_run("run0", frames, self.parts, offset=np.zeros(3), opacity=1.0)
         duration = float(self._built.options["t_final"])
         rtf = self.real_time_factor
         status = (f"live: t = {t[-1]:.3g} of {duration:g} s simulated, real-time factor {rtf:.3g}" if running else
                   f"the run ended at t = {t[-1]:.3g} s (real-time factor {rtf:.3g})")
-        page = view3d_page(builder.packed(), [{"label": self._built.label, **info}], self.notes + [status],
-                           builder.duration, float(t[0]), f"{self._built.label}: live",
-                           live=running)
+        view = view3d_samples(self._built.plant, t, q, q_des=q_des, target=target,
+                              frame=frame if isinstance(frame, str) else None, parts=self.parts, notes=[status],
+                              live=running, title=f"{self._built.label}: live")
+        page = view.html
         data = page.encode("utf-8")
         atomic_write(self.path, lambda fh: fh.write(data))
         self._last_write = self._clock()

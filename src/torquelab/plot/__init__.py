@@ -18,7 +18,7 @@ from ._lyapunov import controller_state, lyapunov
 from ._style import PALETTE
 from ._task import singular_values, task_errors, task_path
 from ._tracking import tracking
-from ._view3d import View3D, view3d
+from ._view3d import ArmParts, View3D, arm_parts, view3d, view3d_samples
 
-__all__ = ["PALETTE", "View3D", "animate", "arm_points", "controller_state", "joint_angles", "lyapunov", "save_figure",
-           "singular_values", "task_errors", "task_path", "torques", "tracking", "view3d", "voltages"]
+__all__ = ["PALETTE", "ArmParts", "View3D", "animate", "arm_parts", "arm_points", "controller_state", "joint_angles", "lyapunov", "save_figure",
+           "singular_values", "task_errors", "task_path", "torques", "tracking", "view3d", "view3d_samples", "voltages"]

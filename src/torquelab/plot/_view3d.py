@@ -37,9 +37,9 @@ import numpy as np
 
 from .._io import atomic_write
 from ._style import PALETTE, SATURATED_COLOR
-from ._view3d_scene import FPS, MAX_FACES, MAX_FRAMES, robot_parts, run_frames
+from ._view3d_scene import FPS, MAX_FACES, MAX_FRAMES, frame_indices, poses_at, robot_parts, run_frames
 
-__all__ = ["View3D", "view3d", "view3d_page"]
+__all__ = ["ArmParts", "View3D", "arm_parts", "view3d", "view3d_page", "view3d_samples"]
 
 _PATH_COLORS = (PALETTE[0], "#404040")  # actual, reference: as the plots draw a run and its reference
 _LIMIT_COLOR = int(SATURATED_COLOR.lstrip("#"), 16)  # a joint at a position limit: the plots' colour of a limit
@@ -379,6 +379,112 @@ class View3D:
 
     def __repr__(self) -> str:
         return f"View3D({len(self.frames)} run(s), {self.duration:g} s, {len(self.html) / 1e6:.1f} MB)"
+
+
+class ArmParts:
+    """A robot's drawn parts (meshes loaded and decimated, or primitives), kept to draw it again quickly.
+
+    Attributes
+    ----------
+    parts : tuple
+        The pieces, each fixed in one joint's frame.
+    note : str or None
+        Why the arm is drawn with primitives although it has a URDF (its meshes are missing).
+    """
+
+    def __init__(self, parts, note: str | None) -> None:
+        self.parts = tuple(parts)
+        self.note = note
+
+    def __repr__(self) -> str:
+        return f"ArmParts({len(self.parts)} parts{', ' + repr(self.note) if self.note else ''})"
+
+
+def arm_parts(robot, *, max_faces: int = MAX_FACES) -> ArmParts:
+    """Load and decimate ``robot``'s visual meshes once (primitives for a DH robot), for :func:`view3d_samples`.
+
+    Parameters
+    ----------
+    robot : Robot
+    max_faces : int
+        Triangles of all meshes together at most, >= 100.
+
+    Returns
+    -------
+    ArmParts
+    """
+    from .._validation import check_int
+    from ..robot import check_robot
+
+    return ArmParts(*robot_parts(check_robot(robot, "robot"), max_faces=check_int(max_faces, "max_faces",
+                                                                                   minimum=100)))
+
+
+def view3d_samples(robot, t, q, *, q_des=None, target=None, frame: str | None = None, parts: ArmParts | None = None,
+                   notes=(), live: bool = False, title: str = "run", fps: int = FPS,
+                   max_frames: int = MAX_FRAMES) -> View3D:
+    """A 3-D view of samples that are not (yet) a Result: a run as it simulates (``torquelab run --live``).
+
+    Parameters
+    ----------
+    robot : Robot
+    t : array_like, shape (T,)
+        Sample times [s], increasing.
+    q : array_like, shape (T, n)
+        Joint positions [rad or m].
+    q_des : array_like, shape (T, n), optional
+        A joint reference: the tool's reference path is its forward kinematics.
+    target : array_like, shape (T, 4, 4), optional
+        A task reference: the desired pose of ``frame`` (drawn as a moving triad, its origin as the path).
+    frame : str, optional
+        The frame whose path is drawn (default the tool frame).
+    parts : ArmParts, optional
+        From :func:`arm_parts` (default: loaded now).
+    notes : sequence of str
+        Lines shown above the view.
+    live : bool
+        The page reloads itself every second and opens at its last sample (see :func:`view3d_page`).
+    title : str
+    fps : int
+        Key frames per second at most, >= 1.
+    max_frames : int
+        Key frames at most, >= 2.
+
+    Returns
+    -------
+    View3D
+    """
+    from .._validation import check_int
+    from ..robot import check_robot
+
+    robot = check_robot(robot, "robot")
+    fps = check_int(fps, "fps", minimum=1)
+    max_frames = check_int(max_frames, "max_frames", minimum=2)
+    t = np.asarray(t, dtype=float)
+    q = np.asarray(q, dtype=float)
+    if t.ndim != 1 or t.shape[0] < 1:
+        raise ValueError(f"t: expected shape (T,) with T >= 1, got {t.shape}")
+    if q.shape != (t.shape[0], robot.n):
+        raise ValueError(f"q: expected shape ({t.shape[0]}, {robot.n}), got {q.shape}")
+    idx = frame_indices(t, fps=fps, max_frames=max_frames)
+    if q_des is not None:
+        q_des = np.asarray(q_des, dtype=float)
+        if q_des.shape != q.shape:
+            raise ValueError(f"q_des: expected shape {q.shape}, got {q_des.shape}")
+        q_des = q_des[idx]
+    if target is not None:
+        target = np.asarray(target, dtype=float)
+        if target.shape != (t.shape[0], 4, 4):
+            raise ValueError(f"target: expected shape ({t.shape[0]}, 4, 4), got {target.shape}")
+        target = target[idx]
+    parts = arm_parts(robot) if parts is None else parts
+    frames = poses_at(robot, t[idx], q[idx], q_des=q_des, target=target, frame=frame, t0=float(t[0]))
+    builder = _Builder()
+    info = builder.add_run("run0", frames, parts.parts, offset=np.zeros(3), opacity=1.0)
+    notes = ([parts.note] if parts.note else []) + [str(n) for n in notes]
+    page = view3d_page(builder.packed(), [{"label": title, **info}], notes, builder.duration, float(t[0]), title,
+                       live=live)
+    return View3D(page, tuple(notes), builder.duration, (info["frames"],))
 
 
 def _runs(results, robot):

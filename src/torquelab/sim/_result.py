@@ -553,7 +553,7 @@ class Result:
         ----------
         robot : Robot, optional
             The plant (default: rebuilt from :attr:`spec`).
-        **options
+        **options : keyword arguments
             :func:`torquelab.plot.view3d`'s keyword options.
 
         Returns
