@@ -60,8 +60,8 @@ def test_the_page_draws_the_tool_where_forward_kinematics_puts_it(ur5_page):
     assert console_errors(out.stderr) == []
     assert 'data-view3d="ready"' in out.stdout
     for t, i in zip(times, idx):
-        (position,) = drawn[repr(t)]
-        np.testing.assert_allclose(position, robot.frame_pose(result.q[i])[:3, 3], atol=DRAWN_TOL)
+        (run,) = drawn[repr(t)]
+        np.testing.assert_allclose(run["tool"], robot.frame_pose(result.q[i])[:3, 3], atol=DRAWN_TOL)
 
 
 def test_the_canvas_is_drawn_and_moves(ur5_page, tmp_path):
@@ -112,4 +112,19 @@ def test_a_urdf_with_missing_meshes_still_shows_the_arm_with_a_note(tmp_path):
     assert "boxes and cylinders" in re.search(r'<div id="tl-notes">(.*?)</div>\s*<div id="meshcat', out.stdout,
                                               re.S).group(1)
     i = int(np.argmin(np.abs(result.t - 0.5)))
-    np.testing.assert_allclose(drawn["0.5"][0], robot.frame_pose(result.q[i])[:3, 3], atol=DRAWN_TOL)
+    np.testing.assert_allclose(drawn["0.5"][0]["tool"], robot.frame_pose(result.q[i])[:3, 3], atol=DRAWN_TOL)
+
+
+def test_a_joint_at_its_limit_is_shown_only_while_it_is_there(tmp_path):
+    robot = tl.robots.load("puma560")
+    lower, upper = robot.position_limits
+    t = np.linspace(0.0, 1.0, 31)  # 30 samples a second: every sample is a key frame
+    q = np.zeros((31, robot.n))
+    q[10:20, 1] = upper[1]  # joint 2 at its upper limit from t = 1/3 s to t = 19/30 s
+    q[25:, 3] = lower[3]  # joint 4 at its lower limit from t = 5/6 s on
+    page = tmp_path / "view3d.html"
+    tl.plot.view3d(joint_run(robot, q, t)).save(page)
+    times = [0.2, 0.5, 0.9]
+    drawn, out = _probe(page, times)
+    assert console_errors(out.stderr) == []
+    assert [drawn[repr(x)][0]["at_limit"] for x in times] == [[], [1], [3]]

@@ -14,9 +14,10 @@ from ._sweep import SweepBlock, Run, apply_run, definition_hash, expand, experim
 from ._sweep_folder import BAD_SUFFIX
 from ._sweep_run import Context
 
-__all__ = ["Plan", "plan", "execute", "sweep", "WORST_LISTED"]
+__all__ = ["Plan", "plan", "execute", "sweep", "WORST_LISTED", "WORST_VIEWED"]
 
 WORST_LISTED = 10  # runs in the report's worst-runs table (each with its resolved experiment written)
+WORST_VIEWED = 3  # of those, the worst simulated again for the report's 3-D view (a sweep keeps no samples)
 
 
 @dataclass(frozen=True)

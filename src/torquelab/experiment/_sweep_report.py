@@ -128,7 +128,7 @@ def write_report(output: str, p, frame) -> list[str]:
     """Figures (PNG), the worst and failed runs' experiments, and report.html; returns the files written."""
     from ._report import _image, _page, table_html
     from ._run import write_figures
-    from ._sweep_api import WORST_LISTED, write_experiment
+    from ._sweep_api import WORST_LISTED, WORST_VIEWED, write_experiment
 
     metrics = list(p.block.metrics)
     worst_metric = p.block.worst or metrics[0]
@@ -159,6 +159,11 @@ def write_report(output: str, p, frame) -> list[str]:
         except (ValueError, OSError) as exc:  # a run that cannot be built: its message says why
             commands[rid] = f"(not rebuildable: {exc})"
     files.append("experiments/")
+    view = _worst_view(output, p, [by_id[rid] for rid in list(worst["run_id"])[:WORST_VIEWED]])
+    if view is not None:
+        from ._view import VIEW_FILE
+
+        files.append(VIEW_FILE)
 
     n, n_ok = len(frame), int((frame["status"] == "ok").sum())
     parts = [f"<h1>{escape(p.name)}: sweep</h1>"]
@@ -182,6 +187,12 @@ def write_report(output: str, p, frame) -> list[str]:
     rows = [[r["run_id"], *[_cell(r[c]) for c in swept], *[r[m] for m in metrics], commands[r["run_id"]]]
             for _, r in worst.iterrows()]
     parts.append(table_html(cols, rows, "worst"))
+    if view is not None:
+        from ._report import _view_section
+
+        parts += _view_section(view, f"The {len(view.frames)} worst runs by {escape(worst_metric)} side by side "
+                               "(the first the worst), simulated again from their experiments; also "
+                               "<code>view3d.html</code> in this folder.")
     if len(failed):
         parts.append("<h2>Failed runs</h2>")
         rows = [[r["run_id"], r["status"], *[_cell(r[c]) for c in swept], r["message"], commands[r["run_id"]]]
@@ -192,6 +203,25 @@ def write_report(output: str, p, frame) -> list[str]:
     page = _page(f"{p.name}: sweep", "\n".join(parts))
     atomic_write(os.path.join(output, "report.html"), lambda fh: fh.write(page.encode()))
     return files + ["report.html"]
+
+
+def _worst_view(output: str, p, runs: list) -> Any:
+    """The worst runs simulated again (a sweep keeps no samples) and drawn side by side, or None."""
+    from ._build import build, validate
+    from ._run import simulate_built
+    from ._sweep import apply_run
+    from ._view import write_view
+
+    results, robots = {}, {}
+    for run in runs:
+        try:
+            built = build(validate(apply_run(p.context.data, run), p.source, folder=p.context.source_dir),
+                          source=p.source, source_dir=p.context.source_dir)
+            results[run.run_id] = simulate_built(built)
+        except (ValueError, OSError):  # a run that cannot be built again: the table's command says why
+            continue
+        robots[run.run_id] = built.plant
+    return write_view(output, results, robots, layout="side") if results else None
 
 
 def _cell(value):

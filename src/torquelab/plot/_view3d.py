@@ -19,9 +19,10 @@ run's desired frame. Animation times are the run's time from its start [s].
 The page's own controls (play/pause, a time slider) drive meshcat's
 animator; meshcat's panel (top right) has the same and every part's
 visibility. ``#t=SECONDS`` in the page's address opens it paused at that
-time; ``#probe=T1,T2,...`` writes the drawn tool position at those times,
-read from the scene graph, into ``<pre id="tl-probe">`` as JSON (what the
-browser test reads back).
+time; ``#probe=T1,T2,...`` writes, for each of those times and each run, the
+drawn tool position read from the scene graph and the joints whose limit
+sphere is shown, into ``<pre id="tl-probe">`` as JSON (what the browser test
+reads back).
 """
 
 from __future__ import annotations
@@ -177,7 +178,7 @@ class _Builder:
             clip.tracks["position"] = _track("position", "vector3", times, frames.joints[:, j, :3, 3].tolist())
             clip.tracks["quaternion"] = _track("quaternion", "quaternion", times,
                                                _quaternions(frames.joints[:, j, :3, :3]).tolist())
-        self._limits(frames, joint_path, scale)
+        limits = self._limits(frames, joint_path, scale)
         paths = Path(root + ("paths",))
         self.commands.append(SetObject(_line(frames.tool, _hex(_PATH_COLORS[0]), self.ids), path=paths.append("actual")))
         if frames.reference is not None:
@@ -190,12 +191,14 @@ class _Builder:
             clip.tracks["position"] = _track("position", "vector3", times, frames.target[:, :3, 3].tolist())
             clip.tracks["quaternion"] = _track("quaternion", "quaternion", times,
                                                _quaternions(frames.target[:, :3, :3]).tolist())
-        return {"tool": list(tool_path.entries), "frames": int(times.shape[0])}
+        return {"tool": list(tool_path.entries), "frames": int(times.shape[0]), "limits": limits}
 
-    def _limits(self, frames, joint_path, scale: float) -> None:
+    def _limits(self, frames, joint_path, scale: float) -> dict[str, list[str]]:
+        """The spheres of the joints that reach a limit, shown only then; returns ``{joint index: path}``."""
         import meshcat.geometry as mg
         from meshcat.commands import SetObject, SetProperty
 
+        out = {}
         for k in range(frames.at_limit.shape[1]):
             flags = frames.at_limit[:, k]
             if not flags.any():
@@ -208,6 +211,8 @@ class _Builder:
             times, values = _changes(frames.time, flags)
             clip = self.clip(path)
             clip.tracks["visible"] = _track("visible", "bool", times, values)
+            out[str(k)] = list(path.entries)
+        return out
 
     def packed(self) -> list[str]:
         import umsgpack
@@ -309,7 +314,10 @@ _SCRIPT = """
       out[text] = INFO.runs.map(function (run) {
         var p = new MeshCat.THREE.Vector3().setFromMatrixPosition(viewer.scene_tree.find(run.tool).object.matrixWorld);
         p.applyMatrix4(inv);
-        return [p.x, p.y, p.z];
+        var shown = Object.keys(run.limits || {}).filter(function (k) {
+          return viewer.scene_tree.find(run.limits[k]).object.visible;
+        });
+        return {tool: [p.x, p.y, p.z], at_limit: shown.map(Number)};
       });
     });
     seek(start);
@@ -574,7 +582,7 @@ def view3d(result, robot=None, *, layout: str = "ghost", fps: int = FPS, max_fra
                                else _GHOST_OPACITY)
         if layout == "side" and k == 0:
             spacing = 2.5 * builder.reach
-        infos.append({"label": label, "tool": info["tool"], "frames": info["frames"]})
+        infos.append({"label": label, **info})
     page = view3d_page(builder.packed(), infos, notes, builder.duration, t0,
                        title or (runs[0][0] if len(runs) == 1 else "comparison"))
     return View3D(page, tuple(notes), builder.duration, tuple(i["frames"] for i in infos))
@@ -589,7 +597,8 @@ def view3d_page(commands: list[str], runs: list[dict], notes: list[str], duratio
     commands : list of str
         base64 msgpack meshcat commands, replayed in order.
     runs : list of dict
-        ``{"label", "tool": meshcat path entries of its tool triad, "frames"}`` per run.
+        ``{"label", "tool": meshcat path entries of its tool triad, "frames", "limits": {joint index: path
+        entries of its at-a-limit sphere}}`` per run.
     notes : list of str
         Shown above the view.
     duration : float
