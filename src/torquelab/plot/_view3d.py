@@ -37,13 +37,12 @@ from html import escape
 import numpy as np
 
 from .._io import atomic_write
-from ._style import PALETTE, SATURATED_COLOR
+from ._view3d_page import LIMIT_COLOR, PATH_COLORS, view3d_page
 from ._view3d_scene import FPS, MAX_FACES, MAX_FRAMES, frame_indices, poses_at, robot_parts, run_frames
 
-__all__ = ["ArmParts", "View3D", "arm_parts", "view3d", "view3d_page", "view3d_samples"]
+__all__ = ["ArmParts", "View3D", "arm_parts", "view3d", "view3d_samples"]
 
-_PATH_COLORS = (PALETTE[0], "#404040")  # actual, reference: as the plots draw a run and its reference
-_LIMIT_COLOR = int(SATURATED_COLOR.lstrip("#"), 16)  # a joint at a position limit: the plots' colour of a limit
+
 _GHOST_OPACITY = 0.35  # the second and later runs of a ghosted comparison
 
 
@@ -180,9 +179,10 @@ class _Builder:
                                                _quaternions(frames.joints[:, j, :3, :3]).tolist())
         limits = self._limits(frames, joint_path, scale)
         paths = Path(root + ("paths",))
-        self.commands.append(SetObject(_line(frames.tool, _hex(_PATH_COLORS[0]), self.ids), path=paths.append("actual")))
+        actual = _line(frames.tool, _hex(PATH_COLORS[0]), self.ids)
+        self.commands.append(SetObject(actual, path=paths.append("actual")))
         if frames.reference is not None:
-            self.commands.append(SetObject(_line(frames.reference, _hex(_PATH_COLORS[1]), self.ids),
+            self.commands.append(SetObject(_line(frames.reference, _hex(PATH_COLORS[1]), self.ids),
                                            path=paths.append("reference")))
         if frames.target is not None:
             target = Path(root + ("target",))
@@ -205,7 +205,7 @@ class _Builder:
                 continue  # never at a limit: nothing to draw
             path = joint_path[k + 1].append("limit")
             sphere = self.ids(mg.Mesh(self.ids(mg.Sphere(0.5 * scale)),
-                                      self.ids(mg.MeshPhongMaterial(color=_LIMIT_COLOR, opacity=0.75))))
+                                      self.ids(mg.MeshPhongMaterial(color=LIMIT_COLOR, opacity=0.75))))
             self.commands.append(SetObject(sphere, path=path))
             self.commands.append(SetProperty("visible", bool(flags[0]), path))
             times, values = _changes(frames.time, flags)
@@ -220,114 +220,14 @@ class _Builder:
         from meshcat.path import Path
 
         r = self.reach
-        camera = SetProperty("position", [1.5 * r, 0.9 * r, 1.2 * r], Path(("Cameras", "default", "rotated", "<object>")))
+        # meshcat's camera frame is three.js's, y up: 1.5 r along x, 1.2 r along -y, 0.9 r up, looking at the base
+        camera = SetProperty("position", [1.5 * r, 0.9 * r, 1.2 * r],
+                             Path(("Cameras", "default", "rotated", "<object>")))
         commands = self.commands + [camera]
         if self.animation.clips:
             commands.append(SetAnimation(self.animation, play=True, repetitions=1))
         return [base64.b64encode(umsgpack.packb(c.lower(), force_float_precision="single")).decode()
                 for c in commands]
-
-
-def _viewer_js() -> str:
-    import meshcat
-
-    path = os.path.join(os.path.dirname(meshcat.__file__), "viewer", "dist", "main.min.js")
-    with open(path, encoding="utf-8") as fh:
-        return fh.read().replace("</script", "<\\/script")
-
-
-_CSS = """
-html, body { margin: 0; height: 100%; overflow: hidden; font-family: system-ui, sans-serif; font-size: 14px; }
-#tl-bar { display: flex; gap: 0.6em; align-items: center; padding: 0.3em 0.6em; background: #f4f4f4;
-          border-bottom: 1px solid #ddd; flex-wrap: wrap; }
-#tl-time { flex: 1; min-width: 10em; } #tl-label { font-variant-numeric: tabular-nums; min-width: 7em; }
-.tl-key { display: inline-block; width: 1.4em; height: 0.25em; vertical-align: middle; margin-right: 0.2em; }
-#tl-notes { padding: 0.2em 0.6em; color: #8a3b00; } #tl-notes:empty { display: none; }
-#meshcat-pane { position: relative; width: 100%; height: calc(100% - 2.6em); overflow: hidden; }
-#tl-bar { border-top: 1px solid #ddd; border-bottom: none; }
-#tl-probe { display: none; }
-"""
-
-_SCRIPT = """
-(function () {
-  var pane = document.getElementById("meshcat-pane");
-  var viewer = new MeshCat.Viewer(pane);
-  window.torquelabViewer = viewer;
-  var INFO = JSON.parse(document.getElementById("tl-info").textContent);
-  COMMANDS.forEach(function (b64) {
-    var s = atob(b64), bytes = new Uint8Array(s.length);
-    for (var i = 0; i < s.length; i++) { bytes[i] = s.charCodeAt(i); }
-    viewer.handle_command_bytearray(bytes);
-  });
-  var anim = viewer.animator, slider = document.getElementById("tl-time");
-  var label = document.getElementById("tl-label"), button = document.getElementById("tl-play");
-  anim.pause();
-  function show(t) { slider.value = t; label.textContent = "t = " + (t + INFO.t0).toFixed(3) + " s"; }
-  function seek(t) {
-    t = Math.max(0, Math.min(INFO.duration, t));
-    anim.actions.forEach(function (a) { a.enabled = true; a.paused = false; a.play(); });
-    anim.seek(t);
-    show(t);
-  }
-  function now() { return anim.actions.reduce(function (m, a) { return Math.max(m, a.time); }, 0); }
-  var wasPlaying = false;
-  function tick() {
-    if (anim.playing) { show(now()); }
-    else if (wasPlaying) { seek(INFO.duration); button.textContent = "play"; }
-    wasPlaying = anim.playing;
-    requestAnimationFrame(tick);
-  }
-  button.addEventListener("click", function () {
-    if (anim.playing) { anim.pause(); button.textContent = "play"; return; }
-    if (parseFloat(slider.value) >= INFO.duration - 1e-9) { seek(0); }
-    anim.actions.forEach(function (a) { a.paused = false; });
-    anim.play();
-    button.textContent = "pause";
-  });
-  slider.addEventListener("input", function () { if (anim.playing) { anim.pause(); button.textContent = "play"; }
-                                                 seek(parseFloat(slider.value)); });
-  var hash = {};
-  location.hash.replace(/^#/, "").split("&").forEach(function (kv) {
-    var p = kv.split("="); if (p[0]) { hash[p[0]] = decodeURIComponent(p[1] || ""); }
-  });
-  var start = hash.t !== undefined ? parseFloat(hash.t) : (INFO.live ? INFO.duration : 0);
-  seek(start);
-  if (INFO.live) {  // a live page reloads every second: keep the camera where the user turned it
-    try {
-      var kept = JSON.parse(sessionStorage.getItem("torquelab-live-camera") || "null");
-      if (kept) { viewer.camera.position.fromArray(kept.p); viewer.controls.target.fromArray(kept.t);
-                  viewer.controls.update(); viewer.set_dirty(); }
-      window.addEventListener("beforeunload", function () {
-        sessionStorage.setItem("torquelab-live-camera", JSON.stringify(
-          {p: viewer.camera.position.toArray(), t: viewer.controls.target.toArray()}));
-      });
-    } catch (e) { /* no session storage (a file: page in some browsers): the camera resets */ }
-  }
-  if (hash.probe !== undefined) {
-    var out = {};
-    hash.probe.split(",").forEach(function (text) {
-      var t = parseFloat(text);
-      seek(t);
-      viewer.scene.updateMatrixWorld(true);
-      // in the world frame of the run (meshcat turns its whole scene to three.js's y-up: undo that)
-      var inv = new MeshCat.THREE.Matrix4().copy(viewer.scene.matrixWorld).invert();
-      out[text] = INFO.runs.map(function (run) {
-        var p = new MeshCat.THREE.Vector3().setFromMatrixPosition(viewer.scene_tree.find(run.tool).object.matrixWorld);
-        p.applyMatrix4(inv);
-        var shown = Object.keys(run.limits || {}).filter(function (k) {
-          return viewer.scene_tree.find(run.limits[k]).object.visible;
-        });
-        return {tool: [p.x, p.y, p.z], at_limit: shown.map(Number)};
-      });
-    });
-    seek(start);
-    document.getElementById("tl-probe").textContent = JSON.stringify(out);
-  }
-  requestAnimationFrame(tick);
-  document.body.setAttribute("data-view3d", "ready");
-  if (window.parent !== window) { window.parent.postMessage({torquelabView3d: "ready"}, "*"); }
-})();
-"""
 
 
 class View3D:
@@ -586,55 +486,3 @@ def view3d(result, robot=None, *, layout: str = "ghost", fps: int = FPS, max_fra
     page = view3d_page(builder.packed(), infos, notes, builder.duration, t0,
                        title or (runs[0][0] if len(runs) == 1 else "comparison"))
     return View3D(page, tuple(notes), builder.duration, tuple(i["frames"] for i in infos))
-
-
-def view3d_page(commands: list[str], runs: list[dict], notes: list[str], duration: float, t0: float,
-                title: str, *, live: bool = False) -> str:
-    """The HTML page: meshcat's viewer, the packed commands, the controls.
-
-    Parameters
-    ----------
-    commands : list of str
-        base64 msgpack meshcat commands, replayed in order.
-    runs : list of dict
-        ``{"label", "tool": meshcat path entries of its tool triad, "frames", "limits": {joint index: path
-        entries of its at-a-limit sphere}}`` per run.
-    notes : list of str
-        Shown above the view.
-    duration : float
-        [s] the animation's length.
-    t0 : float
-        [s] the run time at animation time 0 (shown in the time label).
-    title : str
-    live : bool
-        A page of a run still simulating (``torquelab run --live``): it reloads
-        itself every second, opens at its last sample and keeps the camera
-        across reloads.
-
-    Returns
-    -------
-    str
-    """
-    info = json.dumps({"duration": duration, "t0": t0, "runs": runs, "live": bool(live)}).replace("</", "<\\/")
-    legend = (f'<span><span class="tl-key" style="background:{_PATH_COLORS[0]}"></span>tool path</span>'
-              f'<span><span class="tl-key" style="background:{_PATH_COLORS[1]}"></span>reference</span>'
-              f'<span><span class="tl-key" style="background:#{_LIMIT_COLOR:06x}"></span>joint at a limit</span>')
-    if len(runs) > 1:
-        legend += "<span>runs: " + ", ".join(escape(r["label"]) for r in runs) + "</span>"
-    note_html = "".join(f"<div class=\"tl-note\">{escape(n)}</div>" for n in notes)
-    return (
-        "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\">"
-        "<meta http-equiv=\"Content-Security-Policy\" content=\"default-src 'none'; img-src data: blob:; "
-        "style-src 'unsafe-inline'; script-src 'unsafe-inline'\">"
-        + ('<meta http-equiv="refresh" content="1">' if live else "") +
-        f"<title>{escape(title)}</title><style>{_CSS}</style></head>\n<body data-view3d=\"loading\">\n"
-        f'<div id="tl-notes">{note_html}</div>\n<div id="meshcat-pane"></div>\n'
-        f'<div id="tl-bar"><button id="tl-play" type="button">play</button>'
-        f'<input id="tl-time" type="range" min="0" max="{duration!r}" step="any" value="0" '
-        f'aria-label="time"><span id="tl-label">t = {t0:.3f} s</span>{legend}</div>\n'
-        '<pre id="tl-probe"></pre>\n'
-        f'<script type="application/json" id="tl-info">{info}</script>\n'
-        f"<script>{_viewer_js()}</script>\n"
-        f"<script>var COMMANDS = {json.dumps(commands)};</script>\n<script>{_SCRIPT}</script>\n"
-        "</body></html>\n"
-    )
