@@ -44,6 +44,23 @@ __all__ = ["ArmParts", "View3D", "arm_parts", "view3d", "view3d_samples"]
 
 
 _GHOST_OPACITY = 0.35  # the second and later runs of a ghosted comparison
+_LATER_FACES_DIVISOR = 4  # and their meshes have a quarter of the first arm's triangles (a page of 4 Pandas: ~5 MB)
+
+
+def _coarser(parts, max_faces: int) -> list:
+    """``parts`` with their meshes decimated further, to ``max_faces`` triangles together."""
+    import dataclasses
+
+    from ._meshes import decimate, vertex_normals
+
+    total = sum(p.faces.shape[0] for p in parts if p.shape == "mesh") or 1
+    out = []
+    for p in parts:
+        if p.shape == "mesh":
+            v, f = decimate(p.vertices, p.faces, max(12, int(max_faces * p.faces.shape[0] / total)))
+            p = dataclasses.replace(p, vertices=v, faces=f, normals=vertex_normals(v, f))
+        out.append(p)
+    return out
 
 
 def _hex(color) -> int:
@@ -447,7 +464,7 @@ def view3d(result, robot=None, *, layout: str = "ghost", fps: int = FPS, max_fra
     max_frames : int
         Key frames per run at most, >= 2 (a long run is sampled more sparsely).
     max_faces : int
-        Triangles per arm at most, >= 100.
+        Triangles of the first arm at most, >= 100 (the others of a comparison: a quarter of that).
     title : str, optional
         The page's title.
 
@@ -473,6 +490,8 @@ def view3d(result, robot=None, *, layout: str = "ghost", fps: int = FPS, max_fra
         if same not in parts_of:
             parts_of[same] = robot_parts(plant, max_faces=max_faces)
         parts, note = parts_of[same]
+        if k > 0:  # the second and later arms of a comparison: coarser meshes keep the page small
+            parts = _coarser(parts, max(100, max_faces // _LATER_FACES_DIVISOR))
         if note and note not in notes:
             notes.append(note)
         offset = np.array([0.0, spacing * k, 0.0])
