@@ -3,6 +3,7 @@ in a browser."""
 
 import collections
 import os
+import re
 import signal
 import time
 
@@ -146,9 +147,12 @@ def test_the_sweep_report_loads_in_a_browser(tmp_path):
     assert main(["sweep", str(path), "-o", str(tmp_path / "out"), "--workers", "2"]) == 0
     page = tmp_path / "out" / "report.html"
     text = page.read_text()
-    assert "http://" not in text and "https://" not in text and "torquelab run " in text
+    # nothing to fetch: the only URL is the XHTML namespace name in the 3-D viewer's script (a name, not a link)
+    assert set(re.findall(r"https?://[^\s\"'<>&;]*", text)) <= {"http://www.w3.org/1999/xhtml"}
+    assert "torquelab run " in text
     dom, console = browse(page)
     assert console == []
     assert dom.body.get("data-images") == "decoded" and dom.images == 2 + 2  # two parameters, two heat maps
+    assert dom.body.get("data-views-ready") == "1"  # the worst runs' 3-D view built its scene
     for name in os.listdir(tmp_path / "out" / "experiments"):
         assert (tmp_path / "out" / "runs" / name.replace(".yaml", ".json")).is_file()
