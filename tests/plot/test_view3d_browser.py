@@ -128,3 +128,18 @@ def test_a_joint_at_its_limit_is_shown_only_while_it_is_there(tmp_path):
     drawn, out = _probe(page, times)
     assert console_errors(out.stderr) == []
     assert [drawn[repr(x)][0]["at_limit"] for x in times] == [[], [1], [3]]
+
+
+def test_a_live_page_opens_at_its_last_sample_and_reloads(tmp_path):
+    # what `torquelab run --live` writes while a run goes on (plot.view3d_samples with live=True)
+    robot = tl.robots.load("puma560")
+    t = np.linspace(0.0, 0.5, 16)
+    q = sweep_q(robot, t)
+    view = tl.plot.view3d_samples(robot, t, q, q_des=q, notes=["live: t = 0.5 of 2 s simulated"], live=True)
+    assert '<meta http-equiv="refresh" content="1">' in view.html
+    # loaded once: a page that reloads every second never settles for --dump-dom's virtual time
+    page = tmp_path / "live.html"
+    page.write_text(view.html.replace('<meta http-equiv="refresh" content="1">', ""))
+    out = chromium(page)  # no #t=: a live page shows its latest sample
+    assert console_errors(out.stderr) == [] and 'data-view3d="ready"' in out.stdout
+    assert re.search(r'<span id="tl-label">t = 0\.500 s</span>', out.stdout), out.stdout[-3000:]
