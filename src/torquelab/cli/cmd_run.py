@@ -206,8 +206,13 @@ def run(args) -> int:
     try:
         with interruptible(stop, stopping_notice("run", out)):
             with progress_bar(ex.duration, f"{name} ({built.label})") as update:
-                result = simulate_or_explain(built, stop, update, args.experiment, name,
-                                             observe=live.observe if live is not None else None)
+                try:
+                    result = simulate_or_explain(built, stop, update, args.experiment, name,
+                                                 observe=live.observe if live is not None else None)
+                except BaseException:
+                    if live is not None:  # the page stops reloading: it shows what was simulated
+                        live.close()
+                    raise
             if live is not None:
                 rtf = live.real_time_factor
                 live.close(result)

@@ -18,6 +18,7 @@ cylinder along each joint's axis; the last case with a note saying why.
 
 from __future__ import annotations
 
+import importlib.metadata
 import os
 from dataclasses import dataclass, field
 
@@ -134,10 +135,9 @@ def _urdf_of(robot) -> tuple[str, dict[str, float], list[str]] | None:
         return None
     folders = [os.path.dirname(path), os.path.dirname(os.path.dirname(path))]
     try:
-        share = os.path.dirname(os.path.dirname(library.example_robot_data_dir()))
-        folders.append(share)
-    except Exception:  # example-robot-data missing: package:// paths of its own then resolve nowhere
-        pass
+        folders.append(os.path.dirname(os.path.dirname(library.example_robot_data_dir())))
+    except (FileNotFoundError, importlib.metadata.PackageNotFoundError):
+        pass  # example-robot-data missing: package:// paths into it resolve nowhere (a note says so)
     return path, dict(locked), folders
 
 
