@@ -207,3 +207,13 @@ def test_bad_arguments_are_named():
     nan = joint_run(robot, np.full((11, 2), np.nan), t)
     with pytest.raises(ValueError, match="no sample with finite joint positions"):
         tl.plot.view3d(nan)
+
+
+def test_a_result_shows_its_view_in_jupyter():
+    robot = tl.robots.load("planar2")
+    t = np.linspace(0, 1, 11)
+    result = joint_run(robot, sweep_q(robot, t), t)
+    view = result.view3d(fps=5)
+    assert isinstance(view, tl.plot.View3D) and view.frames == (6,)
+    assert "result.view3d()" in result._repr_html_()  # the summary says how
+    assert view._repr_html_().startswith("<iframe") and 'srcdoc="&lt;!DOCTYPE html&gt;' in view._repr_html_()
