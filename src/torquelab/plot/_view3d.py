@@ -161,6 +161,7 @@ class _Builder:
         self.animation = Animation(default_framerate=1)  # key frame "times" are then seconds
         self.duration = 0.0
         self.reach = 0.2
+        self.lo, self.hi = np.full(3, np.inf), np.full(3, -np.inf)  # [m] what the arms sweep, in the world
 
     def clip(self, path):
         from meshcat.animation import AnimationClip
@@ -178,6 +179,9 @@ class _Builder:
         self.commands.append(SetTransform(np.vstack([np.c_[np.eye(3), offset], [0, 0, 0, 1]]), Path(root)))
         points = frames.joints[:, :, :3, 3].reshape(-1, 3)
         self.reach = max(self.reach, float(np.abs(points).max()), float(np.abs(frames.tool).max()))
+        seen = np.vstack([points, frames.tool]) + offset
+        self.lo = np.minimum(self.lo, seen.min(axis=0))
+        self.hi = np.maximum(self.hi, seen.max(axis=0))
         joint_path = {j: Path(root + ("robot", f"j{j}")) for j in range(frames.joints.shape[1])}
         for part in parts:
             path = joint_path[part.joint].append(re.sub(r"[^A-Za-z0-9_.-]", "_", part.name))
@@ -231,14 +235,23 @@ class _Builder:
             out[str(k)] = list(path.entries)
         return out
 
+    def camera_target(self) -> tuple[list[float], float]:
+        """(The middle of what the arms sweep in three.js's y-up frame, the distance scale [m])."""
+        if not np.all(np.isfinite(self.lo)):
+            return [0.0, 0.0, 0.0], self.reach
+        c = (self.lo + self.hi) / 2
+        size = float(np.max(self.hi - self.lo))
+        return [float(c[0]), float(c[2]), float(-c[1])], max(0.3, 0.9 * size)
+
     def packed(self) -> list[str]:
         import umsgpack
         from meshcat.commands import SetAnimation, SetProperty
         from meshcat.path import Path
 
-        r = self.reach
-        # meshcat's camera frame is three.js's, y up: 1.5 r along x, 1.2 r along -y, 0.9 r up, looking at the base
-        camera = SetProperty("position", [1.5 * r, 0.9 * r, 1.2 * r],
+        target, r = self.camera_target()
+        # meshcat's camera frame is three.js's, y up: from the middle of what the arms sweep, 1.5 r along x,
+        # 1.2 r along -y and 0.9 r up
+        camera = SetProperty("position", [target[0] + 1.5 * r, target[1] + 0.9 * r, target[2] + 1.2 * r],
                              Path(("Cameras", "default", "rotated", "<object>")))
         commands = self.commands + [camera]
         if self.animation.clips:
@@ -408,7 +421,7 @@ def view3d_samples(robot, t, q, *, q_des=None, target=None, frame: str | None = 
     info = builder.add_run("run0", frames, parts.parts, offset=np.zeros(3), opacity=1.0)
     notes = ([parts.note] if parts.note else []) + [str(n) for n in notes]
     page = view3d_page(builder.packed(), [{"label": title, **info}], notes, builder.duration, float(t[0]), title,
-                       live=live)
+                       live=live, target=builder.camera_target()[0])
     return View3D(page, tuple(notes), builder.duration, (info["frames"],))
 
 
@@ -503,5 +516,5 @@ def view3d(result, robot=None, *, layout: str = "ghost", fps: int = FPS, max_fra
             spacing = 2.5 * builder.reach
         infos.append({"label": label, **info})
     page = view3d_page(builder.packed(), infos, notes, builder.duration, t0,
-                       title or (runs[0][0] if len(runs) == 1 else "comparison"))
+                       title or (runs[0][0] if len(runs) == 1 else "comparison"), target=builder.camera_target()[0])
     return View3D(page, tuple(notes), builder.duration, tuple(i["frames"] for i in infos))

@@ -48,6 +48,8 @@ _SCRIPT = """
     for (var i = 0; i < s.length; i++) { bytes[i] = s.charCodeAt(i); }
     viewer.handle_command_bytearray(bytes);
   });
+  viewer.controls.target.fromArray(INFO.target);  // turn about the middle of the motion, not the world origin
+  viewer.controls.update();
   var anim = viewer.animator, slider = document.getElementById("tl-time");
   var label = document.getElementById("tl-label"), button = document.getElementById("tl-play");
   anim.pause();
@@ -120,7 +122,7 @@ _SCRIPT = """
 
 
 def view3d_page(commands: list[str], runs: list[dict], notes: list[str], duration: float, t0: float,
-                title: str, *, live: bool = False) -> str:
+                title: str, *, live: bool = False, target=(0.0, 0.0, 0.0)) -> str:
     """The HTML page: meshcat's viewer, the packed commands, the controls.
 
     Parameters
@@ -137,6 +139,8 @@ def view3d_page(commands: list[str], runs: list[dict], notes: list[str], duratio
     t0 : float
         [s] the run time at animation time 0 (shown in the time label).
     title : str
+    target : sequence of 3 float
+        Where the camera looks and turns about, in three.js's y-up frame [m].
     live : bool
         A page of a run still simulating (``torquelab run --live``): it reloads
         itself every second, opens at its last sample and keeps the camera
@@ -146,7 +150,8 @@ def view3d_page(commands: list[str], runs: list[dict], notes: list[str], duratio
     -------
     str
     """
-    info = json.dumps({"duration": duration, "t0": t0, "runs": runs, "live": bool(live)}).replace("</", "<\\/")
+    info = json.dumps({"duration": duration, "t0": t0, "runs": runs, "live": bool(live),
+                       "target": [float(x) for x in target]}).replace("</", "<\\/")
     legend = (f'<span><span class="tl-key" style="background:{PATH_COLORS[0]}"></span>tool path</span>'
               f'<span><span class="tl-key" style="background:{PATH_COLORS[1]}"></span>reference</span>'
               f'<span><span class="tl-key" style="background:#{LIMIT_COLOR:06x}"></span>joint at a limit</span>')
