@@ -217,3 +217,44 @@ def test_a_result_shows_its_view_in_jupyter():
     assert isinstance(view, tl.plot.View3D) and view.frames == (6,)
     assert "result.view3d()" in result._repr_html_()  # the summary says how
     assert view._repr_html_().startswith("<iframe") and 'srcdoc="&lt;!DOCTYPE html&gt;' in view._repr_html_()
+
+
+_ONE_LINK = """<?xml version="1.0"?>
+<robot name="arm">
+  <link name="base"/>
+  <link name="upper">
+    <inertial><origin xyz="0.25 0 0"/><mass value="1.0"/>
+      <inertia ixx="0.001" ixy="0" ixz="0" iyy="0.02" iyz="0" izz="0.02"/></inertial>
+    <visual><geometry><mesh filename="MESH"/></geometry></visual>
+  </link>
+  <link name="tool"/>
+  <joint name="shoulder" type="revolute"><parent link="base"/><child link="upper"/><axis xyz="0 1 0"/>
+    <limit lower="-3" upper="3" effort="0" velocity="0"/></joint>
+  <joint name="tool_joint" type="fixed"><parent link="upper"/><child link="tool"/><origin xyz="0.5 0 0"/></joint>
+</robot>
+"""
+
+
+@pytest.mark.parametrize("mesh, why", [("big.stl", "more than MAX_MESH_BYTES"),
+                                       ("/dev/zero", "not a regular file")])
+def test_a_mesh_too_large_or_not_a_file_is_refused_before_it_is_read(tmp_path, mesh, why):
+    if mesh == "big.stl":
+        with open(tmp_path / mesh, "wb") as fh:  # sparse: 60 MB on paper, nothing on disk
+            fh.truncate(60_000_000)
+    urdf = tmp_path / "arm.urdf"
+    urdf.write_text(_ONE_LINK.replace("MESH", mesh))
+    robot = tl.robot.from_urdf(urdf)
+    parts, note = robot_parts(robot)
+    assert why in note and "boxes and cylinders" in note
+    assert {p.shape for p in parts} <= {"box", "cylinder"}
+
+
+def test_a_urdf_mesh_beside_it_is_found_and_drawn(tmp_path):
+    import trimesh  # writes the STL here (a box), as an exporter would
+
+    trimesh.creation.box(extents=(0.5, 0.05, 0.05)).export(tmp_path / "upper.stl")
+    urdf = tmp_path / "arm.urdf"
+    urdf.write_text(_ONE_LINK.replace("MESH", "upper.stl"))
+    parts, note = robot_parts(tl.robot.from_urdf(urdf))
+    assert note is None and [p.shape for p in parts] == ["mesh"]
+    np.testing.assert_allclose(np.ptp(parts[0].vertices, axis=0), (0.5, 0.05, 0.05), atol=1e-6)  # float32 STL

@@ -31,6 +31,7 @@ __all__ = ["Part", "RunFrames", "poses_at", "robot_parts", "run_frames", "MAX_FA
 MAX_FACES = 60_000  # triangles per arm after decimation: ~2 MB of page (float32 positions, normals, indices)
 MAX_FRAMES = 2000  # key frames of an animation at most (long runs are sampled more sparsely)
 FPS = 30  # key frames per second of run time at most
+MAX_MESH_BYTES = 50_000_000  # one mesh file at most (example-robot-data's largest visual mesh: ~2 MB)
 LIMIT_TOL = 1e-3  # rad (or m): a joint this close to a position limit, or past it, is drawn at its limit
 _LINK_COLOR = (0.78, 0.78, 0.80, 1.0)  # primitives: links, light grey (as example-robot-data's meshes)
 _JOINT_COLOR = (0.25, 0.25, 0.28, 1.0)  # primitives: joints
@@ -148,10 +149,47 @@ def _mesh_arrays(geometry) -> tuple[np.ndarray, np.ndarray]:
     return vertices, faces
 
 
+def _mesh_files(path: str, folders: list[str]) -> list[str]:
+    """The visual mesh files a URDF names that can be found (as Pinocchio looks: ``package://`` in the folders,
+    others from the URDF's folder)."""
+    import xml.etree.ElementTree as ET
+
+    from .._io import read_regular
+    from ..robot._urdf import MAX_URDF_BYTES
+
+    data = read_regular(path, MAX_URDF_BYTES, "URDF file")
+    if b"<!ENTITY" in data:
+        raise ValueError(f"{path} declares XML entities")
+    found = []
+    for mesh in ET.fromstring(data).iter("mesh"):
+        name = mesh.get("filename") or ""
+        if name.startswith("package://"):
+            candidates = [os.path.join(d, name[len("package://"):]) for d in folders]
+        else:
+            name = name[len("file://"):] if name.startswith("file://") else name
+            candidates = [os.path.join(os.path.dirname(path), name)]
+        found += [c for c in candidates if os.path.lexists(c)][:1]
+    return found
+
+
+def _check_mesh_files(files: list[str]) -> None:
+    """Refuse, before anything reads them, a mesh that is not a regular file (a pipe or a device would never
+    end) or is larger than MAX_MESH_BYTES."""
+    import stat
+
+    for f in files:
+        st = os.stat(f)
+        if not stat.S_ISREG(st.st_mode):
+            raise ValueError(f"the mesh {f} is not a regular file")
+        if st.st_size > MAX_MESH_BYTES:
+            raise ValueError(f"the mesh {f} has {st.st_size:,} bytes, more than MAX_MESH_BYTES = {MAX_MESH_BYTES:,}")
+
+
 def _visual_parts(robot, path: str, locked: dict, folders: list[str], max_faces: int) -> list[Part]:
     import coal
     import pinocchio as pin
 
+    _check_mesh_files(_mesh_files(path, folders))
     full = pin.buildModelFromUrdf(path)
     geom = pin.buildGeomFromUrdf(full, path, pin.GeometryType.VISUAL, package_dirs=folders)
     if locked:
