@@ -248,7 +248,8 @@ def robot_parts(robot, *, max_faces: int = MAX_FACES) -> tuple[list[Part], str |
     path, locked, folders = source
     try:
         parts = _visual_parts(robot, path, locked, folders, max_faces)
-    except (ValueError, RuntimeError, OSError) as exc:  # Pinocchio: "Mesh ... could not be found", a bad file
+    except (ValueError, RuntimeError, OSError, SyntaxError) as exc:  # Pinocchio: "Mesh ... could not be found";
+        # a file that changed since the robot was built (xml.etree's ParseError is a SyntaxError)
         reason = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
         return primitive_parts(robot), (f"The robot's visual meshes could not be loaded ({reason[:300]}); "
                                         "the arm is drawn with boxes and cylinders sized from its links.")
