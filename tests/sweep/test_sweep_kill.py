@@ -154,5 +154,6 @@ def test_the_sweep_report_loads_in_a_browser(tmp_path):
     assert console == []
     assert dom.body.get("data-images") == "decoded" and dom.images == 2 + 2  # two parameters, two heat maps
     assert dom.body.get("data-views-ready") == "1"  # the worst runs' 3-D view built its scene
+    assert (tmp_path / "out" / "view3d.html").is_file() and "The 3 worst runs by max_error" in text
     for name in os.listdir(tmp_path / "out" / "experiments"):
         assert (tmp_path / "out" / "runs" / name.replace(".yaml", ".json")).is_file()
