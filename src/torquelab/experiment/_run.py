@@ -11,6 +11,7 @@ so no file is ever half-written)::
                       samples or when asked (a million samples take ~80 s)
     metrics.json      the metrics table
     *.png, *.gif      plots (and the animation with --animate)
+    view3d.html       the arm in 3-D, animated (with the plots; also inside report.html)
     report.html       one self-contained page
 
 ``result.npz`` is the record of what was simulated: a run that failed or was
@@ -52,7 +53,8 @@ _SETTLE_TOL = 0.02  # settling band: 2 % (analysis.settling_time's default)
 
 
 def simulate_built(built: Built, *, stop: StopRequest | None = None,
-                   progress: Callable[[float], None] | None = None, notice: Callable[[str], None] | None = None):
+                   progress: Callable[[float], None] | None = None, notice: Callable[[str], None] | None = None,
+                   observe: Callable[[float, np.ndarray], None] | None = None):
     """Simulate a built experiment; a stop request ends it early, marked interrupted (status 5).
 
     Parameters
@@ -66,6 +68,9 @@ def simulate_built(built: Built, *, stop: StopRequest | None = None,
     notice : callable, optional
         ``notice(text)``: a line for the user (the first compiled run after an
         install says that it compiles first).
+    observe : callable, optional
+        ``observe(t, q)``: the joint positions (n,) at each progress report
+        (``torquelab run --live``).
 
     Returns
     -------
@@ -75,7 +80,7 @@ def simulate_built(built: Built, *, stop: StopRequest | None = None,
     from ..sim import simulate
 
     stop = stop or StopRequest()
-    law = Monitor(built.controller, stop, progress, built.options["t_final"] / _PROGRESS_STEPS, notice)
+    law = Monitor(built.controller, stop, progress, built.options["t_final"] / _PROGRESS_STEPS, notice, observe)
     res = simulate(built.plant, law, built.reference, **built.options)
     if stop.at is None:  # the run says why an unstable sampled loop blew up or rang (analysis.likely_cause)
         if not hasattr(built.plant, "mass_matrix"):  # a flexible plant: the rigid loop analysis does not apply
@@ -356,7 +361,7 @@ def write_run(folder: str, built: Built | None, result, *, animate: bool = False
     report : bool
         Write ``report.html``.
     plots : bool
-        Write the PNG plots (and put them in the report); False is quicker.
+        Write the PNG plots and ``view3d.html`` (and put them in the report); False is quicker.
     robot : Robot, optional
         The plant, for the animation when ``built`` is None (default: rebuilt
         from ``result.spec``).
@@ -432,6 +437,13 @@ def write_run(folder: str, built: Built | None, result, *, animate: bool = False
         with open(os.path.join(folder, "animation.gif"), "rb") as fh:
             gif = fh.read()
         files.append("animation.gif")
+    view = None
+    if plots:
+        from ._view import VIEW_FILE, write_view
+
+        view = write_view(folder, {label: result}, {label: robot} if robot is not None else None)
+        if view is not None:
+            files.append(VIEW_FILE)
     name = (built.experiment.name if built is not None else None) or "run"
     offset = pd_offset_text(built, result) if built is not None else None
     info = {"name": name, "controller": label, "complete": bool(result.success),
@@ -443,7 +455,7 @@ def write_run(folder: str, built: Built | None, result, *, animate: bool = False
     if report:
         description = built.experiment.description if built is not None else ""
         page = run_report(name, description, result, rows, failure, images, gif, text.decode(),
-                          notes=[offset] if offset else [])
+                          notes=[offset] if offset else [], view=view)
         atomic_write(os.path.join(folder, "report.html"), lambda fh: fh.write(page.encode()))
         files.append("report.html")
     from .._outputs import record
