@@ -166,6 +166,9 @@ def test_foreign_set_and_reference_are_named(arm, uset, ref):
         C.design_robust_inverse_dynamics(arm, "20 %", ref, kp=KP, kd=KD, error_bound=BOUND, t_final=1.0)
     with pytest.raises(TypeError, match="reference"):
         C.design_robust_inverse_dynamics(arm, uset, 3.0, kp=KP, kd=KD, error_bound=BOUND, t_final=1.0)
+    circle = tl.trajectory.circle([0.5, 0.0, 0.5], 0.1, [0.0, 0.0, 1.0], 2.0)
+    with pytest.raises(TypeError, match="'task' reference"):
+        C.design_robust_inverse_dynamics(arm, uset, circle, kp=KP, kd=KD, error_bound=BOUND, t_final=1.0)
 
 
 def test_torque_bound_covers_the_runs_torque(arm, uset, ref, design):

@@ -148,8 +148,9 @@ def _common(model, uncertainty, reference, error_bound, t_final, initial_error, 
     if uncertainty.center.size != model.parameters.size:
         raise ValueError(f"uncertainty: expected a set of plants with the model's {model.parameters.size} parameters, "
                          f"got one with {uncertainty.center.size}")
-    if not callable(reference):
-        raise TypeError(f"reference: expected a joint reference (callable of t), got {type(reference).__name__}")
+    if not callable(reference) or getattr(reference, "kind", "joint") != "joint":
+        what = f"a {reference.kind!r} reference" if callable(reference) else type(reference).__name__
+        raise TypeError(f"reference: expected a joint reference (callable of t with q, qd, qdd), got {what}")
     r = check_finite_scalar(error_bound, "error_bound", positive=True)
     t_final = check_finite_scalar(t_final, "t_final", positive=True)
     x0 = check_finite_scalar(initial_error, "initial_error", nonnegative=True)
