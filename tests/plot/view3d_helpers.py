@@ -31,7 +31,9 @@ def sweep_q(robot, t, *, amplitude=0.6):
     """Joint motions that differ per joint: q_k(t) = amplitude sin(omega_k t + phase_k) around the mid pose."""
     n = robot.n
     lower, upper = robot.position_limits
-    mid = np.where(np.isfinite(lower) & np.isfinite(upper), (lower + upper) / 2, 0.0)
+    finite = np.isfinite(lower) & np.isfinite(upper)
+    mid = np.zeros(n)
+    mid[finite] = (lower[finite] + upper[finite]) / 2  # a joint without limits turns about 0
     k = np.arange(n)
     return mid + amplitude * np.sin(np.outer(t, 1.0 + 0.3 * k) + 0.5 * k)
 
