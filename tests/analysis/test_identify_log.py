@@ -61,6 +61,17 @@ def test_a_runs_own_timeseries_file_is_a_log(run, tmp_path):
             np.testing.assert_allclose(log[key], getattr(res, key), rtol=1e-15, atol=0)
 
 
+def test_a_log_of_another_robot_is_refused(run, tmp_path):
+    """A log with more joints than the robot (a Puma's log given as planar2's) is not read as its first joints."""
+    plant, res = run
+    frame = _frame(res)
+    for kind in ("q", "qd", "u"):
+        frame[f"{kind}_joint3"] = 0.0
+    frame.to_csv(tmp_path / "log.csv", index=False)
+    with pytest.raises(ValueError, match="the log has 3 joints.*the robot 2"):
+        A.load_log(tmp_path / "log.csv", joint_names=plant.joint_names)
+
+
 def test_identify_from_a_file_gives_the_physical_plant(run, tmp_path):
     plant, res = run
     _frame(res, qdd=_exact_qdd(plant, res)).to_parquet(tmp_path / "log.parquet")

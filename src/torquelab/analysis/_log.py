@@ -52,6 +52,12 @@ def _joint_labels(columns, joint_names) -> list[str]:
     if not by_name and not all(f"q_{s}" in columns for s in labels):
         raise ValueError(f"expected columns q_<joint> for the joints {', '.join(joint_names)} (or q_1 .. q_{n}), "
                          f"got columns {', '.join(map(str, columns))}")
+    # a joint of the log is a suffix with all three of q_, qd_ and u_ (q_des_<j> has no u_des_<j>)
+    logged = [c[2:] for c in columns if c.startswith("q_") and f"qd_{c[2:]}" in columns and f"u_{c[2:]}" in columns]
+    extra = [j for j in logged if j not in labels]
+    if extra:
+        raise ValueError(f"the log has {len(logged)} joints ({', '.join(logged)}), the robot {n} "
+                         f"({', '.join(joint_names)}): expected a log of this robot")
     return labels
 
 
