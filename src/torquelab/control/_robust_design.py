@@ -316,12 +316,14 @@ def design_robust_inverse_dynamics(model, uncertainty, reference, *, kp, kd, err
     G = uncertainty.generators
     signs = _signs(G.shape[1]) if G.shape[1] <= _MATRIX_VERTICES else None
     rng = np.random.default_rng(seed)
-    worst, worst_t, alpha, exact, count, rows = 0.0, 0.0, 0.0, True, 0, []
+    worst, worst_t, alpha, exact, count = 0.0, 0.0, 0.0, True, 0
+    # per state, for the torque bound once rho is known: |row_j M_hat| and |qdd_d| + |K| R, and |N_hat_j|
+    row_norms, accelerations, bias = [], [], []
     for i, q, qd in _tube_states(times, ref, R, tube_points, rng, True):
         count += 1
         beta, ex1 = _vector_max(model.regressor(q, qd, ref[i, 2]), d, G)
-        a, lam, _, ex2 = _matrix_extremes(_mass_tensor(model, q), d, uncertainty.center, G, signs,
-                                          model.parameters)
+        T = _mass_tensor(model, q)
+        a, lam, _, ex2 = _matrix_extremes(T, d, uncertainty.center, G, signs, model.parameters)
         exact = exact and ex1 and ex2
         if lam <= 0:
             raise ValueError(f"uncertainty: the set holds plants whose mass matrix is not positive definite near the "
@@ -333,7 +335,9 @@ def design_robust_inverse_dynamics(model, uncertainty, reference, *, kp, kd, err
                              f"{times[i]:.4g} s, so no rho keeps |eta| <= rho (a smaller set, or a model nearer the "
                              "plants, e.g. the set's centre, is needed)")
         alpha = max(alpha, a)
-        rows.append((q, qd, ref[i, 2]))
+        row_norms.append(np.linalg.norm(T @ model.parameters, axis=1))
+        accelerations.append(float(np.linalg.norm(ref[i, 2])) + gain * R)
+        bias.append(np.abs(model.inverse_dynamics(q, qd, np.zeros(n))))
         # |eta| <= (beta + |M^-1 M(Delta)| |M(theta)| ... ): with alpha bounding |M^-1 M(Delta)|,
         # |eta| <= beta / lam + alpha (|K| R + rho), so rho (1 - alpha) >= beta / lam + alpha |K| R
         need = (beta / lam + a * gain * R) / (1.0 - a)
@@ -342,12 +346,7 @@ def design_robust_inverse_dynamics(model, uncertainty, reference, *, kp, kd, err
     rho = margin * worst
     epsilon = 2.0 * float(np.linalg.eigvalsh(Qm)[0]) * r**2 / (kappa * rho) if rho > 0 else 0.0
     law = RobustInverseDynamics(model, kp=kp, kd=kd, rho=rho, epsilon=epsilon, Q=Q)
-    torque = np.zeros(n)
-    for q, qd, qdd in rows:
-        Mh = model.mass_matrix(q)
-        a_max = float(np.linalg.norm(qdd)) + gain * R + rho
-        torque = np.maximum(torque, np.linalg.norm(Mh, axis=1) * a_max
-                            + np.abs(model.inverse_dynamics(q, qd, np.zeros(n))))
+    torque = np.max(np.array(row_norms) * (np.array(accelerations)[:, None] + rho) + np.array(bias), axis=0)
     return RobustDesign(law, rho, epsilon, r, R, alpha, worst_t, exact, count, torque)
 
 
@@ -430,15 +429,10 @@ def design_passivity_robust(model, uncertainty, reference, *, lam, kd, error_bou
     else:
         raise ValueError(f"initial_error: {x0:g} is too large for a tube whose inertia bounds settle: the tube "
                          f"grew to {R:.3g} rad in {_TUBE_PASSES} passes; start nearer the reference")
-    dist = uncertainty.max_distance(model.parameters)
-    exact = exact and _distance_exact(uncertainty)
+    dist, dist_exact = uncertainty._max_distance(model.parameters)
+    exact = exact and dist_exact
     rho = margin * dist
     epsilon = 4.0 * c * a1 * r**2 / (a2 * rho) if rho > 0 else 0.0
     law = PassivityBasedRobust(model, lam=lam, kd=kd, rho=rho, epsilon=epsilon)
     return RobustDesign(law, rho, epsilon, r, R, float("nan"), float("nan"), exact, count, np.full(n, np.nan))
 
-
-def _distance_exact(uncertainty) -> bool:
-    from ..robot._uncertainty_set import _groups
-
-    return all(len(group) <= MAX_VERTEX_GENERATORS for group, _ in _groups(uncertainty.generators))

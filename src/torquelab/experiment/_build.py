@@ -565,7 +565,6 @@ def build(experiment: S.Experiment, *, source: str = "experiment", source_dir: s
     q0 = _joints(ex.initial.q, plant, "initial.q", source)
     qd0 = _joints(ex.initial.qd, plant, "initial.qd", source)
     reference = _reference(ex.reference, plant, q0, source)
-    rigid_plant = plant
     if ex.robot.elasticity is not None:  # the plant's springs; the law's model: flexible or its rigid limit
         plant = _elastic(plant, ex.robot.elasticity, source)
         flexible_model = _elastic(model, ex.robot.elasticity, source)

@@ -295,9 +295,12 @@ class UncertaintySet:
         float
             An upper bound, exact for boxes, payload ranges and small groups.
         """
-        theta0 = check_vector(theta0, "theta0", self.center.size)
+        return self._max_distance(check_vector(theta0, "theta0", self.center.size))[0]
+
+    def _max_distance(self, theta0: np.ndarray) -> tuple[float, bool]:
+        """(:meth:`max_distance`, whether it is exact: every group visited at its vertices)."""
         d = theta0 - self.center
-        total = 0.0
+        total, exact = 0.0, True
         used = np.zeros(d.size, dtype=bool)
         for group, rows in _groups(self.generators):
             used[rows] = True
@@ -306,8 +309,9 @@ class UncertaintySet:
                 total += float(np.max(np.sum((dg - _signs(len(group)) @ Gg.T) ** 2, axis=1)))
             else:
                 total += (np.linalg.norm(dg) + np.sum(np.linalg.norm(Gg, axis=0))) ** 2
+                exact = False
         total += float(np.sum(d[~used] ** 2))
-        return float(np.sqrt(total))
+        return float(np.sqrt(total)), exact
 
     def __repr__(self) -> str:
         return f"UncertaintySet({self.model.name!r}, {self.k} generators)"
